@@ -1,0 +1,42 @@
+"""The one exception hierarchy of jointlab.
+
+Every error jointlab raises on purpose derives from :class:`JointlabError`, and each class is also
+the builtin a caller would expect (``ConfigError`` is a ``ValueError``), in the manner of
+python-control's ``ControlDimension``. Messages name what was expected, what came, and, for
+names, which names exist.
+"""
+
+from __future__ import annotations
+
+
+class JointlabError(Exception):
+    """Root of every error jointlab raises on purpose."""
+
+
+class ConfigError(JointlabError, ValueError):
+    """A user-facing input (parameter, gain, file, flag) is invalid.
+
+    The message names the field, the value and what was expected.
+    """
+
+
+class ModelError(JointlabError, RuntimeError):
+    """A model file (MJCF, URDF) cannot be built, loaded or does not match what was declared."""
+
+
+class SimulationDiverged(JointlabError, RuntimeError):
+    """A closed-loop run left the bounded region; carries where it stopped.
+
+    Attributes:
+        step: index of the first step whose state was not finite or out of bounds.
+        time: simulated time of that step [s].
+    """
+
+    def __init__(self, message: str, *, step: int, time: float):
+        super().__init__(message)
+        self.step = step
+        self.time = time
+
+
+class RenderError(JointlabError, RuntimeError):
+    """Off-screen rendering is not available or failed."""
