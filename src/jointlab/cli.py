@@ -1,0 +1,222 @@
+"""The ``jointlab`` command line: check, run, reproduce, plot, video.
+
+Every user error (bad flag, bad file, bad gain) ends in one line ``jointlab: error: ...`` and exit
+code 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import jointlab._gl  # noqa: F401  (chooses the headless GL backend before mujoco is imported)
+
+import argparse
+import datetime as _dt
+import os
+import sys
+from pathlib import Path
+from typing import Sequence
+
+from jointlab.errors import ConfigError, JointlabError, RenderError
+
+EXPERIMENTS_DIR = Path(__file__).resolve().parents[2] / "experiments"
+
+#: The report's experiments, in the order `reproduce` runs them.
+REPORT_EXPERIMENTS = (
+    "free_evolution",
+    "model_compensation",
+    "model_compensation_mismatch",
+    "regulation",
+    "lqr_study",
+    "regulation_mismatch",
+    "tracking",
+    "tracking_mismatch",
+)
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (exit 2) instead of usage dumps."""
+
+    def error(self, message: str):  # noqa: D401
+        self.exit(2, f"jointlab: error: {message} (see '{self.prog} --help')\n")
+
+
+def _positive_int(name: str, lo: int = 1, hi: int = 10**7):
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name}: expected a whole number, got {text!r}") from None
+        if not lo <= value <= hi:
+            raise argparse.ArgumentTypeError(f"{name}: expected a whole number from {lo} to {hi}, got {value}")
+        return value
+
+    return parse
+
+
+def _size(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--size: expected WIDTHxHEIGHT such as 640x480, got {text!r}") from None
+    if not (16 <= w <= 4096 and 16 <= h <= 4096):
+        raise argparse.ArgumentTypeError(f"--size: expected each side from 16 to 4096 pixels, got {text!r}")
+    return w, h
+
+
+def _controllers_list(text: str) -> list[str]:
+    names = [s.strip() for s in text.split(",") if s.strip()]
+    if not names:
+        raise argparse.ArgumentTypeError(f"--controllers: expected names separated by commas, got {text!r}")
+    return names
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="jointlab", description="Joint-space control of robot arms on MuJoCo, modelled by Pinocchio.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    p = sub.add_parser("check", help="cross-check the dynamics of MuJoCo, Pinocchio and the analytic 2R model")
+    p.add_argument("--states", type=_positive_int("--states", 1, 10**6), default=1000, help="random states per arm (default 1000)")
+    p.add_argument("--seed", type=_positive_int("--seed", 0, 2**32 - 1), default=0, help="seed of the states and of the perturbed arm")
+
+    def outputs(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--out", type=Path, default=None, help="output folder (default runs/<timestamp>/)")
+        p.add_argument("--force", action="store_true", help="write into an existing non-empty folder")
+        p.add_argument("--no-video", action="store_true", help="skip the videos")
+        p.add_argument("--format", choices=("png", "svg", "pdf"), default="png", help="plot format")
+
+    p = sub.add_parser("run", help="run one experiment file")
+    p.add_argument("file", type=Path)
+    p.add_argument("--controllers", type=_controllers_list, default=None, help="only these controllers, e.g. pp,pp_sm")
+    outputs(p)
+
+    p = sub.add_parser("reproduce", help="run the report's experiments and write reproduction.md")
+    outputs(p)
+
+    p = sub.add_parser("plot", help="redraw an experiment's plots from its CSV files")
+    p.add_argument("folder", type=Path)
+    p.add_argument("--format", choices=("png", "svg", "pdf"), default="png")
+
+    p = sub.add_parser("video", help="render an experiment's videos from its CSV files")
+    p.add_argument("folder", type=Path)
+    p.add_argument("--controllers", type=_controllers_list, default=None)
+    p.add_argument("--fps", type=_positive_int("--fps", 1, 240), default=30)
+    p.add_argument("--size", type=_size, default=(640, 480), help="WIDTHxHEIGHT (default 640x480)")
+    p.add_argument("--gif", action="store_true", help="write GIF clips instead of MP4")
+    p.add_argument("--jobs", type=_positive_int("--jobs", 1, 64), default=os.cpu_count() or 1)
+    return parser
+
+
+def _output_dir(args: argparse.Namespace) -> Path:
+    out = args.out or Path("runs") / _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out: {str(out)!r} exists and is not a folder")
+    if out.is_dir() and any(out.iterdir()) and not args.force:
+        raise ConfigError(f"--out: {str(out)!r} is not empty; pass --force to write into it")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".jointlab-write-test"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        raise ConfigError(f"--out: cannot write to {str(out)!r}: {exc.strerror}") from None
+    return out
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    from jointlab.crosscheck import check_arms, format_table
+
+    rows = check_arms(states=args.states, seed=args.seed)
+    print(format_table(rows))
+    failed = [r for r in rows if not r.passed]
+    if failed:
+        print(f"\n{len(failed)} of {len(rows)} checks FAILED", file=sys.stderr)
+        return 1
+    print(f"\nall {len(rows)} checks agree")
+    return 0
+
+
+def _media(exp_dirs: list[Path], args: argparse.Namespace) -> None:
+    from jointlab.plots import plot_directory
+
+    for d in exp_dirs:
+        plot_directory(d, fmt=args.format)
+    if args.no_video:
+        return
+    from jointlab.video import render_directory
+
+    try:
+        for d in exp_dirs:
+            render_directory(d, jobs=os.cpu_count() or 1)
+    except RenderError as exc:
+        print(f"jointlab: videos skipped: {exc}", file=sys.stderr)
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from jointlab.experiments import load_experiment
+    from jointlab.runner import format_summary, run_and_write
+
+    exp = load_experiment(args.file)
+    if args.controllers:
+        exp = exp.select(args.controllers)
+    out = _output_dir(args)
+    result = run_and_write(exp, out)
+    print(f"{exp.name}: {exp.description}")
+    print(format_summary(result))
+    _media([out / exp.name], args)
+    print(f"\nresults in {out / exp.name}")
+    return 0
+
+
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    from jointlab.experiments import load_experiment
+    from jointlab.reproduction import write_reproduction
+    from jointlab.runner import format_summary, run_and_write
+
+    exps = [load_experiment(EXPERIMENTS_DIR / f"{name}.toml") for name in REPORT_EXPERIMENTS]
+    out = _output_dir(args)
+    results = {}
+    for exp in exps:
+        results[exp.name] = run_and_write(exp, out)
+        print(f"\n{exp.name}: {exp.description}")
+        print(format_summary(results[exp.name]))
+    path = write_reproduction(results, out)
+    _media([out / e.name for e in exps], args)
+    print(f"\nreproduction table: {path}")
+    return 0
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    from jointlab.plots import plot_directory
+
+    for path in plot_directory(args.folder, fmt=args.format):
+        print(path)
+    return 0
+
+
+def cmd_video(args: argparse.Namespace) -> int:
+    from jointlab.video import render_directory
+
+    paths = render_directory(
+        args.folder, controllers=args.controllers, fps=args.fps, size=args.size, gif=args.gif, jobs=args.jobs
+    )
+    for path in paths:
+        print(path)
+    return 0
+
+
+COMMANDS = {"check": cmd_check, "run": cmd_run, "reproduce": cmd_reproduce, "plot": cmd_plot, "video": cmd_video}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return COMMANDS[args.command](args)
+    except JointlabError as exc:
+        print(f"jointlab: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("jointlab: interrupted; files already written are complete", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,102 @@
+"""The controller interface: state and reference in, motor torque tau_m out.
+
+A controller is built from its gains and from the controller-side model (:class:`ControllerModel`,
+which may be perturbed); it never sees the plant. Each step the simulator calls
+:meth:`Controller.compute` with the measured joint state and the reference at that instant and
+applies the returned motor torque for one control period. Controllers that have internals worth
+logging (sliding surface ``s``, disturbance estimate ``d``) keep their latest values in
+:attr:`Controller.internals`, arrays of shape (n,) overwritten in place.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from dataclasses import asdict, dataclass, fields
+from typing import Any, ClassVar, Mapping
+
+import numpy as np
+
+from jointlab.errors import ConfigError
+from jointlab.model import ControllerModel
+
+
+def per_joint(field: str, value: Any, n: int, *, minimum: float = 0.0, strict: bool = False) -> np.ndarray:
+    """A gain given as one number or one per joint, as an (n,) float array, range-checked.
+
+    ``strict`` demands value > minimum, else value >= minimum.
+    """
+    arr = np.atleast_1d(np.asarray(value, dtype=object))
+    if arr.ndim != 1 or arr.size not in (1, n):
+        raise ConfigError(f"{field}: expected a number or {n} numbers (one per joint), got {value!r}")
+    out = np.empty(arr.size)
+    for i, item in enumerate(arr):
+        if isinstance(item, bool) or not isinstance(item, (int, float, np.integer, np.floating)):
+            raise ConfigError(f"{field}: expected numbers, got {item!r}")
+        item = float(item)
+        if not math.isfinite(item):
+            raise ConfigError(f"{field}: expected finite numbers, got {item!r}")
+        if (item <= minimum) if strict else (item < minimum):
+            op = ">" if strict else ">="
+            raise ConfigError(f"{field}: expected values {op} {minimum:g}, got {item!r}")
+        out[i] = item
+    return np.broadcast_to(out, (n,)).copy() if out.size == 1 else out
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Base of every controller's gains record (frozen; validated when the controller is built)."""
+
+    @classmethod
+    def from_mapping(cls, data: Mapping[str, Any], *, where: str) -> "Gains":
+        """Build from a table of an experiment file, refusing unknown keys with their path."""
+        names = [f.name for f in fields(cls)]
+        for key in data:
+            if key not in names:
+                expected = ", ".join(names) if names else "no gains"
+                raise ConfigError(f"{where}.{key}: unknown gain; expected one of: {expected}")
+        try:
+            return cls(**dict(data))
+        except TypeError as exc:  # pragma: no cover - all fields have defaults
+            raise ConfigError(f"{where}: {exc}") from None
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+class Controller(ABC):
+    """Maps (t, q, q̇, q_d, q̇_d, q̈_d) to the motor torque tau_m [N·m], shape (n,)."""
+
+    #: Name used on the command line and in experiment files.
+    name: ClassVar[str]
+    #: The gains record this controller takes.
+    gains_type: ClassVar[type[Gains]]
+    #: Names of the internals it logs (each an (n,) array in ``internals``).
+    internal_names: ClassVar[tuple[str, ...]] = ()
+
+    def __init__(self, gains: Gains, model: ControllerModel, *, dt: float):
+        if not isinstance(gains, self.gains_type):
+            raise ConfigError(f"{self.name}: expected gains of type {self.gains_type.__name__}, got {type(gains).__name__}")
+        if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
+            raise ConfigError(f"dt: expected a control period > 0 s, got {dt!r}")
+        self.gains = gains
+        self.model = model
+        self.dt = float(dt)
+        self.n = model.n
+        self.gear = np.asarray(model.params.gear_ratios, dtype=float)
+        self.internals: dict[str, np.ndarray] = {k: np.zeros(self.n) for k in self.internal_names}
+
+    def reset(self) -> None:
+        """Clear any internal state (integrators) before a run."""
+        for arr in self.internals.values():
+            arr[:] = 0.0
+
+    @abstractmethod
+    def compute(
+        self, t: float, q: np.ndarray, dq: np.ndarray, qd: np.ndarray, dqd: np.ndarray, ddqd: np.ndarray
+    ) -> np.ndarray:
+        """Motor torque tau_m [N·m] for joint state (q [rad], q̇ [rad/s]) and reference (q_d, q̇_d, q̈_d)."""
+
+    def describe(self) -> dict[str, Any]:
+        """What the metadata records about this controller: gains and any designed matrices."""
+        return {"controller": self.name, "gains": self.gains.to_dict()}

@@ -1,0 +1,119 @@
+"""Decentralized pole placement on the motor-side linear model (the report's eq. 11-19).
+
+Each joint is seen from its motor as M_m q̈_m + F_m q̇_m = u, with M_m = J_m + K_r⁻¹ M̄ K_r⁻¹ and
+F_m = K_r⁻¹ F_v K_r⁻¹ (see :mod:`jointlab.design`); everything else (coupling, Coriolis, gravity)
+is the disturbance d of eq. 12. The state is x = (q_m, q̇_m) = (K_r q, K_r q̇), the gain K comes from
+``control.place`` and the law is eq. 17, tau_m = K(x_d − x). With ``reference_scaling = "kref"``
+the law is the report's Fig. 3 instead, tau_m = K_ref r − K x with r = K_r q_d and K_ref the gain
+that makes the DC gain from r to q_m the identity.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from jointlab import design
+from jointlab.controllers.base import Controller, Gains
+from jointlab.errors import ConfigError
+
+DESIGNS = ("continuous", "discrete")
+SCALINGS = ("state", "kref")
+STRUCTURES = ("per_joint", "coupled")
+
+
+def parse_poles(field: str, value: Any, count: int) -> np.ndarray:
+    """Poles from a file: real numbers, or [re, im] pairs for complex ones [1/s]."""
+    if isinstance(value, (str, bytes)) or not isinstance(value, (list, tuple, np.ndarray)):
+        raise ConfigError(f"{field}: expected a list of {count} poles [1/s], got {value!r}")
+    out = []
+    for i, p in enumerate(value):
+        if isinstance(p, (list, tuple)) and len(p) == 2 and all(
+            isinstance(x, (int, float)) and not isinstance(x, bool) for x in p
+        ):
+            out.append(complex(float(p[0]), float(p[1])))
+        elif isinstance(p, (int, float, complex, np.number)) and not isinstance(p, bool):
+            out.append(complex(p))
+        else:
+            raise ConfigError(f"{field}[{i}]: expected a real pole or a [re, im] pair, got {p!r}")
+        if not (math.isfinite(out[-1].real) and math.isfinite(out[-1].imag)):
+            raise ConfigError(f"{field}[{i}]: expected a finite pole, got {p!r}")
+    if len(out) != count:
+        raise ConfigError(f"{field}: expected {count} poles (2 per joint), got {len(out)}")
+    arr = np.asarray(out)
+    return arr.real if np.all(arr.imag == 0) else arr
+
+
+def check_choice(field: str, value: Any, choices: tuple[str, ...]) -> str:
+    if value not in choices:
+        raise ConfigError(f"{field}: expected one of {', '.join(choices)}, got {value!r}")
+    return value
+
+
+@dataclass(frozen=True)
+class PpGains(Gains):
+    """poles: 2n closed-loop poles [1/s] (real, or [re, im] pairs); design: continuous | discrete
+    (ZOH at the control step, poles mapped by z = exp(s·dt)); reference_scaling: state | kref;
+    structure: per_joint (poles 2i, 2i+1 placed on joint i alone: a block-diagonal, truly
+    decentralized K) | coupled (``control.place`` on the whole 2n-state model, as the report calls
+    it, which may couple the joints through off-diagonal gains)."""
+
+    poles: tuple[Any, ...] = (-13.0, -15.0, -11.0, -18.0)
+    design: str = "continuous"
+    reference_scaling: str = "state"
+    structure: str = "per_joint"
+
+
+class PolePlacement(Controller):
+    name = "pp"
+    gains_type = PpGains
+
+    def __init__(self, gains, model, *, dt):
+        super().__init__(gains, model, dt=dt)
+        self.design_kind = check_choice(f"{self.name}.design", gains.design, DESIGNS)
+        self.scaling = check_choice(f"{self.name}.reference_scaling", gains.reference_scaling, SCALINGS)
+        self.m_bar = design.mean_link_inertia_diagonal(model.params)
+        self.linear = design.linear_model(model.params, m_bar=self.m_bar)
+        self.design = self._design(gains)
+        self.K = np.asarray(self.design.K, dtype=float)
+        self.K_ref = np.asarray(design.reference_gain(self.linear, self.K), dtype=float)
+        self._x = np.zeros(2 * self.n)
+        self._xd = np.zeros(2 * self.n)
+
+    def _design(self, gains):
+        poles = parse_poles(f"{self.name}.poles", gains.poles, 2 * self.n)
+        structure = check_choice(f"{self.name}.structure", gains.structure, STRUCTURES)
+        return design.place_poles(
+            self.linear, poles, discrete=self.design_kind == "discrete", dt=self.dt, per_joint=structure == "per_joint"
+        )
+
+    def feedback(self, q, dq, qd, dqd):
+        """The linear state-feedback part of tau_m [N·m]."""
+        n, gear = self.n, self.gear
+        x, xd = self._x, self._xd
+        np.multiply(gear, q, out=x[:n])
+        np.multiply(gear, dq, out=x[n:])
+        if self.scaling == "state":
+            np.multiply(gear, qd, out=xd[:n])
+            np.multiply(gear, dqd, out=xd[n:])
+            return self.K @ (xd - x)
+        return self.K_ref @ (gear * qd) - self.K @ x
+
+    def compute(self, t, q, dq, qd, dqd, ddqd):
+        return self.feedback(q, dq, qd, dqd)
+
+    def describe(self):
+        out = super().describe()
+        out.update(
+            K=self.K.tolist(),
+            K_ref=self.K_ref.tolist(),
+            closed_loop_poles=[[float(p.real), float(p.imag)] for p in np.asarray(self.design.poles, complex)],
+            design=self.design_kind,
+            M_m=np.diag(self.linear.M_m).tolist(),
+            F_m=np.diag(self.linear.F_m).tolist(),
+            m_bar=np.asarray(self.m_bar).tolist(),
+        )
+        return out

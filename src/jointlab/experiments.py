@@ -1,0 +1,306 @@
+"""Experiment files (TOML) to validated objects. Nothing in a file is evaluated as code.
+
+A file names the arm, the optional model mismatch, the initial state, the reference, and the
+controllers with their gains::
+
+    name = "regulation"            # letters, digits, '_' and '-'
+    description = "..."
+    duration = 2.0                 # [s]
+    [arm]                          # optional: ArmParams fields; omitted -> the report's Table 1
+    [mismatch]                     # optional: the controller's model is perturbed (eq. 28-29)
+    n_r = 0.5
+    seed = 3
+    per_link = false
+    [initial]
+    q = [0.0, 0.0]                 # [rad]
+    dq = [0.0, 0.0]                # [rad/s], optional
+    [reference]
+    kind = "constant"              # constant | sinusoid | report_eq27 | quintic | circle
+    q = [1.5707963267948966, -1.5707963267948966]
+    [[controllers]]
+    type = "fbl"                   # a registered controller
+    name = "fbl"                   # optional label, defaults to type; unique
+    kp = 22500.0                   # the controller's gains
+    [comparisons]                  # optional figure groups: name = [labels]
+    pp_vs_pp_dr = ["pp", "pp_dr"]
+
+Instead of ``[mismatch]`` a file may give ``controller_model = "path.urdf"`` (relative to the file),
+a URDF written by jointlab. Every error is a :class:`ConfigError` naming the key path.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+from jointlab import references as refs
+from jointlab.controllers import controller_class
+from jointlab.errors import ConfigError, ModelError
+from jointlab.params import ArmParams
+
+NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")
+TOP_KEYS = ("name", "description", "duration", "arm", "mismatch", "controller_model", "initial", "reference", "controllers", "comparisons")
+#: Longest horizon a file may ask for [s] (a million control steps).
+MAX_DURATION = 1000.0
+
+
+@dataclass(frozen=True)
+class Mismatch:
+    """n_r (eq. 29), seed of the generator, one k per link and kind or per kind."""
+
+    n_r: float
+    seed: int
+    per_link: bool = False
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """One controller run of an experiment: its label, registered type and gains table."""
+
+    label: str
+    type: str
+    gains: Mapping[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """A validated experiment file."""
+
+    name: str
+    description: str
+    duration: float
+    arm: ArmParams
+    mismatch: Mismatch | None
+    controller_model: Path | None
+    q0: tuple[float, ...]
+    dq0: tuple[float, ...]
+    reference: refs.Reference
+    reference_table: Mapping[str, Any]
+    controllers: tuple[ControllerSpec, ...]
+    comparisons: tuple[tuple[str, tuple[str, ...]], ...] = ()
+    source: Path | None = None
+
+    def select(self, labels: list[str]) -> "Experiment":
+        """The same experiment with only the named controllers (ConfigError for unknown names)."""
+        known = [c.label for c in self.controllers]
+        for label in labels:
+            if label not in known:
+                raise ConfigError(f"--controllers: unknown controller {label!r} in {self.name}; expected some of: {', '.join(known)}")
+        keep = tuple(c for c in self.controllers if c.label in labels)
+        return Experiment(**{**self.__dict__, "controllers": keep})
+
+
+def check_name(where: str, value: Any) -> str:
+    """A name that is safe as a file or folder name: no separators, no '..', no leading dot."""
+    if not isinstance(value, str) or not NAME_PATTERN.match(value) or ".." in value:
+        raise ConfigError(
+            f"{where}: expected a name of letters, digits, '_', '-' or '.' (1-64 characters, not starting "
+            f"with '.' or containing '..'), got {value!r}"
+        )
+    return value
+
+
+def _number(where: str, value: Any, *, minimum: float | None = None, strict: bool = False, maximum: float | None = None) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(f"{where}: expected a number, got {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ConfigError(f"{where}: expected a finite number, got {value!r}")
+    if minimum is not None and (value <= minimum if strict else value < minimum):
+        raise ConfigError(f"{where}: expected a value {'>' if strict else '>='} {minimum:g}, got {value!r}")
+    if maximum is not None and value > maximum:
+        raise ConfigError(f"{where}: expected a value <= {maximum:g}, got {value!r}")
+    return value
+
+
+def _vector(where: str, value: Any, n: int) -> tuple[float, ...]:
+    if not isinstance(value, list):
+        raise ConfigError(f"{where}: expected a list of {n} numbers, got {value!r}")
+    if len(value) != n:
+        raise ConfigError(f"{where}: expected {n} numbers (one per joint), got {len(value)}")
+    return tuple(_number(f"{where}[{i}]", v) for i, v in enumerate(value))
+
+
+def _table(where: str, value: Any) -> dict[str, Any]:
+    if not isinstance(value, dict):
+        raise ConfigError(f"{where}: expected a table, got {value!r}")
+    return value
+
+
+def _keys(where: str, table: Mapping[str, Any], allowed: tuple[str, ...], required: tuple[str, ...] = ()) -> None:
+    for key in table:
+        if key not in allowed:
+            raise ConfigError(f"{where}{'.' if where else ''}{key}: unknown key; expected one of: {', '.join(allowed)}")
+    for key in required:
+        if key not in table:
+            raise ConfigError(f"{where}{'.' if where else ''}{key}: missing; this key is required")
+
+
+REFERENCE_KEYS = {
+    "constant": (("q",), ("q",)),
+    "report_eq27": (("q0",), ()),
+    "sinusoid": (("offset", "amplitude", "omega", "phase"), ("offset", "amplitude", "omega")),
+    "quintic": (("q_start", "q_goal", "duration", "t_start"), ("q_start", "q_goal", "duration")),
+    "circle": (("center", "radius", "period", "elbow"), ("center", "radius", "period")),
+}
+
+
+def parse_reference(table: Mapping[str, Any], arm: ArmParams, *, where: str = "reference") -> refs.Reference:
+    """A reference from its table; ``kind`` selects the shape."""
+    table = _table(where, table)
+    kind = table.get("kind")
+    if kind not in REFERENCE_KEYS:
+        raise ConfigError(f"{where}.kind: expected one of: {', '.join(REFERENCE_KEYS)}, got {kind!r}")
+    allowed, required = REFERENCE_KEYS[kind]
+    body = {k: v for k, v in table.items() if k != "kind"}
+    _keys(where, body, allowed, required)
+    n = arm.n
+    try:
+        if kind == "constant":
+            return refs.Constant(_vector(f"{where}.q", body["q"], n))
+        if kind == "report_eq27":
+            if n != 2:
+                raise ConfigError(f"{where}.kind: report_eq27 is the report's 2R law; the arm has {n} joints")
+            return refs.report_eq27(q0=_vector(f"{where}.q0", body.get("q0", [0.0, 0.0]), n))
+        if kind == "sinusoid":
+            return refs.Sinusoid(
+                offset=_vector(f"{where}.offset", body["offset"], n),
+                amplitude=_vector(f"{where}.amplitude", body["amplitude"], n),
+                omega=_vector(f"{where}.omega", body["omega"], n),
+                phase=_vector(f"{where}.phase", body.get("phase", [0.0] * n), n),
+            )
+        if kind == "quintic":
+            return refs.Quintic(
+                q_start=_vector(f"{where}.q_start", body["q_start"], n),
+                q_goal=_vector(f"{where}.q_goal", body["q_goal"], n),
+                duration=_number(f"{where}.duration", body["duration"], minimum=0, strict=True),
+                t_start=_number(f"{where}.t_start", body.get("t_start", 0.0), minimum=0),
+            )
+        elbow = body.get("elbow", "up")
+        if elbow not in ("up", "down"):
+            raise ConfigError(f"{where}.elbow: expected 'up' or 'down', got {elbow!r}")
+        return refs.CartesianCircle(
+            arm,
+            center=_vector(f"{where}.center", body["center"], 2),
+            radius=_number(f"{where}.radius", body["radius"], minimum=0, strict=True),
+            period=_number(f"{where}.period", body["period"], minimum=0, strict=True),
+            elbow=elbow,
+        )
+    except ConfigError as exc:
+        msg = str(exc)
+        raise ConfigError(msg if msg.startswith(where) else f"{where}: {msg}") from None
+
+
+def parse_experiment(data: Mapping[str, Any], *, source: Path | None = None) -> Experiment:
+    """Validate a parsed TOML document."""
+    _keys("", data, TOP_KEYS, ("name", "duration", "reference", "controllers"))
+    name = check_name("name", data["name"])
+    description = data.get("description", "")
+    if not isinstance(description, str):
+        raise ConfigError(f"description: expected a string, got {description!r}")
+    duration = _number("duration", data["duration"], minimum=0, strict=True, maximum=MAX_DURATION)
+    arm = ArmParams.from_dict(_table("arm", data.get("arm", {})), where="arm")
+    n = arm.n
+
+    mismatch = None
+    if "mismatch" in data:
+        table = _table("mismatch", data["mismatch"])
+        _keys("mismatch", table, ("n_r", "seed", "per_link"), ("n_r", "seed"))
+        seed = table["seed"]
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise ConfigError(f"mismatch.seed: expected a whole number >= 0, got {seed!r}")
+        per_link = table.get("per_link", False)
+        if not isinstance(per_link, bool):
+            raise ConfigError(f"mismatch.per_link: expected true or false, got {per_link!r}")
+        mismatch = Mismatch(_number("mismatch.n_r", table["n_r"], minimum=0, maximum=10.0), seed, per_link)
+
+    controller_model = None
+    if "controller_model" in data:
+        if mismatch is not None:
+            raise ConfigError("controller_model: give either [mismatch] or controller_model, not both")
+        value = data["controller_model"]
+        if not isinstance(value, str) or not value:
+            raise ConfigError(f"controller_model: expected a path to a URDF file, got {value!r}")
+        path = Path(value)
+        if not path.is_absolute():
+            path = (source.parent if source else Path.cwd()) / path
+        if not path.is_file():
+            raise ConfigError(f"controller_model: no such file {str(path)!r}")
+        controller_model = path
+
+    initial = _table("initial", data.get("initial", {}))
+    _keys("initial", initial, ("q", "dq"))
+    q0 = _vector("initial.q", initial.get("q", [0.0] * n), n)
+    dq0 = _vector("initial.dq", initial.get("dq", [0.0] * n), n)
+    reference = parse_reference(data["reference"], arm)
+
+    entries = data["controllers"]
+    if not isinstance(entries, list) or not entries:
+        raise ConfigError(f"controllers: expected a non-empty array of tables ([[controllers]]), got {entries!r}")
+    specs: list[ControllerSpec] = []
+    for i, entry in enumerate(entries):
+        where = f"controllers[{i}]"
+        entry = _table(where, entry)
+        if "type" not in entry:
+            raise ConfigError(f"{where}.type: missing; expected a controller name")
+        ctype = entry["type"]
+        cls = controller_class(ctype, where=f"{where}.type")
+        label = check_name(f"{where}.name", entry.get("name", ctype))
+        if label in (s.label for s in specs):
+            raise ConfigError(f"{where}.name: {label!r} is used twice; each controller needs its own name")
+        gains = {k: v for k, v in entry.items() if k not in ("type", "name")}
+        cls.gains_type.from_mapping(gains, where=f"{where}")  # unknown gains caught here, values at build
+        specs.append(ControllerSpec(label=label, type=ctype, gains=gains))
+
+    comparisons: list[tuple[str, tuple[str, ...]]] = []
+    table = _table("comparisons", data.get("comparisons", {}))
+    labels = [s.label for s in specs]
+    for key, members in table.items():
+        check_name(f"comparisons.{key}", key)
+        if not isinstance(members, list) or not all(isinstance(m, str) for m in members):
+            raise ConfigError(f"comparisons.{key}: expected a list of controller names, got {members!r}")
+        for m in members:
+            if m not in labels:
+                raise ConfigError(f"comparisons.{key}: unknown controller {m!r}; expected some of: {', '.join(labels)}")
+        comparisons.append((key, tuple(members)))
+
+    return Experiment(
+        name=name,
+        description=description,
+        duration=duration,
+        arm=arm,
+        mismatch=mismatch,
+        controller_model=controller_model,
+        q0=q0,
+        dq0=dq0,
+        reference=reference,
+        reference_table=dict(data["reference"]),
+        controllers=tuple(specs),
+        comparisons=tuple(comparisons),
+        source=source,
+    )
+
+
+def load_experiment(path: str | Path) -> Experiment:
+    """Read and validate an experiment file."""
+    path = Path(path)
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such experiment file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{path}: cannot read the experiment file: {exc}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+    try:
+        return parse_experiment(data, source=path)
+    except (ConfigError, ModelError) as exc:
+        raise ConfigError(f"{path.name}: {exc}") from None

@@ -1,0 +1,231 @@
+"""Tests of jointlab.runio and jointlab.plots on synthetic experiment folders (no simulator)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import matplotlib.image
+import numpy as np
+import pytest
+
+from jointlab.errors import ConfigError
+from jointlab.params import ArmParams
+from jointlab.plots import (
+    CONTROLLER_COLOURS,
+    FORMATS,
+    build_figures,
+    colour_for,
+    plot_directory,
+    plot_experiment,
+)
+from jointlab.runio import REQUIRED_GROUPS, RunData, load_experiment, load_run
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+def write_run(folder: Path, name: str, *, n: int = 2, duration: float = 0.5, phase: float = 0.0,
+              extras: tuple[str, ...] = (), experiment: str = "synthetic", complete: bool = True) -> Path:
+    """A made-up smooth run at 1 ms: q approaches a sinusoidal target; returns the CSV path."""
+    t = np.arange(0.0, duration + 5e-4, 1e-3)
+    j = np.arange(1, n + 1)
+    qd = 0.5 * np.sin(2 * np.pi * 0.5 * t[:, None] + j) 
+    dqd = 0.5 * np.pi * np.cos(2 * np.pi * 0.5 * t[:, None] + j)
+    lag = np.exp(-5 * t)[:, None] * (0.3 + phase)
+    q = qd - lag
+    dq = dqd + 5 * lag
+    e = qd - q
+    u = 10 * e + np.sin(t)[:, None]
+    tau = 4 * u
+    blocks = {"q": q, "dq": dq, "qd": qd, "dqd": dqd, "e": e, "u": u, "tau": tau}
+    for key in extras:
+        blocks[key] = 0.1 * e + 0.01 * j
+    header = ["t"] + [f"{k}{i}" for k in blocks for i in j]
+    table = np.column_stack([t] + list(blocks.values()))
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"{name}.csv"
+    np.savetxt(path, table, delimiter=",", header=",".join(header), comments="", fmt="%.9g")
+    meta = {"controller": name, "experiment": experiment, "arm": ArmParams.planar(n).to_dict(), "complete": complete}
+    (folder / f"{name}.json").write_text(json.dumps(meta))
+    return path
+
+
+@pytest.fixture
+def experiment(tmp_path: Path) -> Path:
+    folder = tmp_path / "regulation"
+    for k, name in enumerate(["fbl", "pd", "pp", "pp_dr"]):
+        write_run(folder, name, phase=0.1 * k)
+    write_run(folder, "pp_sm", extras=("s",), phase=0.5)
+    return folder
+
+
+def data_lines(ax) -> dict[str, int]:
+    """Count the lines in ``ax`` by gid (controller name or 'target')."""
+    counts: dict[str, int] = {}
+    for line in ax.get_lines():
+        counts[line.get_gid()] = counts.get(line.get_gid(), 0) + 1
+    return counts
+
+
+# --- runio ----------------------------------------------------------------------------------------
+def test_load_run_parses_groups_and_metadata(tmp_path: Path) -> None:
+    path = write_run(tmp_path / "exp", "pp_sm", n=3, extras=("s", "d"))
+    run = load_run(path)
+    assert run.name == "pp_sm" and run.n == 3
+    for key in REQUIRED_GROUPS:
+        assert getattr(run, key).shape == (run.t.size, 3)
+    assert set(run.extras) == {"s", "d"}
+    assert run.metadata["experiment"] == "synthetic" and run.experiment == "synthetic"
+    np.testing.assert_allclose(run.e, run.qd - run.q, atol=1e-8)
+    assert not run.q.flags.writeable
+
+
+def test_load_experiment_order_from_summary(experiment: Path) -> None:
+    assert list(load_experiment(experiment)) == ["fbl", "pd", "pp", "pp_dr", "pp_sm"]
+    (experiment / "summary.csv").write_text("controller,rmse\npp_sm,1\npd,2\n")
+    assert list(load_experiment(experiment)) == ["pp_sm", "pd", "fbl", "pp", "pp_dr"]
+
+
+def test_load_experiment_errors(tmp_path: Path) -> None:
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(ConfigError, match="no run CSVs"):
+        load_experiment(tmp_path / "empty")
+    with pytest.raises(ConfigError, match="not a directory"):
+        load_experiment(tmp_path / "missing")
+    bad = tmp_path / "bad"
+    path = write_run(bad, "pd")
+    text = path.read_text().splitlines()
+    path.write_text("\n".join([text[0].replace(",u1,u2", "")] + text[1:]))
+    with pytest.raises(ConfigError, match=r"pd\.csv: header: missing column groups u1"):
+        load_experiment(bad)
+    path.write_text("\n".join(text[:3] + ["0.002,abc" + ",0" * 14] + text[4:]))
+    with pytest.raises(ConfigError, match=r"pd\.csv: malformed data"):
+        load_run(path)
+    path.write_text(text[0] + "\n")
+    with pytest.raises(ConfigError, match=r"pd\.csv: no data rows"):
+        load_run(path)
+    path.write_text("\n".join(text[:2] + text[1:3]))
+    with pytest.raises(ConfigError, match="strictly increasing"):
+        load_run(path)
+
+
+# --- colours --------------------------------------------------------------------------------------
+def test_colours_fixed_and_stable() -> None:
+    assert colour_for("pp") == CONTROLLER_COLOURS["pp"]
+    assert len(set(CONTROLLER_COLOURS.values())) == len(CONTROLLER_COLOURS)
+    # CRC-32 fallback: a fixed value, independent of PYTHONHASHSEED
+    assert colour_for("lqr_q1_r2") == colour_for("lqr_q1_r2")
+    assert colour_for("lqr_q1_r2").startswith("#") and len(colour_for("lqr_q1_r2")) == 7
+    import subprocess, sys
+
+    out = {subprocess.run([sys.executable, "-c", "from jointlab.plots import colour_for; print(colour_for('lqr_q1.5_r1'))"],
+                          capture_output=True, text=True, env={"PYTHONHASHSEED": seed, "PATH": ""}).stdout for seed in ("1", "2")}
+    assert out == {colour_for("lqr_q1.5_r1") + "\n"}
+
+
+# --- figures --------------------------------------------------------------------------------------
+def test_figures_hold_one_line_per_controller(experiment: Path) -> None:
+    runs = load_experiment(experiment)
+    figs = build_figures(runs, title="Regulation", comparisons=[("pp_vs_pp_dr", ["pp", "pp_dr", "absent"])])
+    assert set(figs) == {"positions", "errors", "torques", "pp_vs_pp_dr", "sliding"}
+    every = {name: 1 for name in runs}
+    for stem in ("positions", "errors", "torques"):
+        axes = figs[stem].axes
+        assert len([ax for ax in axes if ax.get_lines()]) == 2  # one subplot per joint
+        for j, ax in enumerate(axes):
+            want = dict(every, target=1) if stem == "positions" else every
+            assert data_lines(ax) == want
+            assert ax.get_ylabel().startswith({"positions": "q", "errors": "e", "torques": "u"}[stem] + f"{j + 1}")
+            assert "[rad]" in ax.get_ylabel() or "[N·m]" in ax.get_ylabel()
+        assert axes[-1].get_xlabel() == "t [s]"
+        assert axes[0].get_legend() is not None
+        for ax in axes:  # colours are the fixed ones
+            for line in ax.get_lines():
+                if line.get_gid() != "target":
+                    assert line.get_color() == colour_for(line.get_gid())
+    comp = figs["pp_vs_pp_dr"].axes
+    assert len(comp) == 6  # 2 joints x (positions, errors, torques)
+    for ax in comp:
+        assert {k for k in data_lines(ax) if k != "target"} == {"pp", "pp_dr"}
+    assert {k for ax in figs["sliding"].axes for k in data_lines(ax)} == {"pp_sm"}
+
+
+def test_target_line_is_dashed_black_qd(experiment: Path) -> None:
+    runs = load_experiment(experiment)
+    ax = build_figures(runs, title="x")["positions"].axes[1]
+    (target,) = [ln for ln in ax.get_lines() if ln.get_gid() == "target"]
+    assert target.get_linestyle() == "--" and target.get_color() == "black"
+    np.testing.assert_allclose(target.get_ydata(), runs["fbl"].qd[:, 1])
+
+
+def test_incomplete_run_is_labelled(tmp_path: Path) -> None:
+    write_run(tmp_path / "e", "pd", complete=False)
+    figs = build_figures(load_experiment(tmp_path / "e"), title="x")
+    assert "pd (incomplete)" in [t.get_text() for t in figs["positions"].axes[0].get_legend().get_texts()]
+
+
+@pytest.mark.parametrize("fmt", FORMATS)
+def test_plot_experiment_writes_valid_files(experiment: Path, tmp_path: Path, fmt: str) -> None:
+    runs = load_experiment(experiment)
+    out = tmp_path / "plots"
+    files = plot_experiment(runs, out, title="Regulation", fmt=fmt, comparisons=[("pp_vs_pp_dr", ["pp", "pp_dr"])])
+    assert [f.name for f in files] == [f"{s}.{fmt}" for s in ("positions", "errors", "torques", "pp_vs_pp_dr", "sliding")]
+    assert sorted(p.name for p in out.iterdir()) == sorted(f.name for f in files)  # no temp files left
+    for f in files:
+        head = f.read_bytes()[:16]
+        if fmt == "png":
+            assert head.startswith(PNG_MAGIC)
+            img = matplotlib.image.imread(f)
+            assert img.ndim == 3 and img.shape[0] > 300 and img.shape[1] > 300
+        elif fmt == "svg":
+            assert b"<svg" in f.read_bytes()[:2000]
+        else:
+            assert head.startswith(b"%PDF")
+
+
+def test_bad_format_and_groups_raise(experiment: Path, tmp_path: Path) -> None:
+    runs = load_experiment(experiment)
+    with pytest.raises(ConfigError, match="fmt: expected one of png, svg, pdf, got 'jpg'"):
+        plot_experiment(runs, tmp_path, title="x", fmt="jpg")
+    with pytest.raises(ConfigError, match="taken by a standard figure"):
+        plot_experiment(runs, tmp_path, title="x", comparisons=[("errors", ["pp"])])
+    with pytest.raises(ConfigError, match="names a file"):
+        plot_experiment(runs, tmp_path, title="x", comparisons=[("../evil", ["pp"])])
+    with pytest.raises(ConfigError, match="expected \\(name, \\[controller"):
+        plot_experiment(runs, tmp_path, title="x", comparisons=[("pp", "pp")])
+    assert not list(tmp_path.glob("*.png"))
+
+
+def test_failed_save_leaves_no_file(experiment: Path, tmp_path: Path, monkeypatch) -> None:
+    from matplotlib.figure import Figure
+
+    def broken(self, fh, **kw):
+        fh.write(b"half")
+        raise RuntimeError("disk full")
+
+    monkeypatch.setattr(Figure, "savefig", broken)
+    with pytest.raises(RuntimeError, match="disk full"):
+        plot_experiment(load_experiment(experiment), tmp_path / "p", title="x")
+    assert list((tmp_path / "p").iterdir()) == []
+
+
+def test_plot_directory_reads_plots_json(experiment: Path) -> None:
+    for k in ("q1_r2", "q1_r1", "q1.5_r1"):
+        write_run(experiment, f"lqr_{k}")
+    (experiment / "plots.json").write_text(json.dumps({
+        "title": "Regulation, nominal",
+        "comparisons": [["pp_vs_pp_dr", ["pp", "pp_dr"]], ["lqr", ["lqr_q1_r2", "lqr_q1_r1", "lqr_q1.5_r1"]]],
+    }))
+    files = plot_directory(experiment, fmt="png")
+    assert {f.name for f in files} >= {"positions.png", "pp_vs_pp_dr.png", "lqr.png", "sliding.png"}
+    assert all(f.parent == experiment / "plots" for f in files)
+    (experiment / "plots.json").write_text('{"titel": "x"}')
+    with pytest.raises(ConfigError, match="plots.json: unknown key 'titel'"):
+        plot_directory(experiment)
+
+
+def test_rundata_validates_shapes() -> None:
+    t = np.arange(3) * 1e-3
+    z = np.zeros((3, 2))
+    with pytest.raises(ConfigError, match="u: expected shape"):
+        RunData("x", t, z, z, z, z, z, np.zeros((3, 1)), z)
