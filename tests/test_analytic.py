@@ -4,9 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 
-import mujoco
 import numpy as np
-import pinocchio as pin
 import pytest
 from numpy.testing import assert_allclose
 

@@ -75,7 +75,7 @@ def test_non_finite_gravity_raises(bad):
 @pytest.mark.parametrize("bad", ["10", True, None, (10.0, "x")])
 def test_non_numbers_raise(bad):
     with pytest.raises(ConfigError, match="masses"):
-        ArmParams(masses=bad if not isinstance(bad, tuple) else bad)
+        ArmParams(masses=bad)
 
 
 def test_empty_arm_raises():
@@ -188,13 +188,12 @@ def test_error_policy_names_parameter_value_and_seed():
     m = np.array(p.masses) + n_r * k[0]
     l = np.array(p.lengths) + n_r * k[1]
     d = np.array(p.com_offsets) + n_r * k[2]
-    checks = [(f"masses[{i}]", m[i], m[i] > 0) for i in range(2)]
     problem = None
     for i in range(2):
         for name, value, ok in ((f"masses[{i}]", m[i], m[i] > 0), (f"lengths[{i}]", l[i], l[i] > 0), (f"com_offsets[{i}]", d[i], 0 <= d[i] <= l[i])):
             if not ok and problem is None:
                 problem = (name, float(value))
-    assert problem is not None and checks
+    assert problem is not None
     name, value = problem
     with pytest.raises(ConfigError, match=rf"seed={seed}.*{re.escape(name)}.*{re.escape(repr(value))}"):
         perturbation(ArmParams(), n_r, seed, on_invalid="error")

@@ -150,6 +150,22 @@ def test_figures_hold_one_line_per_controller(experiment: Path) -> None:
     assert {k for ax in figs["sliding"].axes for k in data_lines(ax)} == {"pp_sm"}
 
 
+def test_torque_spike_gets_symlog_axis(tmp_path: Path) -> None:
+    write_run(tmp_path / "e", "pd")
+    path = write_run(tmp_path / "e", "fbl")
+    lines = path.read_text().splitlines()
+    cells = lines[1].split(",")
+    cells[1 + 5 * 2] = "1e5"  # u1 at t = 0: a one-step spike
+    path.write_text("\n".join([lines[0], ",".join(cells)] + lines[2:]))
+    axes = build_figures(load_experiment(tmp_path / "e"), title="x")["torques"].axes
+    assert axes[0].get_yscale() == "symlog" and axes[1].get_yscale() == "linear"
+
+
+def test_fallback_colours_avoid_known_ones() -> None:
+    names = [f"lqr_q{q}_r{r}" for q in (0.5, 1, 1.5, 2) for r in (0.5, 1, 2)] + ["zero", "pd_stiff", "pp_slow"]
+    assert not {colour_for(n) for n in names} & set(CONTROLLER_COLOURS.values())
+
+
 def test_target_line_is_dashed_black_qd(experiment: Path) -> None:
     runs = load_experiment(experiment)
     ax = build_figures(runs, title="x")["positions"].axes[1]

@@ -122,9 +122,12 @@ def _output_dir(args: argparse.Namespace) -> Path:
 
 
 def cmd_check(args: argparse.Namespace) -> int:
-    from jointlab.crosscheck import check_arms, format_table
+    from jointlab.crosscheck import cross_check, format_table
+    from jointlab.params import ArmParams, perturb
 
-    rows = check_arms(states=args.states, seed=args.seed)
+    nominal = ArmParams()
+    arms = {"nominal": nominal, f"perturbed(n_r=0.5,seed={args.seed})": perturb(nominal, 0.5, args.seed)}
+    rows = cross_check(arms, states=args.states, seed=args.seed)
     print(format_table(rows))
     failed = [r for r in rows if not r.passed]
     if failed:

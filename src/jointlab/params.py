@@ -283,11 +283,11 @@ def perturbation(
 def _first_unphysical(m: np.ndarray, length: np.ndarray, d: np.ndarray) -> str | None:
     for i in range(m.size):
         if m[i] <= 0:
-            return f"masses[{i}] = {m[i]!r} (expected > 0)"
+            return f"masses[{i}] = {float(m[i])!r} (expected > 0)"
         if length[i] <= 0:
-            return f"lengths[{i}] = {length[i]!r} (expected > 0)"
+            return f"lengths[{i}] = {float(length[i])!r} (expected > 0)"
         if not 0.0 <= d[i] <= length[i]:
-            return f"com_offsets[{i}] = {d[i]!r} (expected within 0..{length[i]!r})"
+            return f"com_offsets[{i}] = {float(d[i])!r} (expected within 0..{float(length[i])!r})"
     return None
 
 

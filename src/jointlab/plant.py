@@ -96,10 +96,16 @@ class Plant:
         return -self.data.qfrc_passive.copy()
 
     def joint_torque(self, tau_m: np.ndarray) -> np.ndarray:
-        """Joint torque [N·m] that motor torque ``tau_m`` [N·m] produces (``qfrc_actuator``)."""
+        """Joint torque [N·m] that motor torque ``tau_m`` [N·m] produces (``qfrc_actuator``).
+
+        ``ctrl`` is restored afterwards, so the plant's state and inputs are as they were."""
+        saved = self.data.ctrl.copy()
         self.data.ctrl[:] = tau_m
         mujoco.mj_forward(self.model, self.data)
-        return self.data.qfrc_actuator.copy()
+        out = self.data.qfrc_actuator.copy()
+        self.data.ctrl[:] = saved
+        mujoco.mj_forward(self.model, self.data)
+        return out
 
     def energy(self) -> tuple[float, float]:
         """(potential, kinetic) mechanical energy [J]; kinetic includes the rotors (armature)."""

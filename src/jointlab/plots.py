@@ -114,6 +114,28 @@ _YLABELS = {
 }
 
 
+#: A torque axis whose peak exceeds this many times the 99th percentile of |value| gets a
+#: symmetric-log y axis, so a few-millisecond spike (e.g. FBL's first step) does not flatten
+#: every other controller's curve to a line at zero.
+SPIKE_RATIO = 20.0
+
+_SPIKY = ("u", "tau", "s", "d")
+
+
+def _tame_spikes(ax, runs: Sequence[RunData], key: str, j: int) -> None:
+    """Switch ``ax`` to symlog (linear within the 99th percentile) if its data are spiky."""
+    if key not in _SPIKY:
+        return
+    values = np.abs(np.concatenate([(getattr(r, key) if key in ("u", "tau") else r.extras[key])[:, j] for r in runs]))
+    values = values[np.isfinite(values)]
+    if values.size == 0:
+        return
+    p99, peak = float(np.percentile(values, 99)), float(values.max())
+    if p99 > 0 and peak > SPIKE_RATIO * p99:
+        ax.set_yscale("symlog", linthresh=p99)
+        ax.set_ylabel(f"{ax.get_ylabel()} (symlog)")
+
+
 def _series_figure(runs: Sequence[RunData], key: str, title: str, *, targets: bool = False) -> Figure:
     n = runs[0].n
     fig = Figure(figsize=(8, 2.4 * n + 0.8), layout="constrained")
@@ -124,6 +146,7 @@ def _series_figure(runs: Sequence[RunData], key: str, title: str, *, targets: bo
         if targets:
             _plot_targets(ax, runs, j)
         ax.set_ylabel(_YLABELS[key].format(j=j + 1))
+        _tame_spikes(ax, runs, key, j)
     axes[0, 0].legend(loc="best", fontsize="small", ncols=2 if len(runs) > 4 else 1)
     fig.suptitle(title)
     return fig
@@ -138,6 +161,7 @@ def _comparison_figure(runs: Sequence[RunData], title: str) -> Figure:
         for c, key in enumerate(("q", "e", "u")):
             _plot_series(axes[j, c], runs, key, j)
             axes[j, c].set_ylabel(_YLABELS[key].format(j=j + 1))
+            _tame_spikes(axes[j, c], runs, key, j)
         _plot_targets(axes[j, 0], runs, j)
     for c, heading in enumerate(("joint positions", "tracking errors", "motor torques")):
         axes[0, c].set_title(heading, fontsize="medium")

@@ -14,7 +14,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 from jointlab.errors import ModelError
-from jointlab.params import ArmParams
+from jointlab.params import STANDARD_GRAVITY, ArmParams
 
 # Revolute joints need limits in URDF; they play no part in the dynamics. Wide enough never to bind.
 _LIMIT = 1.0e3
@@ -143,6 +143,6 @@ def params_from_urdf(source: str | Path, *, gravity: float | None = None) -> Arm
         gear_ratios=tuple(gears),
         viscous_friction=tuple(friction),
         rotor_inertias=tuple(rotors),
-        gravity=9.81 if gravity is None else gravity,
+        gravity=STANDARD_GRAVITY if gravity is None else gravity,
     )
 

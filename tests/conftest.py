@@ -1,0 +1,33 @@
+"""Shared fixtures: the nominal 2R arm, its plant and model, and the experiment folder."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+import pytest  # noqa: E402
+
+from jointlab.model import ControllerModel  # noqa: E402
+from jointlab.params import ArmParams  # noqa: E402
+from jointlab.plant import Plant  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[1]
+EXPERIMENTS = REPO / "experiments"
+
+
+@pytest.fixture
+def arm() -> ArmParams:
+    return ArmParams()
+
+
+@pytest.fixture
+def plant(arm) -> Plant:
+    return Plant.from_params(arm)
+
+
+@pytest.fixture
+def model(arm) -> ControllerModel:
+    return ControllerModel.from_params(arm)

@@ -1,0 +1,83 @@
+"""The command line: one-line errors with exit code 2, the check table, a whole run's outputs."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from jointlab.cli import main
+
+from conftest import EXPERIMENTS, REPO
+
+
+def run_cli(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "jointlab.cli", *args], capture_output=True, text=True, cwd=cwd or REPO)
+
+
+@pytest.mark.parametrize(
+    "args, match",
+    [
+        (["check", "--states", "0"], "--states: expected a whole number from 1"),
+        (["check", "--states", "many"], "--states: expected a whole number"),
+        (["check", "--seed", "-3"], "--seed"),
+        (["frobnicate"], "invalid choice"),
+        (["run", "nowhere.toml"], "nowhere.toml: no such experiment file"),
+        (["video", "x", "--size", "big"], "--size: expected WIDTHxHEIGHT"),
+        (["run", str(EXPERIMENTS / "regulation.toml"), "--controllers", "fbl,zzz"], "unknown controller 'zzz'"),
+    ],
+)
+def test_bad_flags_and_files_give_one_line_and_exit_2(args, match):
+    proc = run_cli(*args)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert lines[0].startswith("jointlab: error: ") and match in lines[0]
+    assert "Traceback" not in proc.stderr
+
+
+def test_bad_experiment_value_gives_one_line(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text('name = "bad"\nduration = 1.0\n[arm]\nmasses = [10.0, 0.0]\n[reference]\nkind = "constant"\nq = [0.0, 0.0]\n[[controllers]]\ntype = "pd"\n')
+    proc = run_cli("run", str(bad), "--out", str(tmp_path / "out"))
+    assert proc.returncode == 2
+    assert proc.stderr.strip() == "jointlab: error: bad.toml: arm.masses[1]: expected a mass > 0 kg, got 0.0"
+    assert not (tmp_path / "out" / "bad").exists()
+
+
+def test_existing_non_empty_output_is_refused_without_force(tmp_path, capsys):
+    (tmp_path / "keep.txt").write_text("mine")
+    code = main(["run", str(EXPERIMENTS / "free_evolution.toml"), "--out", str(tmp_path), "--no-video"])
+    assert code == 2
+    assert "is not empty; pass --force" in capsys.readouterr().err
+    assert (tmp_path / "keep.txt").read_text() == "mine"
+
+
+def test_check_prints_agreement_table_and_exits_0():
+    proc = run_cli("check", "--states", "50", "--seed", "3")
+    assert proc.returncode == 0, proc.stderr
+    assert "mujoco-pinocchio" in proc.stdout and "checks agree" in proc.stdout
+
+
+def test_run_writes_csv_metadata_summary_and_urdf(tmp_path, capsys):
+    code = main(["run", str(EXPERIMENTS / "regulation_mismatch.toml"), "--out", str(tmp_path), "--no-video", "--controllers", "pp,pp_sm"])
+    assert code == 0
+    out = tmp_path / "regulation_mismatch"
+    header = (out / "pp_sm.csv").read_text().splitlines()[0].split(",")
+    assert header[:5] == ["t", "q1", "q2", "dq1", "dq2"]
+    assert {"qd1", "dqd2", "e1", "u2", "tau1", "s1", "d2"} <= set(header)
+    data = np.loadtxt(out / "pp_sm.csv", delimiter=",", skiprows=1)
+    assert data.shape == (2001, len(header))
+    meta = json.loads((out / "pp_sm.json").read_text())
+    assert meta["complete"] and meta["mismatch"]["n_r"] == 0.5 and meta["mismatch"]["seed"] == 1
+    assert meta["controller_arm"]["lengths"] != meta["arm"]["lengths"]
+    assert len(meta["design"]["K"]) == 2 and "mujoco" in meta["versions"]
+    assert (out / "controller_model.urdf").read_text().startswith("<?xml")
+    summary = (out / "summary.csv").read_text().splitlines()
+    assert summary[0].startswith("controller,type,rms_e1,rms_e2") and len(summary) == 3
+    assert "settling" in (out / "summary.md").read_text()
+    assert not list(out.glob("*.part")) and not list(out.glob(".*"))
+    assert "pp_sm" in capsys.readouterr().out

@@ -1,0 +1,161 @@
+"""Every registered controller: the interface, gain validation, and the closed-loop behaviour each
+law promises on the real (MuJoCo) plant."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from jointlab import design
+from jointlab.controllers import REGISTRY, make_controller
+from jointlab.errors import ConfigError
+from jointlab.model import ControllerModel
+from jointlab.params import ArmParams
+from jointlab.references import Constant, report_eq27
+from jointlab.simulate import simulate
+
+Q_GOAL = np.array([np.pi / 2, -np.pi / 2])
+
+
+@pytest.mark.parametrize("name", sorted(REGISTRY))
+def test_every_controller_returns_finite_motor_torque_of_shape_n(name, model):
+    ctrl = make_controller(name, None, model, dt=1e-3)
+    tau_m = ctrl.compute(0.0, np.array([0.1, -0.2]), np.array([0.3, 0.4]), Q_GOAL, np.zeros(2), np.zeros(2))
+    assert tau_m.shape == (2,)
+    assert np.all(np.isfinite(tau_m))
+    for key, arr in ctrl.internals.items():
+        assert arr.shape == (2,), key
+
+
+@pytest.mark.parametrize("name", sorted(REGISTRY))
+def test_every_controller_refuses_unknown_gain(name, model):
+    with pytest.raises(ConfigError, match=rf"{name}\.bogus: unknown gain"):
+        make_controller(name, {"bogus": 1.0}, model, dt=1e-3)
+
+
+def test_unknown_controller_lists_the_known_ones(model):
+    with pytest.raises(ConfigError, match=r"unknown controller 'nope'; expected one of: .*fbl.*pp_sm"):
+        make_controller("nope", None, model, dt=1e-3)
+
+
+@pytest.mark.parametrize(
+    "name, gains, match",
+    [
+        ("fbl", {"kp": -1.0}, r"fbl\.kp: expected values > 0"),
+        ("fbl", {"kd": [1.0, 2.0, 3.0]}, r"fbl\.kd: expected a number or 2 numbers"),
+        ("pd", {"kp": "high"}, r"pd\.kp: expected numbers"),
+        ("pd", {"kd": float("nan")}, r"pd\.kd: expected finite numbers"),
+        ("pid", {"integral_limit": 0.0}, r"pid\.integral_limit: expected values > 0"),
+        ("pp", {"poles": [-1.0, -2.0]}, r"pp\.poles: expected 4 poles"),
+        ("pp", {"poles": [-1.0, -2.0, 3.0, -4.0]}, r"pp.*(real part|non-negative|>= 0|positive|unstable)"),
+        ("pp", {"poles": [-1.0, -2.0, "x", -4.0]}, r"pp\.poles\[2\]"),
+        ("pp", {"design": "fuzzy"}, r"pp\.design: expected one of continuous, discrete"),
+        ("pp_sm", {"phi": 0.0}, r"pp_sm\.phi: expected values > 0"),
+        ("pp_sm", {"disturbance_rejection": "yes"}, r"pp_sm\.disturbance_rejection: expected true or false"),
+        ("lqr", {"R": 0.0}, r"lqr.*R"),
+        ("lqr", {"Q": [[1.0, 2.0], [3.0, 4.0]]}, r"lqr.*Q"),
+        ("lqr", {"Q": -1.0}, r"lqr.*Q"),
+    ],
+)
+def test_bad_gains_raise_config_error_naming_the_gain(name, gains, match, model):
+    with pytest.raises(ConfigError, match=match):
+        make_controller(name, gains, model, dt=1e-3)
+
+
+def test_pp_closed_loop_poles_are_the_requested_ones(model):
+    poles = [-13.0, -15.0, -11.0, -18.0]
+    ctrl = make_controller("pp", {"poles": poles}, model, dt=1e-3)
+    lin = ctrl.linear
+    got = np.sort_complex(np.linalg.eigvals(lin.A - lin.B @ ctrl.K))
+    np.testing.assert_allclose(got, np.sort_complex(np.array(poles, complex)), rtol=1e-8)
+
+
+def test_pp_per_joint_gain_is_block_diagonal_and_coupled_option_exists(model):
+    ctrl = make_controller("pp", None, model, dt=1e-3)
+    K = ctrl.K
+    assert K[0, 1] == 0 and K[0, 3] == 0 and K[1, 0] == 0 and K[1, 2] == 0
+    coupled = make_controller("pp", {"structure": "coupled"}, model, dt=1e-3)
+    lin = coupled.linear
+    np.testing.assert_allclose(
+        np.sort_complex(np.linalg.eigvals(lin.A - lin.B @ coupled.K)),
+        np.sort_complex(np.array([-13.0, -15.0, -11.0, -18.0], complex)),
+        rtol=1e-8,
+    )
+
+
+def test_lqr_gain_solves_the_riccati_equation(model):
+    ctrl = make_controller("lqr", {"Q": [1e4, 1e4, 10.0, 10.0], "R": 2.0}, model, dt=1e-3)
+    A, B, S = ctrl.linear.A, ctrl.linear.B, np.asarray(ctrl.design.S)
+    Q, R = np.diag([1e4, 1e4, 10.0, 10.0]), 2.0 * np.eye(2)
+    residual = A.T @ S + S @ A - S @ B @ np.linalg.solve(R, B.T @ S) + Q
+    assert np.abs(residual).max() <= 1e-8 * np.abs(Q).max()
+    np.testing.assert_allclose(ctrl.K, np.linalg.solve(R, B.T @ S), rtol=1e-9, atol=1e-12)
+
+
+def test_continuous_design_too_fast_for_the_step_warns_naming_the_pole(model):
+    with pytest.warns(design.SamplingWarning, match="-2000"):
+        make_controller("pp", {"poles": [-2000.0, -15.0, -11.0, -18.0]}, model, dt=1e-3)
+
+
+def test_discrete_design_places_the_mapped_poles_of_the_sampled_model(model):
+    poles = np.array([-130.0, -150.0, -110.0, -180.0])
+    ctrl = make_controller("pp", {"poles": list(poles), "design": "discrete"}, model, dt=1e-3)
+    Ad, Bd = ctrl.linear.discretize(1e-3)
+    z = np.sort_complex(np.linalg.eigvals(Ad - Bd @ ctrl.K))
+    np.testing.assert_allclose(z, np.sort_complex(np.exp(poles * 1e-3).astype(complex)), rtol=1e-8)
+
+
+def test_fbl_with_exact_model_makes_the_error_a_linear_second_order_system(plant, model):
+    """ë + K_d ė + K_p e = 0: the measured error follows the closed-form critically damped decay."""
+    kp, kd = 400.0, 40.0  # ω = 20 rad/s, ζ = 1
+    ctrl = make_controller("fbl", {"kp": kp, "kd": kd}, model, dt=1e-3)
+    tr = simulate(plant, ctrl, Constant(tuple(Q_GOAL)), duration=0.5, q0=np.zeros(2))
+    w = np.sqrt(kp)
+    expected = Q_GOAL[None, :] * ((1 + w * tr.t) * np.exp(-w * tr.t))[:, None]
+    # the torque is held over each 1 ms step: first-order in dt against ω = 20 rad/s
+    assert np.abs(tr.e - expected).max() < 0.02 * np.abs(Q_GOAL).max()
+
+
+def test_pd_gravity_compensation_removes_the_offset_that_pd_leaves(plant, model):
+    ref = Constant(tuple(Q_GOAL))
+    pd = simulate(plant, make_controller("pd", None, model, dt=1e-3), ref, duration=4.0, q0=np.zeros(2))
+    pdg = simulate(plant, make_controller("pd_g", None, model, dt=1e-3), ref, duration=4.0, q0=np.zeros(2))
+    assert np.abs(pd.e[-1]).min() > 1e-2
+    assert np.abs(pdg.e[-1]).max() < 0.1 * np.abs(pd.e[-1]).min()
+
+
+def test_pid_integral_removes_the_offset_given_time(plant, model):
+    ref = Constant(tuple(Q_GOAL))
+    tr = simulate(plant, make_controller("pid", {"kp": 1000.0, "ki": 1000.0, "kd": 200.0}, model, dt=1e-3), ref, duration=8.0, q0=np.zeros(2))
+    pd = simulate(plant, make_controller("pd", {"kp": 1000.0, "kd": 200.0}, model, dt=1e-3), ref, duration=8.0, q0=np.zeros(2))
+    assert np.abs(tr.e[-1]).max() < 0.05 * np.abs(pd.e[-1]).max()
+
+
+def test_pp_dr_disturbance_estimate_is_the_gravity_at_rest(model):
+    ctrl = make_controller("pp_dr", None, model, dt=1e-3)
+    q = np.array([0.3, 0.7])
+    ctrl.compute(0.0, q, np.zeros(2), q, np.zeros(2), np.zeros(2))
+    np.testing.assert_allclose(ctrl.internals["d"], model.gravity(q) / model.params.gear_ratios, rtol=1e-12)
+
+
+def test_pp_sm_surface_and_saturation(model):
+    ctrl = make_controller("pp_sm", {"gamma": 10.0, "ks": 50.0, "phi": 1.0, "disturbance_rejection": False}, model, dt=1e-3)
+    base = make_controller("pp", None, model, dt=1e-3)
+    q, dq = np.array([0.0, 0.0]), np.array([0.0, 0.0])
+    qd_small, qd_big = np.array([0.01, -0.02]), np.array([1.0, -2.0])
+    for qd in (qd_small, qd_big):
+        u = ctrl.compute(0.0, q, dq, qd, np.zeros(2), np.zeros(2))
+        s = 10.0 * qd
+        np.testing.assert_allclose(ctrl.internals["s"], s, rtol=1e-12)
+        robust = u - base.compute(0.0, q, dq, qd, np.zeros(2), np.zeros(2))
+        np.testing.assert_allclose(robust, 50.0 * np.clip(s / 1.0, -1, 1), rtol=1e-12)
+
+
+def test_decentralized_controllers_need_no_change_for_more_joints():
+    arm = ArmParams.planar(4)
+    model = ControllerModel.from_params(arm)
+    poles = [-13.0, -15.0, -11.0, -18.0, -12.0, -14.0, -16.0, -17.0]
+    for name, gains in [("pp", {"poles": poles}), ("pp_sm", {"poles": poles}), ("lqr", {"Q": 1e4, "R": 1.0}), ("fbl", None), ("pd", None)]:
+        ctrl = make_controller(name, gains, model, dt=1e-3)
+        u = ctrl.compute(0.0, np.zeros(4), np.zeros(4), np.ones(4), np.zeros(4), np.zeros(4))
+        assert u.shape == (4,) and np.all(np.isfinite(u))

@@ -1,0 +1,114 @@
+"""Experiment files: every shipped file loads; every kind of bad input is refused with its key path."""
+
+from __future__ import annotations
+
+import pytest
+
+from jointlab.cli import REPORT_EXPERIMENTS
+from jointlab.errors import ConfigError
+from jointlab.experiments import load_experiment, parse_experiment
+
+from conftest import EXPERIMENTS
+
+BASE = {
+    "name": "t",
+    "duration": 1.0,
+    "reference": {"kind": "constant", "q": [0.0, 0.0]},
+    "controllers": [{"type": "pd"}],
+}
+
+
+def with_(**changes):
+    doc = {**BASE, **changes}
+    return {k: v for k, v in doc.items() if v is not None}
+
+
+@pytest.mark.parametrize("path", sorted(EXPERIMENTS.glob("*.toml")), ids=lambda p: p.stem)
+def test_every_shipped_experiment_loads(path):
+    exp = load_experiment(path)
+    assert exp.name == path.stem
+    assert exp.controllers
+
+
+def test_reproduce_list_names_existing_files():
+    for name in REPORT_EXPERIMENTS:
+        assert (EXPERIMENTS / f"{name}.toml").is_file()
+
+
+def test_mismatch_files_use_the_report_weight():
+    for name in ("regulation_mismatch", "tracking_mismatch"):
+        exp = load_experiment(EXPERIMENTS / f"{name}.toml")
+        assert exp.mismatch is not None and exp.mismatch.n_r == 0.5
+
+
+@pytest.mark.parametrize(
+    "doc, match",
+    [
+        (with_(name=None), r"^name: missing"),
+        (with_(colour="red"), r"^colour: unknown key"),
+        (with_(name="../escape"), r"^name: expected a name"),
+        (with_(name="/abs"), r"^name: expected a name"),
+        (with_(name=".hidden"), r"^name: expected a name"),
+        (with_(duration="long"), r"^duration: expected a number"),
+        (with_(duration=float("inf")), r"^duration: expected a finite number"),
+        (with_(duration=-2.0), r"^duration: expected a value > 0"),
+        (with_(duration=1e9), r"^duration: expected a value <= 1000"),
+        (with_(arm={"masses": [10.0, -1.0]}), r"^arm\.masses\[1\]: expected a mass > 0"),
+        (with_(arm={"wheels": 4}), r"^arm\.wheels: unknown key"),
+        (with_(arm={"lengths": [1.0]}), r"^arm\.lengths: expected 2 values"),
+        (with_(mismatch={"n_r": 0.5}), r"^mismatch\.seed: missing"),
+        (with_(mismatch={"n_r": -0.5, "seed": 1}), r"^mismatch\.n_r: expected a value >= 0"),
+        (with_(mismatch={"n_r": 0.5, "seed": 1.5}), r"^mismatch\.seed: expected a whole number"),
+        (with_(initial={"q": [0.0]}), r"^initial\.q: expected 2 numbers"),
+        (with_(initial={"q": "zero"}), r"^initial\.q: expected a list"),
+        (with_(reference={"kind": "spline"}), r"^reference\.kind: expected one of"),
+        (with_(reference={"kind": "constant"}), r"^reference\.q: missing"),
+        (with_(reference={"kind": "constant", "q": [0.0, 0.0], "speed": 1}), r"^reference\.speed: unknown key"),
+        (with_(reference={"kind": "circle", "center": [0.5, 0.0], "radius": 9.0, "period": 1.0}), r"^reference"),
+        (with_(controllers=[]), r"^controllers: expected a non-empty array"),
+        (with_(controllers=[{"name": "x"}]), r"^controllers\[0\]\.type: missing"),
+        (with_(controllers=[{"type": "magic"}]), r"^controllers\[0\]\.type: unknown controller 'magic'; expected one of"),
+        (with_(controllers=[{"type": "pd", "kq": 1}]), r"^controllers\[0\]\.kq: unknown gain"),
+        (with_(controllers=[{"type": "pd"}, {"type": "pd"}]), r"^controllers\[1\]\.name: 'pd' is used twice"),
+        (with_(controllers=[{"type": "pd", "name": "a/b"}]), r"^controllers\[0\]\.name: expected a name"),
+        (with_(comparisons={"g": ["nobody"]}), r"^comparisons\.g: unknown controller 'nobody'"),
+        (with_(controller_model="missing.urdf"), r"^controller_model: no such file"),
+    ],
+)
+def test_bad_documents_raise_config_error_with_the_key_path(doc, match):
+    with pytest.raises(ConfigError, match=match):
+        parse_experiment(doc)
+
+
+def test_bad_gain_value_is_caught_when_controllers_are_built(tmp_path):
+    from jointlab.runner import build_controllers, controller_model_of
+
+    exp = parse_experiment(with_(controllers=[{"type": "pp", "poles": [-1.0, 2.0, -3.0, -4.0]}]))
+    model, _ = controller_model_of(exp)
+    with pytest.raises(ConfigError, match=r"controllers\[0\] \(pp\)"):
+        build_controllers(exp, model, 1e-3)
+
+
+def test_malformed_toml_names_the_file(tmp_path):
+    path = tmp_path / "broken.toml"
+    path.write_text("name = \n")
+    with pytest.raises(ConfigError, match=r"broken\.toml: not valid TOML"):
+        load_experiment(path)
+
+
+def test_controller_model_path_is_relative_to_the_file(tmp_path):
+    from jointlab.params import ArmParams
+    from jointlab.runner import controller_model_of
+    from jointlab.urdf import arm_urdf
+
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "calibrated.urdf").write_text(arm_urdf(ArmParams(masses=(11.0, 9.0))))
+    path = tmp_path / "exp.toml"
+    path.write_text(
+        'name = "t"\nduration = 1.0\ncontroller_model = "sub/calibrated.urdf"\n'
+        '[reference]\nkind = "constant"\nq = [0.0, 0.0]\n[[controllers]]\ntype = "pd"\n'
+    )
+    exp = load_experiment(path)
+    model, info = controller_model_of(exp)
+    assert model.params.masses == (11.0, 9.0)
+    assert info == {"urdf": str(tmp_path / "sub" / "calibrated.urdf")}

@@ -1,0 +1,70 @@
+"""The closed loop: logging, zero-order hold, divergence handling."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from jointlab.controllers import make_controller
+from jointlab.errors import ConfigError
+from jointlab.metrics import run_metrics, settling_time
+from jointlab.model import ControllerModel
+from jointlab.params import ArmParams
+from jointlab.plant import Plant
+from jointlab.references import Constant, report_eq27
+from jointlab.simulate import simulate
+
+
+def test_rows_cover_zero_to_duration_and_joint_torque_is_gear_times_motor(plant, model):
+    tr = simulate(plant, make_controller("pd", None, model, dt=1e-3), report_eq27(), duration=0.25, q0=np.zeros(2))
+    assert tr.t.shape == (251,) and tr.complete
+    np.testing.assert_allclose(np.diff(tr.t), 1e-3, rtol=1e-12)
+    np.testing.assert_allclose(tr.tau, tr.u * 4.0, rtol=0, atol=0)
+    ref = report_eq27().sample(tr.t)
+    np.testing.assert_array_equal(tr.qd, ref.q)
+    cols = tr.columns()
+    assert list(cols)[:3] == ["t", "q1", "q2"] and "tau2" in cols and "e1" in cols
+
+
+def test_logged_torque_is_what_the_plant_received(plant, model):
+    """Replaying the logged tau_m open loop on a fresh plant gives the same trajectory, bit for bit."""
+    tr = simulate(plant, make_controller("pp_sm", None, model, dt=1e-3), report_eq27(), duration=0.2, q0=np.zeros(2))
+    fresh = Plant.from_params(ArmParams())
+    fresh.reset(np.zeros(2))
+    for k in range(tr.t.size - 1):
+        np.testing.assert_array_equal(fresh.data.qpos, tr.q[k])
+        fresh.step(tr.u[k])
+
+
+def test_divergent_run_stops_with_step_and_time_and_keeps_rows(plant, model):
+    # A pole placement with positive feedback: the gains are valid in form but flipped in sign.
+    ctrl = make_controller("pd", {"kp": 1e6, "kd": 0.0}, model, dt=1e-3)
+    ctrl.kp = -ctrl.kp  # an unstable law, as a user might build by hand
+    tr = simulate(plant, ctrl, Constant((0.1, 0.1)), duration=5.0, q0=np.zeros(2))
+    assert not tr.complete
+    assert "step" in tr.failure and "t =" in tr.failure
+    assert 0 < tr.t.size < 5001
+    assert np.all(np.isfinite(tr.q)) and np.abs(tr.dq).max() <= 1e3
+    assert not run_metrics(tr).complete
+
+
+def test_nan_torque_is_a_classified_stop(plant, model):
+    ctrl = make_controller("pd", None, model, dt=1e-3)
+    ctrl.kp = np.array([np.nan, 1.0])
+    tr = simulate(plant, ctrl, Constant((0.1, 0.1)), duration=1.0, q0=np.zeros(2))
+    assert not tr.complete and "non-finite torque at step 0" in tr.failure
+
+
+def test_bad_duration_and_joint_count(plant, model):
+    with pytest.raises(ConfigError, match="duration"):
+        simulate(plant, make_controller("pd", None, model, dt=1e-3), Constant((0.0, 0.0)), duration=-1.0, q0=np.zeros(2))
+    three = ControllerModel.from_params(ArmParams.planar(3))
+    with pytest.raises(ConfigError, match="joint counts differ"):
+        simulate(plant, make_controller("pd", None, three, dt=1e-3), Constant((0.0, 0.0)), duration=1.0, q0=np.zeros(2))
+
+
+def test_settling_time_is_first_time_staying_inside_the_band():
+    t = np.arange(6) * 0.1
+    e = np.array([[1.0], [1e-4], [2e-3], [1e-4], [0.0], [0.0]])
+    assert settling_time(t, e) == pytest.approx(0.3)
+    assert np.isnan(settling_time(t, np.ones((6, 1))))
