@@ -139,9 +139,13 @@ def test_motor_torque_gives_kr_times_joint_torque(p):
     for _ in range(20):
         q, dq, tau_m = rng.uniform(-3, 3, p.n), rng.uniform(-5, 5, p.n), rng.uniform(-40, 40, p.n)
         plant.set_state(q, dq)
+        before = plant.data.ctrl.copy()
         tau = plant.joint_torque(tau_m)
         assert_allclose(tau, kr * tau_m, rtol=1e-15, atol=0)
+        assert_allclose(plant.data.ctrl, before)  # joint_torque leaves the inputs as they were
         # and the dynamics see it: M q̈ = K_r tau_m − bias − F_v q̇
+        plant.data.ctrl[:] = tau_m
+        mujoco.mj_forward(plant.model, plant.data)
         assert_allclose(
             plant.mass_matrix() @ plant.data.qacc,
             kr * tau_m - plant.bias() - plant.friction(),

@@ -209,6 +209,18 @@ def test_static_arm_gives_still_frames_below_caption(tmp_path: Path) -> None:
     assert np.abs(np.diff(below, axis=0)).mean(axis=(1, 2, 3)).max() < 0.2
 
 
+def test_diverged_rows_show_last_finite_pose(tmp_path: Path) -> None:
+    path = write_run(tmp_path / "exp", "pp", duration=0.5)
+    header = path.read_text().splitlines()[0]
+    table = np.loadtxt(path, delimiter=",", skiprows=1)
+    table[-100:, 1:] = np.nan  # the last 0.1 s blew up
+    np.savetxt(path, table, delimiter=",", header=header, comments="", fmt="%.9g")
+    run = load_run(path)
+    assert not np.isfinite(run.q[-1]).any()
+    meta, frames = read_video(render_run(run, ARM, tmp_path / "pp.mp4", fps=10, size=(64, 48), progress=False))
+    assert len(frames) == 6 and frames[-1].std() > 5
+
+
 def test_gif(tmp_path: Path) -> None:
     run = load_run(write_run(tmp_path / "exp", "pp", duration=0.5))
     out = render_run(run, ARM, tmp_path / "pp.gif", fps=10, size=(81, 60), gif=True, progress=False)

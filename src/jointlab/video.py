@@ -108,13 +108,20 @@ class _Track:
 
     def __init__(self, run: RunData, frames: ArmFrames, times: np.ndarray, *, title: str):
         self.run = run
-        self.rows = _nearest_rows(run.t, times)
+        # A run that blew up may end in non-finite rows: show the last finite pose instead.
+        finite = np.isfinite(run.q).all(axis=1)
+        last_finite = np.maximum.accumulate(np.where(finite, np.arange(len(finite)), -1))
+        if last_finite[-1] < 0:
+            raise ConfigError(f"run {run.name!r}: no row with finite joint positions to draw")
+        rows = _nearest_rows(run.t, times)
+        self.rows = np.where(last_finite[rows] >= 0, last_finite[rows], int(np.argmax(finite)))
         self.times = times
         self.title = title if run.complete else f"{title} (incomplete)"
         self.trail_seconds = frames.style.trail_seconds
         if self.trail_seconds > 0:
             trail_times = np.arange(run.t[0], run.t[-1] + TRAIL_STEP / 2, TRAIL_STEP)
-            self.trail_rows = _nearest_rows(run.t, trail_times)
+            trail_rows = _nearest_rows(run.t, trail_times)
+            self.trail_rows = trail_rows[finite[trail_rows]]
             self.trail_t = run.t[self.trail_rows]
             self.trail_tip = frames.tip_positions(run.q[self.trail_rows])
             self.current_tip = frames.tip_positions(run.q[self.rows])
@@ -130,7 +137,8 @@ class _Track:
         err = float(np.linalg.norm(self.run.e[row]))
         ended = " (ended)" if self.times[k] > self.run.t[-1] + 1e-9 else ""
         lines = (self.title, f"t = {t_row:.3f} s{ended}   |e| = {err:.4f} rad")
-        return self.run.q[row], self.run.qd[row], trail, lines
+        qd = self.run.qd[row]
+        return self.run.q[row], (qd if np.isfinite(qd).all() else None), trail, lines
 
 
 # --- encoding -------------------------------------------------------------------------------------
