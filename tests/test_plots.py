@@ -19,6 +19,7 @@ from jointlab.plots import (
     plot_directory,
     plot_experiment,
 )
+from jointlab.plots import _umask
 from jointlab.runio import REQUIRED_GROUPS, RunData, load_experiment, load_run
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -187,6 +188,7 @@ def test_plot_experiment_writes_valid_files(experiment: Path, tmp_path: Path, fm
     files = plot_experiment(runs, out, title="Regulation", fmt=fmt, comparisons=[("pp_vs_pp_dr", ["pp", "pp_dr"])])
     assert [f.name for f in files] == [f"{s}.{fmt}" for s in ("positions", "errors", "torques", "pp_vs_pp_dr", "sliding")]
     assert sorted(p.name for p in out.iterdir()) == sorted(f.name for f in files)  # no temp files left
+    assert all(f.stat().st_mode & 0o777 == 0o666 & ~_umask() for f in files)  # not mkstemp's 0600
     for f in files:
         head = f.read_bytes()[:16]
         if fmt == "png":

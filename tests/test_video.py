@@ -22,7 +22,7 @@ from jointlab.errors import ConfigError, RenderError
 from jointlab.frames import ArmFrames, FrameStyle, caption_height
 from jointlab.params import ArmParams
 from jointlab.runio import load_experiment, load_run
-from jointlab.video import frame_times, grid_shape, probe_backend, render_directory, render_grid, render_run
+from jointlab.video import _umask, frame_times, grid_shape, probe_backend, render_directory, render_grid, render_run
 
 ARM = ArmParams()
 BARE = FrameStyle(ghost=False, trail_seconds=0.0, caption=False)
@@ -198,6 +198,7 @@ def test_mp4_frames_size_and_motion(tmp_path: Path) -> None:
     step = np.abs(np.diff(below, axis=0)).mean(axis=(1, 2, 3))
     assert (step > 0.2).all(), step
     assert sorted(p.name for p in (tmp_path / "exp").iterdir()) == ["pp.csv", "pp.json", "pp.mp4"]  # no temp left
+    assert out.stat().st_mode & 0o777 == 0o666 & ~_umask()  # not mkstemp's 0600
 
 
 def test_static_arm_gives_still_frames_below_caption(tmp_path: Path) -> None:

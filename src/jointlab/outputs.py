@@ -74,8 +74,16 @@ def table_csv(rows: list[Mapping[str, Any]]) -> str:
         keys += [k for k in row if k not in keys]
     lines = [",".join(keys)]
     for row in rows:
-        lines.append(",".join(_cell(row.get(k, "")) for k in keys))
+        lines.append(",".join(_csv_cell(row.get(k, "")) for k in keys))
     return "\n".join(lines) + "\n"
+
+
+def _csv_cell(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return f"%.{CSV_DIGITS}g" % value
+    return str(value)
 
 
 def table_markdown(rows: list[Mapping[str, Any]]) -> str:

@@ -221,6 +221,18 @@ def build_figures(
     return figures
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def _publish(tmp: str | Path, path: Path) -> None:
+    """Give ``tmp`` the usual new-file mode (mkstemp makes it 0600), then rename it to ``path``."""
+    os.chmod(tmp, 0o666 & ~_umask())
+    os.replace(tmp, path)
+
+
 def save_figure(fig: Figure, path: Path, fmt: str) -> Path:
     """Save ``fig`` to ``path`` atomically: a temp file in the same folder, then os.replace."""
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -228,7 +240,7 @@ def save_figure(fig: Figure, path: Path, fmt: str) -> Path:
     try:
         with os.fdopen(fd, "wb") as fh:
             fig.savefig(fh, format=fmt, dpi=_DPI)
-        os.replace(tmp, path)
+        _publish(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise

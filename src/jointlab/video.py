@@ -151,6 +151,18 @@ def _mediapy():
     return mediapy
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def _publish(tmp: str | Path, path: Path) -> None:
+    """Give ``tmp`` the usual new-file mode (mkstemp makes it 0600), then rename it to ``path``."""
+    os.chmod(tmp, 0o666 & ~_umask())
+    os.replace(tmp, path)
+
+
 class _AtomicVideo:
     """Stream frames to ffmpeg under a temp name in the target folder; rename on success."""
 
@@ -183,7 +195,7 @@ class _AtomicVideo:
                 raise RenderError(f"{self.out}: ffmpeg failed: {str(err).strip().splitlines()[0]}") from None
             return
         if exc_type is None:
-            os.replace(self.tmp, self.out)
+            _publish(self.tmp, self.out)
         else:
             self.tmp.unlink(missing_ok=True)
 
