@@ -11,7 +11,7 @@ from jointlab.controllers import REGISTRY, make_controller
 from jointlab.errors import ConfigError
 from jointlab.model import ControllerModel
 from jointlab.params import ArmParams
-from jointlab.references import Constant, report_eq27
+from jointlab.references import Constant
 from jointlab.simulate import simulate
 
 Q_GOAL = np.array([np.pi / 2, -np.pi / 2])

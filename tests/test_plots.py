@@ -19,7 +19,7 @@ from jointlab.plots import (
     plot_directory,
     plot_experiment,
 )
-from jointlab.plots import _umask
+from jointlab.outputs import _umask
 from jointlab.runio import REQUIRED_GROUPS, RunData, load_experiment, load_run
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -217,8 +217,8 @@ def test_bad_format_and_groups_raise(experiment: Path, tmp_path: Path) -> None:
 def test_failed_save_leaves_no_file(experiment: Path, tmp_path: Path, monkeypatch) -> None:
     from matplotlib.figure import Figure
 
-    def broken(self, fh, **kw):
-        fh.write(b"half")
+    def broken(self, target, **kw):
+        Path(target).write_bytes(b"half")
         raise RuntimeError("disk full")
 
     monkeypatch.setattr(Figure, "savefig", broken)

@@ -22,7 +22,8 @@ from jointlab.errors import ConfigError, RenderError
 from jointlab.frames import ArmFrames, FrameStyle, caption_height
 from jointlab.params import ArmParams
 from jointlab.runio import load_experiment, load_run
-from jointlab.video import _umask, frame_times, grid_shape, probe_backend, render_directory, render_grid, render_run
+from jointlab.outputs import _umask
+from jointlab.video import frame_times, grid_shape, probe_backend, render_directory, render_grid, render_run
 
 ARM = ArmParams()
 BARE = FrameStyle(ghost=False, trail_seconds=0.0, caption=False)

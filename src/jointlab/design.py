@@ -32,7 +32,7 @@ import control
 import numpy as np
 
 from jointlab.errors import ConfigError
-from jointlab.params import ArmParams
+from jointlab.params import ArmParams, DriveParams
 
 #: A continuous-time closed-loop pole s is flagged when |s|·dt exceeds this [rad per sample].
 #: Sampling itself puts the Nyquist limit at |s|·dt = π, but a zero-order hold delays the input by
@@ -133,19 +133,22 @@ def mean_link_inertia_diagonal(params: ArmParams) -> np.ndarray:
     return out
 
 
-def linear_model(params: ArmParams, *, m_bar: Any = None) -> JointSpaceLinearModel:
+def linear_model(params: ArmParams | DriveParams, *, m_bar: Any = None) -> JointSpaceLinearModel:
     """The decentralized motor-side model of ``params``.
 
     Args:
-        params: the arm (K_r, F_v, J_m and, unless ``m_bar`` is given, the links).
+        params: the arm (K_r, F_v, J_m and, unless ``m_bar`` is given, the links), or only its
+            drives (:class:`DriveParams`), in which case ``m_bar`` is required.
         m_bar: the constant diagonal of the link inertia [kg·m²], shape (n,); defaults to
             :func:`mean_link_inertia_diagonal`. Give it for arms whose M̄ is known otherwise
             (e.g. M(q) at a nominal pose, minus armature).
     """
-    if not isinstance(params, ArmParams):
-        raise ConfigError(f"params: expected an ArmParams, got {type(params).__name__}")
+    if not isinstance(params, (ArmParams, DriveParams)):
+        raise ConfigError(f"params: expected an ArmParams or DriveParams, got {type(params).__name__}")
     n = params.n
     if m_bar is None:
+        if not isinstance(params, ArmParams):
+            raise ConfigError("m_bar: required when only the drives are given")
         m_bar = mean_link_inertia_diagonal(params)
     else:
         try:

@@ -56,6 +56,50 @@ def slender_rod_inertia(mass: float, length: float) -> float:
 
 
 @dataclass(frozen=True)
+class DriveParams:
+    """The joint drives of any arm, planar or not: what the decentralized design needs.
+
+    Attributes:
+        gear_ratios: K_r per joint (> 0).
+        viscous_friction: F_v per joint, joint side [N·m·s/rad] (>= 0).
+        rotor_inertias: J_m per joint, motor side [kg·m²] (>= 0).
+    """
+
+    gear_ratios: tuple[float, ...]
+    viscous_friction: tuple[float, ...]
+    rotor_inertias: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        gears = _as_float_tuple("gear_ratios", self.gear_ratios, None)
+        n = len(gears)
+        if n < 1:
+            raise ConfigError("gear_ratios: expected at least one joint, got an empty sequence")
+        friction = _as_float_tuple("viscous_friction", self.viscous_friction, n)
+        rotors = _as_float_tuple("rotor_inertias", self.rotor_inertias, n)
+        for i, k in enumerate(gears):
+            if k <= 0:
+                raise ConfigError(f"gear_ratios[{i}]: expected K_r > 0, got {k!r}")
+        for i, f in enumerate(friction):
+            if f < 0:
+                raise ConfigError(f"viscous_friction[{i}]: expected F_v >= 0 N·m·s/rad, got {f!r}")
+        for i, j in enumerate(rotors):
+            if j < 0:
+                raise ConfigError(f"rotor_inertias[{i}]: expected J_m >= 0 kg·m², got {j!r}")
+        object.__setattr__(self, "gear_ratios", gears)
+        object.__setattr__(self, "viscous_friction", friction)
+        object.__setattr__(self, "rotor_inertias", rotors)
+
+    @property
+    def n(self) -> int:
+        return len(self.gear_ratios)
+
+    @property
+    def armature(self) -> np.ndarray:
+        """Reflected rotor inertia K_r²·J_m per joint, on the joint side [kg·m²]."""
+        return np.asarray(self.gear_ratios) ** 2 * np.asarray(self.rotor_inertias)
+
+
+@dataclass(frozen=True)
 class ArmParams:
     """A planar n-link arm with geared joint drives. Defaults: the report's Table 1, in SI.
 
@@ -167,6 +211,11 @@ class ArmParams:
     def armature(self) -> np.ndarray:
         """Reflected rotor inertia K_r²·J_m per joint, on the joint side [kg·m²]."""
         return np.asarray(self.gear_ratios) ** 2 * np.asarray(self.rotor_inertias)
+
+    @property
+    def drives(self) -> DriveParams:
+        """The joint drives alone (gear, friction, rotor inertia)."""
+        return DriveParams(self.gear_ratios, self.viscous_friction, self.rotor_inertias)
 
     @property
     def axial_inertias(self) -> tuple[float, ...]:

@@ -12,10 +12,8 @@ count one line per controller per axes. Each controller keeps one colour in ever
 from __future__ import annotations
 
 import json
-import os
 import re
 import sys
-import tempfile
 import zlib
 from pathlib import Path
 from typing import Iterable, Mapping, Sequence
@@ -30,6 +28,7 @@ from matplotlib import colormaps
 from matplotlib.colors import to_hex
 from matplotlib.figure import Figure
 
+from jointlab.outputs import atomic_target
 from jointlab.errors import ConfigError
 from jointlab.runio import RunData, load_experiment
 
@@ -221,29 +220,10 @@ def build_figures(
     return figures
 
 
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-def _publish(tmp: str | Path, path: Path) -> None:
-    """Give ``tmp`` the usual new-file mode (mkstemp makes it 0600), then rename it to ``path``."""
-    os.chmod(tmp, 0o666 & ~_umask())
-    os.replace(tmp, path)
-
-
 def save_figure(fig: Figure, path: Path, fmt: str) -> Path:
     """Save ``fig`` to ``path`` atomically: a temp file in the same folder, then os.replace."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=f".{fmt}.tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fig.savefig(fh, format=fmt, dpi=_DPI)
-        _publish(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_target(path) as tmp:
+        fig.savefig(tmp, format=fmt, dpi=_DPI)
     return path
 
 

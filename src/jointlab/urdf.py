@@ -57,7 +57,7 @@ def arm_urdf(params: ArmParams, *, name: str | None = None) -> str:
             f'    <dynamics damping="{_f(params.viscous_friction[i])}" friction="0"/>',
             "  </joint>",
         ]
-    out.append(f'  <link name="tip"/>')
+    out.append('  <link name="tip"/>')
     out += [
         '  <joint name="tip_fixed" type="fixed">',
         f'    <parent link="link{n}"/>',

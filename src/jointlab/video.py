@@ -19,15 +19,14 @@ import concurrent.futures
 import functools
 import math
 import multiprocessing
-import os
 import sys
-import tempfile
 from pathlib import Path
 from typing import Mapping, Sequence
 
 import numpy as np
 
 from jointlab._gl import probe_backend
+from jointlab.outputs import publish, temporary_sibling
 from jointlab.errors import ConfigError, RenderError
 from jointlab.frames import ArmFrames, FrameStyle, draw_caption, gl_failure_message
 from jointlab.params import ArmParams
@@ -151,18 +150,6 @@ def _mediapy():
     return mediapy
 
 
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-def _publish(tmp: str | Path, path: Path) -> None:
-    """Give ``tmp`` the usual new-file mode (mkstemp makes it 0600), then rename it to ``path``."""
-    os.chmod(tmp, 0o666 & ~_umask())
-    os.replace(tmp, path)
-
-
 class _AtomicVideo:
     """Stream frames to ffmpeg under a temp name in the target folder; rename on success."""
 
@@ -170,10 +157,7 @@ class _AtomicVideo:
         self.out, self.shape, self.fps, self.gif = out, shape_hw, fps, gif
 
     def __enter__(self) -> "_AtomicVideo":
-        self.out.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=self.out.parent, prefix=f".{self.out.stem}.tmp-", suffix=self.out.suffix)
-        os.close(fd)
-        self.tmp = Path(tmp)
+        self.tmp = temporary_sibling(self.out)
         codec = "gif" if self.gif else "h264"
         try:
             self.writer = _mediapy().VideoWriter(self.tmp, self.shape, codec=codec, fps=self.fps)
@@ -195,7 +179,7 @@ class _AtomicVideo:
                 raise RenderError(f"{self.out}: ffmpeg failed: {str(err).strip().splitlines()[0]}") from None
             return
         if exc_type is None:
-            _publish(self.tmp, self.out)
+            publish(self.tmp, self.out)
         else:
             self.tmp.unlink(missing_ok=True)
 

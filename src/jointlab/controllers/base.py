@@ -83,7 +83,7 @@ class Controller(ABC):
         self.model = model
         self.dt = float(dt)
         self.n = model.n
-        self.gear = np.asarray(model.params.gear_ratios, dtype=float)
+        self.gear = model.gear_ratios
         self.internals: dict[str, np.ndarray] = {k: np.zeros(self.n) for k in self.internal_names}
 
     def reset(self) -> None:

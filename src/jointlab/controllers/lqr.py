@@ -14,7 +14,6 @@ from typing import Any
 import numpy as np
 
 from jointlab import design
-from jointlab.controllers.pp import check_choice, DESIGNS, SCALINGS
 from jointlab.controllers.pp_dr import PolePlacementDR
 from jointlab.controllers.base import Gains
 from jointlab.errors import ConfigError

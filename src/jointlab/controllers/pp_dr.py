@@ -23,7 +23,7 @@ class PolePlacementDR(PolePlacement):
     def __init__(self, gains, model, *, dt):
         super().__init__(gains, model, dt=dt)
         #: the constant diagonal inertia the linear model keeps (links and rotors) [kg·m²]
-        self.m_bar_total = self.m_bar + model.params.armature
+        self.m_bar_total = self.m_bar + model.armature
 
     def disturbance(self, q, dq, ddq):
         """d̂ = K_r⁻¹[M(q)q̈ + C q̇ + g − M̄ q̈] [N·m, motor side] (friction stays in the linear model)."""
