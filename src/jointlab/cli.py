@@ -10,6 +10,7 @@ import jointlab._gl  # noqa: F401  (chooses the headless GL backend before mujoc
 
 import argparse
 import datetime as _dt
+import importlib
 import os
 import sys
 from pathlib import Path
@@ -29,6 +30,13 @@ REPORT_EXPERIMENTS = (
     "regulation_mismatch",
     "tracking",
     "tracking_mismatch",
+)
+
+
+#: Modules that each add one subcommand: ``register(subparsers)`` adds its parser (imports kept
+#: light: heavy ones go inside the handler) and sets ``handler=fn`` with ``set_defaults``; the
+#: handler takes the parsed arguments and returns the exit code. Add a line per command module.
+PLUGIN_COMMANDS: tuple[str, ...] = (
 )
 
 
@@ -102,6 +110,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--size", type=_size, default=(640, 480), help="WIDTHxHEIGHT (default 640x480)")
     p.add_argument("--gif", action="store_true", help="write GIF clips instead of MP4")
     p.add_argument("--jobs", type=_positive_int("--jobs", 1, 64), default=os.cpu_count() or 1)
+    for module in PLUGIN_COMMANDS:
+        importlib.import_module(module).register(sub)
     return parser
 
 
@@ -212,7 +222,8 @@ COMMANDS = {"check": cmd_check, "run": cmd_run, "reproduce": cmd_reproduce, "plo
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        return COMMANDS[args.command](args)
+        handler = getattr(args, "handler", None) or COMMANDS[args.command]
+        return handler(args)
     except JointlabError as exc:
         print(f"jointlab: error: {exc}", file=sys.stderr)
         return 2

@@ -25,7 +25,9 @@ controllers with their gains::
     pp_vs_pp_dr = ["pp", "pp_dr"]
 
 Instead of ``[mismatch]`` a file may give ``controller_model = "path.urdf"`` (relative to the file),
-a URDF written by jointlab. Every error is a :class:`ConfigError` naming the key path.
+a URDF written by jointlab. Instead of ``[arm]`` (a planar arm built from parameters) a file may
+name any serial arm as ``[robot]`` with ``mjcf = "plant.xml"`` and ``urdf = "model.urdf"``
+(relative to the file): the plant is the MJCF, the controller's model the URDF with its drives. Every error is a :class:`ConfigError` naming the key path.
 """
 
 from __future__ import annotations
@@ -44,7 +46,7 @@ from jointlab.errors import ConfigError, ModelError
 from jointlab.params import ArmParams
 
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")
-TOP_KEYS = ("name", "description", "duration", "arm", "mismatch", "controller_model", "initial", "reference", "controllers", "comparisons")
+TOP_KEYS = ("name", "description", "duration", "arm", "robot", "mismatch", "controller_model", "initial", "reference", "controllers", "comparisons")
 #: Longest horizon a file may ask for [s] (a million control steps).
 MAX_DURATION = 1000.0
 
@@ -56,6 +58,15 @@ class Mismatch:
     n_r: float
     seed: int
     per_link: bool = False
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """A serial arm given by files: the MJCF plant and the URDF controller model, with joint count."""
+
+    mjcf: Path
+    urdf: Path
+    n: int
 
 
 @dataclass(frozen=True)
@@ -74,7 +85,7 @@ class Experiment:
     name: str
     description: str
     duration: float
-    arm: ArmParams
+    arm: ArmParams | None
     mismatch: Mismatch | None
     controller_model: Path | None
     q0: tuple[float, ...]
@@ -84,6 +95,12 @@ class Experiment:
     controllers: tuple[ControllerSpec, ...]
     comparisons: tuple[tuple[str, tuple[str, ...]], ...] = ()
     source: Path | None = None
+    robot: RobotSpec | None = None
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return self.robot.n if self.robot is not None else self.arm.n
 
     def select(self, labels: list[str]) -> "Experiment":
         """The same experiment with only the named controllers (ConfigError for unknown names)."""
@@ -150,8 +167,9 @@ REFERENCE_KEYS = {
 }
 
 
-def parse_reference(table: Mapping[str, Any], arm: ArmParams, *, where: str = "reference") -> refs.Reference:
-    """A reference from its table; ``kind`` selects the shape."""
+def parse_reference(table: Mapping[str, Any], arm: ArmParams | None, *, n: int | None = None, where: str = "reference") -> refs.Reference:
+    """A reference from its table; ``kind`` selects the shape. ``arm`` is the planar arm, if any
+    (the circle needs its link lengths); ``n`` the joint count when there is none."""
     table = _table(where, table)
     kind = table.get("kind")
     if kind not in REFERENCE_KEYS:
@@ -159,7 +177,7 @@ def parse_reference(table: Mapping[str, Any], arm: ArmParams, *, where: str = "r
     allowed, required = REFERENCE_KEYS[kind]
     body = {k: v for k, v in table.items() if k != "kind"}
     _keys(where, body, allowed, required)
-    n = arm.n
+    n = arm.n if arm is not None else n
     try:
         if kind == "constant":
             return refs.Constant(_vector(f"{where}.q", body["q"], n))
@@ -181,6 +199,8 @@ def parse_reference(table: Mapping[str, Any], arm: ArmParams, *, where: str = "r
                 duration=_number(f"{where}.duration", body["duration"], minimum=0, strict=True),
                 t_start=_number(f"{where}.t_start", body.get("t_start", 0.0), minimum=0),
             )
+        if arm is None:
+            raise ConfigError(f"{where}.kind: the circle needs a planar [arm], not a [robot]")
         elbow = body.get("elbow", "up")
         if elbow not in ("up", "down"):
             raise ConfigError(f"{where}.elbow: expected 'up' or 'down', got {elbow!r}")
@@ -204,8 +224,16 @@ def parse_experiment(data: Mapping[str, Any], *, source: Path | None = None) -> 
     if not isinstance(description, str):
         raise ConfigError(f"description: expected a string, got {description!r}")
     duration = _number("duration", data["duration"], minimum=0, strict=True, maximum=MAX_DURATION)
-    arm = ArmParams.from_dict(_table("arm", data.get("arm", {})), where="arm")
-    n = arm.n
+    robot = None
+    if "robot" in data:
+        if "arm" in data:
+            raise ConfigError("robot: give either [arm] (a planar arm) or [robot] (model files), not both")
+        robot = parse_robot(_table("robot", data["robot"]), source)
+        arm = None
+        n = robot.n
+    else:
+        arm = ArmParams.from_dict(_table("arm", data.get("arm", {})), where="arm")
+        n = arm.n
 
     mismatch = None
     if "mismatch" in data:
@@ -223,6 +251,8 @@ def parse_experiment(data: Mapping[str, Any], *, source: Path | None = None) -> 
     if "controller_model" in data:
         if mismatch is not None:
             raise ConfigError("controller_model: give either [mismatch] or controller_model, not both")
+        if robot is not None:
+            raise ConfigError("controller_model: a [robot] names its controller model as robot.urdf")
         value = data["controller_model"]
         if not isinstance(value, str) or not value:
             raise ConfigError(f"controller_model: expected a path to a URDF file, got {value!r}")
@@ -237,7 +267,7 @@ def parse_experiment(data: Mapping[str, Any], *, source: Path | None = None) -> 
     _keys("initial", initial, ("q", "dq"))
     q0 = _vector("initial.q", initial.get("q", [0.0] * n), n)
     dq0 = _vector("initial.dq", initial.get("dq", [0.0] * n), n)
-    reference = parse_reference(data["reference"], arm)
+    reference = parse_reference(data["reference"], arm, n=n)
 
     entries = data["controllers"]
     if not isinstance(entries, list) or not entries:
@@ -283,7 +313,40 @@ def parse_experiment(data: Mapping[str, Any], *, source: Path | None = None) -> 
         controllers=tuple(specs),
         comparisons=tuple(comparisons),
         source=source,
+        robot=robot,
     )
+
+
+def _file(where: str, value: Any, source: Path | None) -> Path:
+    if not isinstance(value, str) or not value:
+        raise ConfigError(f"{where}: expected a path to a file, got {value!r}")
+    path = Path(value)
+    if not path.is_absolute():
+        path = (source.parent if source else Path.cwd()) / path
+    if not path.is_file():
+        raise ConfigError(f"{where}: no such file {str(path)!r}")
+    return path
+
+
+def parse_robot(table: Mapping[str, Any], source: Path | None) -> RobotSpec:
+    """Check that both model files exist, load, and have the same number of joints."""
+    _keys("robot", table, ("mjcf", "urdf"), ("mjcf", "urdf"))
+    mjcf = _file("robot.mjcf", table["mjcf"], source)
+    urdf = _file("robot.urdf", table["urdf"], source)
+    import mujoco
+    import pinocchio as pin
+
+    try:
+        nv_plant = mujoco.MjModel.from_xml_path(str(mjcf)).nv
+    except ValueError as exc:
+        raise ConfigError(f"robot.mjcf: MuJoCo could not load {mjcf.name}: {str(exc).strip().splitlines()[0]}") from None
+    try:
+        nv_model = pin.buildModelFromUrdf(str(urdf)).nv
+    except Exception as exc:  # Pinocchio raises plain RuntimeError/ValueError
+        raise ConfigError(f"robot.urdf: Pinocchio could not load {urdf.name}: {str(exc).strip().splitlines()[0]}") from None
+    if nv_plant != nv_model:
+        raise ConfigError(f"robot: {mjcf.name} has {nv_plant} joints but {urdf.name} has {nv_model}")
+    return RobotSpec(mjcf=mjcf, urdf=urdf, n=int(nv_plant))
 
 
 def load_experiment(path: str | Path) -> Experiment:

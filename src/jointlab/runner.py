@@ -70,8 +70,25 @@ def versions() -> dict[str, str]:
     }
 
 
+def plant_of(exp: Experiment) -> Plant:
+    """The MuJoCo plant: built from the planar arm's parameters, or loaded from the robot's MJCF."""
+    if exp.robot is not None:
+        return Plant.from_file(exp.robot.mjcf, expected_joints=exp.robot.n)
+    return Plant.from_params(exp.arm)
+
+
 def controller_model_of(exp: Experiment) -> tuple[ControllerModel, dict[str, Any] | None]:
     """The controller-side model: nominal, perturbed (eq. 28-29) or read from a URDF."""
+    if exp.robot is not None:
+        from jointlab.robot import perturb_urdf
+        from jointlab.urdf import drives_from_urdf
+
+        text = exp.robot.urdf.read_text()
+        info = None
+        if exp.mismatch is not None:
+            text, info = perturb_urdf(text, exp.mismatch.n_r, exp.mismatch.seed, per_link=exp.mismatch.per_link)
+        gravity = -float(plant_of(exp).model.opt.gravity[2])
+        return ControllerModel.from_robot_urdf(text, drives_from_urdf(text), gravity=gravity), info
     if exp.controller_model is not None:
         return ControllerModel.from_urdf(exp.controller_model, gravity=exp.arm.gravity), {"urdf": str(exp.controller_model)}
     if exp.mismatch is None:
@@ -107,7 +124,7 @@ def run_experiment(
 ) -> ExperimentResult:
     """Simulate every controller of ``exp``. ``on_start`` gets the controller model once every
     controller is built; ``on_run`` is called after each run (to write it)."""
-    plant = Plant.from_params(exp.arm)
+    plant = plant_of(exp)
     model, info = controller_model_of(exp)
     built = build_controllers(exp, model, plant.timestep)
     if on_start is not None:
@@ -133,7 +150,8 @@ def write_run(out: Path, run: RunResult, exp: Experiment, model: ControllerModel
         "controller": run.label,
         "type": run.controller.name,
         "description": exp.description,
-        "arm": exp.arm.to_dict(),
+        "arm": exp.arm.to_dict() if exp.arm is not None else None,
+        "robot": {"mjcf": str(exp.robot.mjcf), "urdf": str(exp.robot.urdf)} if exp.robot is not None else None,
         "controller_arm": model.params.to_dict() if model.params is not None else None,
         "controller_model": model.describe(),
         "mismatch": info,

@@ -14,7 +14,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 from jointlab.errors import ModelError
-from jointlab.params import STANDARD_GRAVITY, ArmParams
+from jointlab.params import STANDARD_GRAVITY, ArmParams, DriveParams
 
 # Revolute joints need limits in URDF; they play no part in the dynamics. Wide enough never to bind.
 _LIMIT = 1.0e3
@@ -146,3 +146,34 @@ def params_from_urdf(source: str | Path, *, gravity: float | None = None) -> Arm
         gravity=STANDARD_GRAVITY if gravity is None else gravity,
     )
 
+
+
+def drives_from_urdf(text: str) -> DriveParams:
+    """The drives of any URDF's actuated joints, in declaration order (Pinocchio's order for chains).
+
+    Gear ratio from ``<transmission>``'s ``mechanicalReduction`` (default 1), rotor inertia from
+    jointlab's ``rotorInertia`` beside it (default 0), friction from ``<dynamics damping>`` (default 0).
+    """
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError as exc:
+        raise ModelError(f"URDF: not well-formed XML: {exc}") from None
+    joints = [j for j in root.findall("joint") if j.get("type") in ("revolute", "continuous", "prismatic")]
+    if not joints:
+        raise ModelError("URDF: expected actuated joints, found none")
+    actuators = {}
+    for tr in root.findall("transmission"):
+        joint, act = tr.find("joint"), tr.find("actuator")
+        if joint is not None and act is not None:
+            actuators[joint.get("name")] = act
+    gears, friction, rotors = [], [], []
+    try:
+        for joint in joints:
+            act = actuators.get(joint.get("name"))
+            dyn = joint.find("dynamics")
+            gears.append(float(act.findtext("mechanicalReduction", "1")) if act is not None else 1.0)
+            rotors.append(float(act.findtext("rotorInertia", "0")) if act is not None else 0.0)
+            friction.append(float(dyn.get("damping", 0.0)) if dyn is not None else 0.0)
+    except ValueError as exc:
+        raise ModelError(f"URDF: a drive value is not a number ({exc})") from None
+    return DriveParams(tuple(gears), tuple(friction), tuple(rotors))
