@@ -112,3 +112,40 @@ def test_controller_model_path_is_relative_to_the_file(tmp_path):
     model, info = controller_model_of(exp)
     assert model.params.masses == (11.0, 9.0)
     assert info == {"urdf": str(tmp_path / "sub" / "calibrated.urdf")}
+
+
+def _doc_file(tmp_path, body: str) -> "Path":
+    path = tmp_path / "exp.toml"
+    path.write_text('name = "t"\nduration = 1.0\n' + body + '[reference]\nkind = "constant"\nq = [0.0, 0.0]\n[[controllers]]\ntype = "pd"\n')
+    return path
+
+
+def test_controller_model_that_does_not_parse_is_refused_with_the_reason(tmp_path):
+    (tmp_path / "bad.urdf").write_text("<robot><link name='a'></robot>")
+    with pytest.raises(ConfigError, match=r"controller_model: .*bad\.urdf: not well-formed XML"):
+        load_experiment(_doc_file(tmp_path, 'controller_model = "bad.urdf"\n'))
+
+
+def test_controller_model_with_the_wrong_joint_count_is_refused(tmp_path):
+    from jointlab.params import ArmParams
+    from jointlab.urdf import arm_urdf
+
+    (tmp_path / "three.urdf").write_text(arm_urdf(ArmParams.planar(3)))
+    with pytest.raises(ConfigError, match=r"controller_model: three\.urdf has 3 joints, the arm has 2"):
+        load_experiment(_doc_file(tmp_path, 'controller_model = "three.urdf"\n'))
+
+
+def test_robot_files_that_fail_to_load_or_disagree_are_refused(tmp_path):
+    from jointlab.mjcf import arm_mjcf
+    from jointlab.params import ArmParams
+    from jointlab.urdf import arm_urdf
+
+    (tmp_path / "two.xml").write_text(arm_mjcf(ArmParams()))
+    (tmp_path / "three.urdf").write_text(arm_urdf(ArmParams.planar(3)))
+    (tmp_path / "broken.xml").write_text("<mujoco><worldbody><body></mujoco>")
+    with pytest.raises(ConfigError, match=r"robot: two\.xml has 2 joints but three\.urdf has 3"):
+        load_experiment(_doc_file(tmp_path, '[robot]\nmjcf = "two.xml"\nurdf = "three.urdf"\n'))
+    with pytest.raises(ConfigError, match=r"robot\.mjcf: MuJoCo could not load broken\.xml: "):
+        load_experiment(_doc_file(tmp_path, '[robot]\nmjcf = "broken.xml"\nurdf = "three.urdf"\n'))
+    with pytest.raises(ConfigError, match=r"robot\.urdf: no such file"):
+        load_experiment(_doc_file(tmp_path, '[robot]\nmjcf = "two.xml"\nurdf = "none.urdf"\n'))

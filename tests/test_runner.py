@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import json
 
 import numpy as np
@@ -36,8 +37,9 @@ def test_a_divergent_run_is_kept_marked_incomplete_and_the_others_still_run(tmp_
     assert meta["complete"] is False and "step" in meta["failure"] and "t =" in meta["failure"]
     assert np.loadtxt(out / "pd.csv", delimiter=",", skiprows=1).shape[0] == 1001
     assert any("INCOMPLETE" in m and "pp_too_fast" in m for m in messages)
-    summary = (out / "summary.csv").read_text()
-    assert "pp_too_fast" in summary and summary.split("pp_too_fast")[1].splitlines()[0].endswith(",false")
+    rows = {r["controller"]: r for r in csv.DictReader((out / "summary.csv").open())}
+    assert rows["pp_too_fast"]["complete"] == "false" and rows["pp_too_fast"]["failure"] == "diverged"
+    assert rows["pd"]["complete"] == "true" and rows["pd"]["failure"] == ""
 
 
 def test_same_file_gives_byte_identical_csv(tmp_path):

@@ -42,7 +42,7 @@ def test_divergent_run_stops_with_step_and_time_and_keeps_rows(plant, model):
     ctrl.kp = -ctrl.kp  # an unstable law, as a user might build by hand
     tr = simulate(plant, ctrl, Constant((0.1, 0.1)), duration=5.0, q0=np.zeros(2))
     assert not tr.complete
-    assert "step" in tr.failure and "t =" in tr.failure
+    assert "step" in tr.failure and "t =" in tr.failure and tr.failure_kind == "diverged"
     assert 0 < tr.t.size < 5001
     assert np.all(np.isfinite(tr.q)) and np.abs(tr.dq).max() <= 1e3
     assert not run_metrics(tr).complete
@@ -53,6 +53,19 @@ def test_nan_torque_is_a_classified_stop(plant, model):
     ctrl.kp = np.array([np.nan, 1.0])
     tr = simulate(plant, ctrl, Constant((0.1, 0.1)), duration=1.0, q0=np.zeros(2))
     assert not tr.complete and "non-finite torque at step 0" in tr.failure
+    assert tr.failure_kind == "nonfinite_torque" and run_metrics(tr).failure == "nonfinite_torque"
+
+
+def test_a_controller_that_raises_a_numerical_error_ends_only_its_run(plant, model):
+    ctrl = make_controller("fbl", None, model, dt=1e-3)
+
+    def singular(q, dq, ddq):
+        raise np.linalg.LinAlgError("singular mass matrix")
+
+    ctrl.model = type("Broken", (), {"inverse_dynamics": staticmethod(singular)})()
+    tr = simulate(plant, ctrl, Constant((0.1, 0.1)), duration=1.0, q0=np.zeros(2))
+    assert not tr.complete and tr.failure_kind == "controller_error"
+    assert "LinAlgError: singular mass matrix at step 0" in tr.failure
 
 
 def test_bad_duration_and_joint_count(plant, model):

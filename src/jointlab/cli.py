@@ -12,11 +12,13 @@ import argparse
 import datetime as _dt
 import importlib
 import os
+import shutil
+import signal
 import sys
 from pathlib import Path
 from typing import Sequence
 
-from jointlab.errors import ConfigError, JointlabError, RenderError
+from jointlab.errors import ConfigError, JointlabError, RenderError, one_line
 
 EXPERIMENTS_DIR = Path(__file__).resolve().parents[2] / "experiments"
 
@@ -38,6 +40,34 @@ REPORT_EXPERIMENTS = (
 #: handler takes the parsed arguments and returns the exit code. Add a line per command module.
 PLUGIN_COMMANDS: tuple[str, ...] = (
 )
+
+
+class Terminated(BaseException):
+    """Raised in the main thread when the process receives SIGTERM (handled like Ctrl-C)."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
+
+
+def _raise_terminated(signum, frame):  # noqa: ARG001
+    raise Terminated(signum)
+
+
+def _kept_files(folder: Path | None) -> tuple[int, int]:
+    """(complete files kept, stray temporary files removed) under ``folder``."""
+    if folder is None or not folder.is_dir():
+        return 0, 0
+    kept = removed = 0
+    for path in folder.rglob("*"):
+        if not path.is_file():
+            continue
+        if path.name.startswith(".") and ".part" in path.name:
+            path.unlink(missing_ok=True)  # a temporary file a killed worker could not remove
+            removed += 1
+        elif not path.name.startswith("."):
+            kept += 1
+    return kept, removed
 
 
 class _Parser(argparse.ArgumentParser):
@@ -115,7 +145,9 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _output_dir(args: argparse.Namespace) -> Path:
+def _output_dir(args: argparse.Namespace, *, needs_bytes: int = 0) -> Path:
+    """Create (or accept) the output folder, check that it is writable and has room for about
+    ``needs_bytes``; all before any work starts."""
     out = args.out or Path("runs") / _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
     if out.exists() and not out.is_dir():
         raise ConfigError(f"--out: {str(out)!r} exists and is not a folder")
@@ -128,6 +160,12 @@ def _output_dir(args: argparse.Namespace) -> Path:
         probe.unlink()
     except OSError as exc:
         raise ConfigError(f"--out: cannot write to {str(out)!r}: {exc.strerror}") from None
+    free = shutil.disk_usage(out).free
+    if needs_bytes and free < needs_bytes:
+        raise ConfigError(
+            f"--out: {str(out)!r} has {free / 1e6:.0f} MB free; this job writes about {needs_bytes / 1e6:.0f} MB"
+        )
+    args.output_folder = out
     return out
 
 
@@ -167,10 +205,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     from jointlab.experiments import load_experiment
     from jointlab.runner import format_summary, run_and_write
 
+    from jointlab.runner import estimate_output_bytes
+
     exp = load_experiment(args.file)
     if args.controllers:
         exp = exp.select(args.controllers)
-    out = _output_dir(args)
+    out = _output_dir(args, needs_bytes=estimate_output_bytes([exp], video=not args.no_video))
     result = run_and_write(exp, out)
     print(f"{exp.name}: {exp.description}")
     print(format_summary(result))
@@ -184,8 +224,10 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     from jointlab.reproduction import write_reproduction
     from jointlab.runner import format_summary, run_and_write
 
+    from jointlab.runner import estimate_output_bytes
+
     exps = [load_experiment(EXPERIMENTS_DIR / f"{name}.toml") for name in REPORT_EXPERIMENTS]
-    out = _output_dir(args)
+    out = _output_dir(args, needs_bytes=estimate_output_bytes(exps, video=not args.no_video))
     results = {}
     for exp in exps:
         results[exp.name] = run_and_write(exp, out)
@@ -219,17 +261,42 @@ def cmd_video(args: argparse.Namespace) -> int:
 COMMANDS = {"check": cmd_check, "run": cmd_run, "reproduce": cmd_reproduce, "plot": cmd_plot, "video": cmd_video}
 
 
+def _interrupted(args: argparse.Namespace, name: str, code: int) -> int:
+    folder = getattr(args, "output_folder", None) or getattr(args, "folder", None)
+    kept, removed = _kept_files(Path(folder) if folder else None)
+    where = f" under {folder}" if folder else ""
+    tail = f", removed {removed} temporary" if removed else ""
+    print(f"jointlab: interrupted by {name}; kept {kept} complete files{where}{tail}; rerun (sweeps: --resume) to finish",
+          file=sys.stderr)
+    return code
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point. Exit codes: 0 done, 1 failed checks or an I/O error, 2 bad input,
+    130 interrupted (SIGINT), 143 terminated (SIGTERM)."""
     args = build_parser().parse_args(argv)
+    previous = None
+    try:
+        previous = signal.signal(signal.SIGTERM, _raise_terminated)
+    except ValueError:  # not the main thread (e.g. called from a worker): leave signals alone
+        pass
     try:
         handler = getattr(args, "handler", None) or COMMANDS[args.command]
         return handler(args)
     except JointlabError as exc:
-        print(f"jointlab: error: {exc}", file=sys.stderr)
+        print(f"jointlab: error: {one_line(str(exc))}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("jointlab: interrupted; files already written are complete", file=sys.stderr)
-        return 130
+        return _interrupted(args, "SIGINT", 130)
+    except Terminated:
+        return _interrupted(args, "SIGTERM", 143)
+    except OSError as exc:
+        where = f" {exc.filename}" if exc.filename else ""
+        print(f"jointlab: error: cannot write{where}: {exc.strerror or exc}", file=sys.stderr)
+        return 1
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":  # pragma: no cover

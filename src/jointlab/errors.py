@@ -13,11 +13,25 @@ class JointlabError(Exception):
     """Root of every error jointlab raises on purpose."""
 
 
+#: Longest message a ConfigError keeps; longer ones (a huge array echoed back) are cut.
+MAX_MESSAGE = 600
+
+
+def one_line(message: str) -> str:
+    """``message`` on one line (newlines escaped) and at most :data:`MAX_MESSAGE` characters."""
+    text = str(message).replace("\r", "\\r").replace("\n", "\\n")
+    return text if len(text) <= MAX_MESSAGE else text[: MAX_MESSAGE - 1] + "…"
+
+
 class ConfigError(JointlabError, ValueError):
     """A user-facing input (parameter, gain, file, flag) is invalid.
 
-    The message names the field, the value and what was expected.
+    The message names the field, the value and what was expected; it is kept to one line, so a
+    key or value holding a newline, or a huge array, cannot break the one-line error.
     """
+
+    def __init__(self, message: str):
+        super().__init__(one_line(message))
 
 
 class ModelError(JointlabError, RuntimeError):

@@ -172,7 +172,7 @@ def parse_reference(table: Mapping[str, Any], arm: ArmParams | None, *, n: int |
     (the circle needs its link lengths); ``n`` the joint count when there is none."""
     table = _table(where, table)
     kind = table.get("kind")
-    if kind not in REFERENCE_KEYS:
+    if not isinstance(kind, str) or kind not in REFERENCE_KEYS:
         raise ConfigError(f"{where}.kind: expected one of: {', '.join(REFERENCE_KEYS)}, got {kind!r}")
     allowed, required = REFERENCE_KEYS[kind]
     body = {k: v for k, v in table.items() if k != "kind"}
@@ -261,6 +261,21 @@ def parse_experiment(data: Mapping[str, Any], *, source: Path | None = None) -> 
             path = (source.parent if source else Path.cwd()) / path
         if not path.is_file():
             raise ConfigError(f"controller_model: no such file {str(path)!r}")
+        from jointlab.urdf import params_from_urdf
+
+        try:
+            believed = params_from_urdf(path)
+            import pinocchio as pin
+
+            pin.buildModelFromUrdf(str(path))
+        except ModelError as exc:
+            raise ConfigError(f"controller_model: {exc}") from None
+        except ConfigError as exc:
+            raise ConfigError(f"controller_model: {path.name} holds invalid parameters: {exc}") from None
+        except Exception as exc:  # Pinocchio's own parser errors
+            raise ConfigError(f"controller_model: Pinocchio could not load {path.name}: {str(exc).strip()}") from None
+        if believed.n != n:
+            raise ConfigError(f"controller_model: {path.name} has {believed.n} joints, the arm has {n}")
         controller_model = path
 
     initial = _table("initial", data.get("initial", {}))
@@ -325,7 +340,7 @@ def _file(where: str, value: Any, source: Path | None) -> Path:
         path = (source.parent if source else Path.cwd()) / path
     if not path.is_file():
         raise ConfigError(f"{where}: no such file {str(path)!r}")
-    return path
+    return path.resolve()  # absolute: the run's JSON records it, and videos reload it from any cwd
 
 
 def parse_robot(table: Mapping[str, Any], source: Path | None) -> RobotSpec:

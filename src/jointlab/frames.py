@@ -2,9 +2,13 @@
 a caption strip. Used by :mod:`jointlab.video`.
 
 The ghost and the trail are extra geoms appended to the renderer's scene after
-``update_scene`` (no second model): the ghost's joint points come from ``mj_kinematics`` of the
-same model on a second ``MjData`` set to q_d, so ghost and arm coincide exactly when e = 0. The
-caption is drawn with Pillow on the RGB frame. Import :mod:`jointlab._gl` before mujoco.
+``update_scene`` (no second model): the ghost's pose comes from ``mj_kinematics`` of the same
+model on a second ``MjData`` set to q_d, so ghost and arm coincide exactly when e = 0. For a
+planar arm (:class:`ArmParams`) the ghost is one translucent capsule per link through the joint
+points; for any other arm (an MJCF file, e.g. ``models/iiwa14.xml``) it is the arm's own moving
+geoms at q_d (``mjv_addGeoms``), recoloured translucent and slightly fattened. The trail follows
+the site named ``tip`` (else the last body). The caption is drawn with Pillow on the RGB frame.
+Import :mod:`jointlab._gl` before mujoco.
 """
 
 from __future__ import annotations
@@ -13,12 +17,13 @@ from jointlab import _gl  # noqa: F401  (sets MUJOCO_GL before mujoco is importe
 
 import functools
 from dataclasses import dataclass
+from pathlib import Path
 
 import mujoco
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
-from jointlab.errors import RenderError
+from jointlab.errors import ConfigError, RenderError
 from jointlab.mjcf import LINK_RADIUS, arm_mjcf
 from jointlab.params import ArmParams
 
@@ -26,6 +31,8 @@ from jointlab.params import ArmParams
 #: arm when tracking is perfect, a separate arm when it is not.
 GHOST_RADIUS_SCALE = 1.3
 GHOST_RGBA = (0.25, 0.25, 0.30, 0.30)
+#: A general arm's ghost geoms are its own, widened by this factor (no z-fighting at e = 0).
+GHOST_GEOM_SCALE = 1.12
 TRAIL_RGBA = (0.80, 0.10, 0.10, 0.85)
 CAMERA = "front"
 
@@ -78,6 +85,34 @@ def draw_caption(frame: np.ndarray, lines: tuple[str, ...]) -> np.ndarray:
     return np.asarray(image)
 
 
+#: What a frame can draw: a planar arm by its parameters, or any arm by its MJCF file.
+PlantSource = ArmParams | str | Path
+
+
+def load_plant_model(plant: PlantSource) -> mujoco.MjModel:
+    """The MuJoCo model of ``plant``: ``arm_mjcf(params)`` or the MJCF file (ConfigError if it fails)."""
+    if isinstance(plant, ArmParams):
+        return mujoco.MjModel.from_xml_string(arm_mjcf(plant))
+    path = Path(plant)
+    try:
+        return mujoco.MjModel.from_xml_path(str(path))
+    except (ValueError, OSError) as exc:
+        first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+        raise ConfigError(f"{path}: MuJoCo could not load the MJCF: {first}") from None
+
+
+@functools.lru_cache(maxsize=16)
+def _file_joint_count(path: str) -> int:
+    return int(load_plant_model(Path(path)).nv)
+
+
+def plant_joint_count(plant: PlantSource) -> int:
+    """Number of joints of ``plant`` (a planar arm's n, or the MJCF's nv)."""
+    if isinstance(plant, ArmParams):
+        return plant.n
+    return _file_joint_count(str(Path(plant).resolve()))
+
+
 def _add_connector(scene: mujoco.MjvScene, kind: int, a: np.ndarray, b: np.ndarray, width: float, rgba) -> None:
     """Append a capsule (``width`` = radius [m]) or line (``width`` [px]) from ``a`` to ``b`` [m]."""
     if scene.ngeom >= scene.maxgeom:
@@ -93,16 +128,18 @@ class ArmFrames:
     """Renders frames of one arm; use as a context manager (it owns a GL context).
 
     Args:
-        params: the plant arm; the model is ``arm_mjcf(params)``.
+        params: the plant: a planar arm (the model is ``arm_mjcf(params)``) or the path of an
+            MJCF file (any arm; its camera ``front`` is used, else MuJoCo's free camera).
         size: (width, height) [px]; at most the MJCF's offwidth x offheight (1920 x 1080).
         style: what to draw besides the arm.
     """
 
-    def __init__(self, params: ArmParams, size: tuple[int, int], style: FrameStyle = FrameStyle()):
+    def __init__(self, params: PlantSource, size: tuple[int, int], style: FrameStyle = FrameStyle()):
         width, height = (int(size[0]), int(size[1]))
         if width < 16 or height < 16:
             raise RenderError(f"size {width}x{height} is too small; expected at least 16x16")
-        self.model = mujoco.MjModel.from_xml_string(arm_mjcf(params))
+        self.planar = isinstance(params, ArmParams)
+        self.model = load_plant_model(params)
         off_w, off_h = int(self.model.vis.global_.offwidth), int(self.model.vis.global_.offheight)
         if width > off_w or height > off_h:
             raise RenderError(f"size {width}x{height} exceeds the framebuffer {off_w}x{off_h} (offwidth x offheight in the MJCF's <visual><global>)")
@@ -110,8 +147,15 @@ class ArmFrames:
         self.style = style
         self.data = mujoco.MjData(self.model)
         self._ghost = mujoco.MjData(self.model)
-        self._bodies = [mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, f"link{j + 1}") for j in range(params.n)]
+        self.n = int(self.model.nv)
+        if self.planar:
+            self._bodies = [mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, f"link{j + 1}") for j in range(params.n)]
+        else:
+            self._bodies = [int(b) for b in self.model.jnt_bodyid]
         self._tip = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, "tip")
+        self._camera = CAMERA if mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_CAMERA, CAMERA) >= 0 else -1
+        self._option = mujoco.MjvOption()
+        self._perturb = mujoco.MjvPerturb()
         self._renderer: mujoco.Renderer | None = None
 
     # --- lifetime -------------------------------------------------------------------------------
@@ -133,16 +177,32 @@ class ArmFrames:
         """Joint positions p_1..p_n and the tip [m], shape (n + 1, 3), of the arm at ``q`` [rad]."""
         self._ghost.qpos[:] = q
         mujoco.mj_kinematics(self.model, self._ghost)
-        return np.vstack([self._ghost.xpos[self._bodies], self._ghost.site_xpos[self._tip]])
+        tip = self._ghost.site_xpos[self._tip] if self._tip >= 0 else self._ghost.xpos[-1]
+        return np.vstack([self._ghost.xpos[self._bodies], tip])
 
     def tip_positions(self, q: np.ndarray) -> np.ndarray:
-        """Tip position [m] for each row of ``q`` (shape (N, n)), shape (N, 3)."""
+        """Tip position [m] for each row of ``q`` (shape (N, n)), shape (N, 3): the site ``tip``,
+        else the last body's origin."""
         out = np.empty((len(q), 3))
         for k, row in enumerate(q):
             self._ghost.qpos[:] = row
             mujoco.mj_kinematics(self.model, self._ghost)
-            out[k] = self._ghost.site_xpos[self._tip]
+            out[k] = self._ghost.site_xpos[self._tip] if self._tip >= 0 else self._ghost.xpos[-1]
         return out
+
+    def _add_ghost_geoms(self, scene: mujoco.MjvScene, qd: np.ndarray) -> None:
+        """The arm's moving geoms at ``qd`` [rad], translucent, appended to ``scene``."""
+        self._ghost.qpos[:] = qd
+        mujoco.mj_kinematics(self.model, self._ghost)
+        first = scene.ngeom
+        mujoco.mjv_addGeoms(self.model, self._ghost, self._option, self._perturb, int(mujoco.mjtCatBit.mjCAT_DYNAMIC), scene)
+        for k in range(first, scene.ngeom):
+            geom = scene.geoms[k]
+            geom.rgba[:] = GHOST_RGBA
+            geom.matid = -1
+            geom.size[:2] *= GHOST_GEOM_SCALE
+            geom.category = mujoco.mjtCatBit.mjCAT_DECOR
+            geom.segid = -1
 
     def _pose(self, q: np.ndarray) -> None:
         """Put the drawn arm at ``q`` [rad]: kinematics, then camera and light poses."""
@@ -168,13 +228,15 @@ class ArmFrames:
             raise RenderError("ArmFrames.render called outside its 'with' block")
         self._pose(q)
         renderer = self._renderer
-        renderer.update_scene(self.data, camera=CAMERA)
+        renderer.update_scene(self.data, camera=self._camera)
         scene = renderer.scene
         self._set_flags(scene)
-        if self.style.ghost and qd is not None:
+        if self.style.ghost and qd is not None and self.planar:
             points = self.chain_points(qd)
             for a, b in zip(points[:-1], points[1:]):
                 _add_connector(scene, mujoco.mjtGeom.mjGEOM_CAPSULE, a, b, GHOST_RADIUS_SCALE * LINK_RADIUS, GHOST_RGBA)
+        elif self.style.ghost and qd is not None:
+            self._add_ghost_geoms(scene, qd)
         if trail is not None and len(trail) > 1:
             # Lines, not capsules: a line costs ~0.03 ms to draw, a translucent capsule ~0.7 ms.
             count = len(trail) - 1
@@ -189,6 +251,8 @@ class ArmFrames:
 
     def _set_flags(self, scene: mujoco.MjvScene) -> None:
         for name in FAST_FLAGS_OFF:
+            if name == "mjRND_SKYBOX" and not self.planar:
+                continue  # a file's scene may have no backdrop: its skybox is the background
             if name != "mjRND_SHADOW" or not self.style.shadows:
                 scene.flags[getattr(mujoco.mjtRndFlag, name)] = 0
 
@@ -200,7 +264,7 @@ class ArmFrames:
         renderer = self._renderer
         renderer.enable_segmentation_rendering()
         try:
-            renderer.update_scene(self.data, camera=CAMERA)
+            renderer.update_scene(self.data, camera=self._camera)
             self._set_flags(renderer.scene)
             seg = renderer.render().copy()
         finally:

@@ -17,7 +17,8 @@ class RunMetrics:
     """rms_error: per joint [rad]; max_error, final_error: max over joints of |e| [rad];
     settling_time: first time after which every |e_i| stays below :data:`SETTLING_BAND` [s]
     (NaN when it never settles); effort: ∫‖tau_m‖² dt [N²·m²·s]; peak_torque: max |tau_m| [N·m];
-    complete: whether the run reached its end."""
+    complete: whether the run reached its end; failure: how it stopped early (see
+    Trajectory.failure_kind), "" when complete."""
 
     rms_error: tuple[float, ...]
     max_error: float
@@ -26,6 +27,7 @@ class RunMetrics:
     effort: float
     peak_torque: float
     complete: bool
+    failure: str = ""
 
     def row(self) -> dict[str, float | bool]:
         """Flat form for tables: rms_e1..rms_en then the scalars."""
@@ -51,7 +53,7 @@ def run_metrics(traj: Trajectory) -> RunMetrics:
     e = traj.e
     if traj.t.size == 0:
         nan = float("nan")
-        return RunMetrics((nan,) * traj.n, nan, nan, nan, nan, nan, False)
+        return RunMetrics((nan,) * traj.n, nan, nan, nan, nan, nan, False, traj.failure_kind or "no_rows")
     dt = float(traj.t[1] - traj.t[0]) if traj.t.size > 1 else 0.0
     return RunMetrics(
         rms_error=tuple(float(v) for v in np.sqrt(np.mean(e**2, axis=0))),
@@ -61,4 +63,5 @@ def run_metrics(traj: Trajectory) -> RunMetrics:
         effort=float(np.sum(traj.u**2) * dt),
         peak_torque=float(np.abs(traj.u).max()),
         complete=traj.complete,
+        failure=traj.failure_kind or "",
     )

@@ -4,8 +4,8 @@ CSV header: ``t,q1..qn,dq1..dqn,qd1..qdn,dqd1..dqdn,e1..en,u1..un,tau1..taun`` a
 more per-joint groups such as ``s1..sn`` (sliding surface) and ``d1..dn`` (disturbance
 estimate). Units: t [s]; q, qd, e = qd - q [rad]; dq, dqd [rad/s]; u = motor torque tau_m [N·m];
 tau = joint torque [N·m]. One row per control step (1 ms). The JSON beside it holds metadata,
-at least ``controller``, ``experiment``, ``arm`` (ArmParams.to_dict() of the plant) and
-``complete``.
+at least ``controller``, ``experiment``, ``arm`` (ArmParams.to_dict() of a planar plant, else
+null) or ``robot`` ({"mjcf": path, "urdf": path} of a plant given by files), and ``complete``.
 """
 
 from __future__ import annotations

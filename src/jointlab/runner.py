@@ -164,6 +164,7 @@ def write_run(out: Path, run: RunResult, exp: Experiment, model: ControllerModel
         "metrics": run.metrics.row(),
         "complete": run.trajectory.complete,
         "failure": run.trajectory.failure,
+        "failure_kind": run.trajectory.failure_kind,
         "warnings": run.warnings,
         "versions": versions(),
     }
@@ -194,6 +195,26 @@ def run_and_write(exp: Experiment, out_dir: Path, *, echo: Callable[[str], None]
     atomic_write_text(out / "summary.md", f"# {exp.name}\n\n{exp.description}\n\n" + table_markdown(rows))
     write_json(out / "plots.json", {"title": exp.description or exp.name, "comparisons": [[k, list(v)] for k, v in exp.comparisons]})
     return result
+
+
+#: Bytes per CSV cell (15 significant digits, sign, exponent, comma), for disk-space estimates.
+_CSV_CELL_BYTES = 23
+#: Rough sizes of one figure and one second of 640x480 H.264 video [bytes].
+_FIGURE_BYTES = 600_000
+_VIDEO_BYTES_PER_S = 400_000
+
+
+def estimate_output_bytes(experiments: list[Experiment], *, video: bool) -> int:
+    """An upper estimate of what writing ``experiments`` takes on disk [bytes]."""
+    total = 0
+    for exp in experiments:
+        rows = int(round(exp.duration / 1e-3)) + 1
+        cols = 1 + 9 * exp.n  # t, q, dq, qd, dqd, e, u, tau, and up to two internals
+        per_run = rows * cols * _CSV_CELL_BYTES + 20_000
+        total += len(exp.controllers) * per_run + 8 * _FIGURE_BYTES
+        if video:
+            total += (len(exp.controllers) + 1) * int(exp.duration * _VIDEO_BYTES_PER_S)
+    return total
 
 
 def format_summary(result: ExperimentResult) -> str:

@@ -38,6 +38,9 @@ class Trajectory:
         extras: controller internals by name (``s``, ``d``), each (N, n).
         complete: False when the run stopped early; the arrays then hold the rows up to the stop.
         failure: why it stopped early, with the step and time.
+        failure_kind: the class of the stop: ``"diverged"`` (state not finite or too fast),
+            ``"nonfinite_torque"`` (the controller returned NaN/inf, e.g. from a singular model) or
+            ``"controller_error"`` (the controller raised a numerical error); None when complete.
     """
 
     t: np.ndarray
@@ -50,6 +53,7 @@ class Trajectory:
     extras: dict[str, np.ndarray] = field(default_factory=dict)
     complete: bool = True
     failure: str | None = None
+    failure_kind: str | None = None
 
     @property
     def e(self) -> np.ndarray:
@@ -110,22 +114,27 @@ def simulate(
     gear = np.asarray(model.actuator_gear[:, 0], dtype=float)
     qpos, qvel, ctrl = data.qpos, data.qvel, data.ctrl
     internals = controller.internals
-    failure = None
+    failure = kind = None
     last = rows
     for k in range(rows):
         q_log[k] = qpos
         dq_log[k] = qvel
         if not (np.isfinite(q_log[k]).all() and np.isfinite(dq_log[k]).all()) or np.abs(dq_log[k]).max() > max_speed:
             failure = f"state left the bounded region (|dq| > {max_speed:g} rad/s or not finite) at step {k}, t = {t[k]:.3f} s"
-            last = k
+            kind, last = "diverged", k
             break
-        tau_m = controller.compute(t[k], q_log[k], dq_log[k], qd[k], dqd[k], ddqd[k])
+        try:
+            tau_m = controller.compute(t[k], q_log[k], dq_log[k], qd[k], dqd[k], ddqd[k])
+        except (ArithmeticError, np.linalg.LinAlgError, ValueError, RuntimeError) as exc:
+            failure = f"controller {controller.name} raised {type(exc).__name__}: {exc} at step {k}, t = {t[k]:.3f} s"
+            kind, last = "controller_error", k
+            break
         u_log[k] = tau_m
         for name, arr in extras.items():
             arr[k] = internals[name]
         if not np.isfinite(u_log[k]).all():
             failure = f"controller {controller.name} returned a non-finite torque at step {k}, t = {t[k]:.3f} s"
-            last = k
+            kind, last = "nonfinite_torque", k
             break
         if k < steps:
             ctrl[:] = tau_m
@@ -142,4 +151,5 @@ def simulate(
         extras={k: v[sl] for k, v in extras.items()},
         complete=failure is None,
         failure=failure,
+        failure_kind=kind,
     )

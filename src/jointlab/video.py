@@ -28,7 +28,7 @@ import numpy as np
 from jointlab._gl import probe_backend
 from jointlab.outputs import publish, temporary_sibling
 from jointlab.errors import ConfigError, RenderError
-from jointlab.frames import ArmFrames, FrameStyle, draw_caption, gl_failure_message
+from jointlab.frames import ArmFrames, FrameStyle, PlantSource, draw_caption, gl_failure_message, plant_joint_count
 from jointlab.params import ArmParams
 from jointlab.runio import RunData, load_experiment, load_run
 
@@ -194,7 +194,7 @@ def _progress(total: int, desc: str, enabled: bool):
 # --- public API -----------------------------------------------------------------------------------
 def render_run(
     run: RunData,
-    params: ArmParams,
+    params: PlantSource,
     out_path: str | Path,
     *,
     fps: float = 30,
@@ -208,7 +208,8 @@ def render_run(
 
     Args:
         run: the recorded run; q drives the arm, qd the ghost, e the caption's |e| [rad].
-        params: the plant arm (``ArmParams.from_dict(metadata["arm"])``); n must match the run.
+        params: the plant: a planar arm (``ArmParams.from_dict(metadata["arm"])``) or the path
+            of its MJCF file (``metadata["robot"]["mjcf"]``); n must match the run.
         out_path: ``.mp4`` (H.264), or ``.gif`` with ``gif=True``.
         fps: frames per second; frame k shows the row nearest t0 + k/fps.
         size: (width, height) [px], at most the MJCF framebuffer (1920x1080); even for MP4.
@@ -223,8 +224,9 @@ def render_run(
     fps = _check_fps(fps)
     size = _check_size(size, gif=gif)
     out = _check_out(out_path, gif)
-    if params.n != run.n:
-        raise ConfigError(f"params: the arm has {params.n} joints, run {run.name!r} has {run.n}")
+    n = plant_joint_count(params)
+    if n != run.n:
+        raise ConfigError(f"params: the arm has {n} joints, run {run.name!r} has {run.n}")
     title = caption if caption is not None else " · ".join(x for x in (run.experiment, run.name) if x)
     times = frame_times(float(run.t[0]), float(run.t[-1]), fps)
     with ArmFrames(params, size, style) as frames:
@@ -249,7 +251,7 @@ def grid_shape(count: int, columns: int | None = None) -> tuple[int, int]:
 
 def render_grid(
     runs: Mapping[str, RunData],
-    params: ArmParams | Mapping[str, ArmParams],
+    params: PlantSource | Mapping[str, PlantSource],
     out_path: str | Path,
     *,
     fps: float = 30,
@@ -276,12 +278,13 @@ def render_grid(
         raise ConfigError(f"size_per_cell: the grid is {width}x{height}; H.264 MP4 needs an even width and height")
     arms = {name: (params[name] if isinstance(params, Mapping) else params) for name in runs}
     for name, run in runs.items():
-        if arms[name].n != run.n:
-            raise ConfigError(f"params: the arm for {name!r} has {arms[name].n} joints, the run has {run.n}")
+        n = plant_joint_count(arms[name])
+        if n != run.n:
+            raise ConfigError(f"params: the arm for {name!r} has {n} joints, the run has {run.n}")
     t0 = min(float(r.t[0]) for r in runs.values())
     t_end = max(float(r.t[-1]) for r in runs.values())
     times = frame_times(t0, t_end, fps)
-    renderers: dict[ArmParams, ArmFrames] = {}
+    renderers: dict[PlantSource, ArmFrames] = {}
     try:
         for arm in dict.fromkeys(arms.values()):
             renderers[arm] = ArmFrames(arm, cell, style).__enter__()
@@ -301,12 +304,24 @@ def render_grid(
     return out
 
 
-def _arm_of(run: RunData) -> ArmParams:
+def _arm_of(run: RunData) -> PlantSource:
+    """The run's plant: its planar ``arm`` parameters, or the MJCF file of its ``robot``."""
     arm = run.metadata.get("arm")
+    robot = run.metadata.get("robot")
     where = run.path.with_suffix(".json") if run.path is not None else run.name
-    if not isinstance(arm, Mapping):
-        raise ConfigError(f"{where}: no 'arm' object; expected the plant's ArmParams.to_dict()")
-    return ArmParams.from_dict(arm, where=f"{where}: arm")
+    if isinstance(arm, Mapping):
+        return ArmParams.from_dict(arm, where=f"{where}: arm")
+    if isinstance(robot, Mapping):
+        mjcf = robot.get("mjcf")
+        if not isinstance(mjcf, str) or not mjcf:
+            raise ConfigError(f"{where}: robot.mjcf: expected the path of the plant's MJCF file, got {mjcf!r}")
+        path = Path(mjcf)
+        if not path.is_absolute() and not path.is_file() and run.path is not None:
+            path = run.path.parent / path  # older runs recorded paths relative to where they ran
+        if not path.is_file():
+            raise ConfigError(f"{where}: robot.mjcf: no such file {mjcf!r}")
+        return path.resolve()
+    raise ConfigError(f"{where}: no 'arm' or 'robot' object; expected the plant's ArmParams.to_dict() or {{\"mjcf\": path}}")
 
 
 def _even(v: int) -> int:
@@ -339,8 +354,8 @@ def render_directory(
 
     Writes ``<controller>.mp4`` per run at ``size`` and, with two or more runs and ``grid``,
     ``grid.mp4`` (cells of size / min(columns, 2), so 2-4 runs give a grid about 2x``size`` wide
-    at most). ``.gif`` instead with ``gif=True``. Each run's plant arm comes from its JSON
-    ``arm`` key. ``jobs`` > 1 renders files in that many spawned processes. Returns the files.
+    at most). ``.gif`` instead with ``gif=True``. Each run's plant comes from its JSON:
+    ``arm`` (planar-arm parameters) or ``robot.mjcf`` (an MJCF file). ``jobs`` > 1 renders files in that many spawned processes. Returns the files.
 
     Raises:
         ConfigError: unknown controller names (listing the available ones), bad options, a

@@ -1,0 +1,182 @@
+"""Batched simulation: each simulation of a batch is the single run of the same case."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from jointlab.batch import simulate_batch, simulate_batch_summary
+from jointlab.controllers import REGISTRY, Controller, make_controller
+from jointlab.errors import ConfigError
+from jointlab.metrics import run_metrics
+from jointlab.model import ControllerModel
+from jointlab.params import ArmParams, perturb
+from jointlab.plant import Plant
+from jointlab.references import Constant, report_eq27
+from jointlab.simulate import simulate
+
+DT = 1e-3
+DURATION = 0.3
+#: gains for each registered controller: the experiment files' where they differ from the defaults
+GAINS = {
+    "fbl": {"kp": 22500.0, "kd": 300.0},
+    "pd": {"kp": 500.0, "kd": 100.0},
+    "pid": {"kp": 1000.0, "ki": 1000.0, "kd": 200.0},
+    "pd_g": {"kp": 500.0, "kd": 100.0},
+    "pp": {"poles": [-13.0, -15.0, -11.0, -18.0]},
+    "pp_dr": {"poles": [-13.0, -15.0, -11.0, -18.0]},
+    "pp_sm": {"poles": [-13.0, -15.0, -11.0, -18.0], "gamma": 10.0, "ks": 300.0, "phi": 1.0},
+    "lqr": {"Q": [1e4, 1e4, 10.0, 10.0], "R": 1.0},
+    "model_comp": {},
+    "zero": {},
+}
+EXTRA_VARIANTS = [
+    ("pp", {"poles": [-13.0, -15.0, -11.0, -18.0], "reference_scaling": "kref", "design": "discrete"}),
+    ("pp_sm", {"poles": [-13.0, -15.0, -11.0, -18.0], "disturbance_rejection": False}),
+    ("lqr", {"Q": [1e4, 1e4, 10.0, 10.0], "R": 1.0, "disturbance_rejection": True}),
+]
+
+
+def assert_same(single, batched, rtol=1e-12, atol=1e-12):
+    assert batched.complete == single.complete and batched.failure == single.failure
+    assert batched.t.shape == single.t.shape
+    for name in ("t", "q", "dq", "qd", "dqd", "u", "tau"):
+        np.testing.assert_allclose(getattr(batched, name), getattr(single, name), rtol=rtol, atol=atol, err_msg=name)
+    assert sorted(batched.extras) == sorted(single.extras)
+    for name in single.extras:
+        np.testing.assert_allclose(batched.extras[name], single.extras[name], rtol=rtol, atol=atol, err_msg=name)
+
+
+def cases(arm):
+    """(controller type, gains, controller-side arm): nominal and mismatched models."""
+    out = []
+    for i, (name, gains) in enumerate(list(GAINS.items()) + EXTRA_VARIANTS):
+        out.append((name, gains, arm))
+        out.append((name, gains, perturb(arm, 0.3, seed=i)))
+    return out
+
+
+def test_every_registered_controller_is_covered():
+    assert set(GAINS) == set(REGISTRY)
+
+
+@pytest.mark.parametrize("reference", [Constant((1.2, -0.8)), report_eq27()], ids=["regulation", "tracking"])
+def test_mixed_batch_equals_single_runs_for_every_controller_and_mismatch(arm, reference):
+    specs = cases(arm)
+    models = [ControllerModel.from_params(a) for _, _, a in specs]
+    batch_ctrls = [make_controller(n, g, m, dt=DT) for (n, g, _), m in zip(specs, models)]
+    res = simulate_batch(Plant.from_params(arm), batch_ctrls, reference, duration=DURATION, q0=np.zeros(2))
+    assert res.nsim == len(specs) and res.complete.all()
+    for i, ((name, gains, _), m) in enumerate(zip(specs, models)):
+        single = simulate(Plant.from_params(arm), make_controller(name, gains, m, dt=DT), reference,
+                          duration=DURATION, q0=np.zeros(2))
+        assert_same(single, res.trajectory(i))
+
+
+@pytest.mark.parametrize("name", ["pp", "pp_dr", "pd", "fbl"])
+def test_per_simulation_gear_ratios_equal_plants_built_with_them(arm, name):
+    gears = [1.0, 4.0, 17.0, 100.0]
+    arms = [arm.replace(gear_ratios=(g, g)) for g in gears]  # J_m fixed: armature follows K_r²
+    ctrls = [make_controller(name, GAINS[name], ControllerModel.from_params(a), dt=DT) for a in arms]
+    fields = {
+        "actuator_gear": np.stack([np.column_stack([a.gear_ratios, np.zeros((2, 5))]) for a in arms]),
+        "dof_armature": np.stack([a.armature for a in arms]),
+    }
+    res = simulate_batch(Plant.from_params(arm), ctrls, report_eq27(), duration=DURATION, q0=np.zeros(2),
+                         plant_fields=fields)
+    np.testing.assert_array_equal(res.gear, np.array([[g, g] for g in gears]))
+    for i, a in enumerate(arms):
+        single = simulate(Plant.from_params(a), make_controller(name, GAINS[name], ControllerModel.from_params(a), dt=DT),
+                          report_eq27(), duration=DURATION, q0=np.zeros(2))
+        assert_same(single, res.trajectory(i))
+
+
+def test_per_simulation_initial_states_and_references(arm, model):
+    q0 = np.array([[0.0, 0.0], [0.3, -0.2], [-1.0, 0.5]])
+    refs = [Constant((0.5, 0.5)), report_eq27(), Constant((-0.5, 1.0))]
+    ctrls = [make_controller("pp_sm", GAINS["pp_sm"], model, dt=DT) for _ in refs]
+    res = simulate_batch(Plant.from_params(arm), ctrls, refs, duration=DURATION, q0=q0, dq0=np.ones(2))
+    for i in range(3):
+        single = simulate(Plant.from_params(arm), make_controller("pp_sm", GAINS["pp_sm"], model, dt=DT), refs[i],
+                          duration=DURATION, q0=q0[i], dq0=np.ones(2))
+        assert_same(single, res.trajectory(i))
+
+
+def unstable_pd(model):
+    ctrl = make_controller("pd", {"kp": 1e6, "kd": 0.0}, model, dt=DT)
+    ctrl.kp = -ctrl.kp  # positive feedback: diverges within tens of steps
+    return ctrl
+
+
+def test_a_diverging_simulation_is_frozen_and_the_others_continue(arm, model):
+    good = [make_controller(n, GAINS[n], model, dt=DT) for n in ("pp", "fbl", "pd")]
+    ctrls = [good[0], unstable_pd(model), good[1], good[2]]
+    ref = Constant((0.1, 0.1))
+    res = simulate_batch(Plant.from_params(arm), ctrls, ref, duration=1.0, q0=np.zeros(2))
+    assert res.complete.tolist() == [True, False, True, True]
+    lone = simulate(Plant.from_params(arm), unstable_pd(model), ref, duration=1.0, q0=np.zeros(2))
+    assert not lone.complete
+    assert_same(lone, res.trajectory(1))  # same stop, same step, same rows
+    assert res.failure_kinds[1] == "diverged" and "step" in res.failures[1]
+    for i, c in zip((0, 2, 3), good):
+        single = simulate(Plant.from_params(arm), make_controller(c.name, GAINS[c.name], model, dt=DT), ref,
+                          duration=1.0, q0=np.zeros(2))
+        assert_same(single, res.trajectory(i))
+
+
+def test_non_finite_torque_and_raising_controller_end_only_their_run(arm, model):
+    nan_pd = make_controller("pd", None, model, dt=DT)
+    nan_pd.kp = np.array([np.nan, 1.0])
+
+    class Raises(Controller):
+        name = "raises"
+        gains_type = REGISTRY["zero"].gains_type
+
+        def compute(self, t, q, dq, qd, dqd, ddqd):
+            if t > 0.05:
+                raise np.linalg.LinAlgError("singular")
+            return np.zeros(self.n)
+
+    boom = Raises(Raises.gains_type(), model, dt=DT)
+    ok = make_controller("pp", GAINS["pp"], model, dt=DT)
+    res = simulate_batch(Plant.from_params(arm), [nan_pd, boom, ok], Constant((0.1, 0.1)), duration=0.2, q0=np.zeros(2))
+    assert res.failure_kinds == ["nonfinite_torque", "controller_error", None]
+    assert "non-finite torque at step 0" in res.failures[0] and "LinAlgError" in res.failures[1]
+    assert res.kept.tolist() == [0, 51, 201]
+
+
+def test_summary_equals_metrics_of_the_full_trajectories(arm, model):
+    ctrls = [make_controller(n, GAINS[n], model, dt=DT) for n in ("fbl", "pd", "pp_dr")] + [unstable_pd(model)]
+    plant = Plant.from_params(arm)
+    full = simulate_batch(plant, ctrls, report_eq27(), duration=0.5, q0=np.zeros(2))
+    stream = simulate_batch_summary(plant, ctrls, report_eq27(), duration=0.5, q0=np.zeros(2))
+    for i, s in enumerate(stream):
+        traj = full.trajectory(i)
+        m = run_metrics(traj)
+        assert s.complete == traj.complete and s.metrics.complete == m.complete and s.metrics.failure == m.failure
+        for field in ("max_error", "final_error", "settling_time", "effort", "peak_torque"):
+            np.testing.assert_allclose(getattr(s.metrics, field), getattr(m, field), rtol=1e-12, err_msg=field)
+        np.testing.assert_allclose(s.metrics.rms_error, m.rms_error, rtol=1e-12)
+        np.testing.assert_allclose(s.peak_motor_speed, np.max(np.abs(traj.dq) * 4.0), rtol=1e-12)
+    assert stream[3].fail_step == full.kept[3] and stream[3].fail_time == pytest.approx(full.kept[3] * DT)
+    # NaN-aware equality of records: compare their reprs
+    assert [repr(s.metrics) for s in full.summaries()] == [repr(run_metrics(full.trajectory(i))) for i in range(4)]
+
+
+def test_bad_inputs_raise_config_errors(arm, model):
+    plant = Plant.from_params(arm)
+    ctrl = make_controller("pd", None, model, dt=DT)
+    with pytest.raises(ConfigError, match="controllers: expected 1 to"):
+        simulate_batch(plant, [], Constant((0.0, 0.0)), duration=0.1, q0=np.zeros(2))
+    with pytest.raises(ConfigError, match="q0: expected shape"):
+        simulate_batch(plant, [ctrl], Constant((0.0, 0.0)), duration=0.1, q0=np.zeros(3))
+    with pytest.raises(ConfigError, match="duration"):
+        simulate_batch(plant, [ctrl], Constant((0.0, 0.0)), duration=-1.0, q0=np.zeros(2))
+    with pytest.raises(ConfigError, match="reference: expected one reference or 2"):
+        simulate_batch(plant, [ctrl, ctrl], [Constant((0.0, 0.0))] * 3, duration=0.1, q0=np.zeros(2))
+    with pytest.raises(ConfigError, match="plant_fields.dof_armature: expected shape"):
+        simulate_batch(plant, [ctrl], Constant((0.0, 0.0)), duration=0.1, q0=np.zeros(2),
+                       plant_fields={"dof_armature": np.zeros(5)})
+    three = ControllerModel.from_params(ArmParams.planar(3))
+    with pytest.raises(ConfigError, match="joint counts differ"):
+        simulate_batch(plant, [make_controller("pd", None, three, dt=DT)], Constant((0.0, 0.0)), duration=0.1, q0=np.zeros(2))
