@@ -114,7 +114,7 @@ def test_controller_model_path_is_relative_to_the_file(tmp_path):
     assert info == {"urdf": str(tmp_path / "sub" / "calibrated.urdf")}
 
 
-def _doc_file(tmp_path, body: str) -> "Path":
+def _doc_file(tmp_path, body: str):
     path = tmp_path / "exp.toml"
     path.write_text('name = "t"\nduration = 1.0\n' + body + '[reference]\nkind = "constant"\nq = [0.0, 0.0]\n[[controllers]]\ntype = "pd"\n')
     return path
