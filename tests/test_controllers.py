@@ -11,7 +11,7 @@ from jointlab.controllers import REGISTRY, make_controller
 from jointlab.errors import ConfigError
 from jointlab.model import ControllerModel
 from jointlab.params import ArmParams
-from jointlab.references import Constant
+from jointlab.references import Constant, report_eq27
 from jointlab.simulate import simulate
 
 Q_GOAL = np.array([np.pi / 2, -np.pi / 2])
@@ -159,3 +159,21 @@ def test_decentralized_controllers_need_no_change_for_more_joints():
         ctrl = make_controller(name, gains, model, dt=1e-3)
         u = ctrl.compute(0.0, np.zeros(4), np.zeros(4), np.ones(4), np.zeros(4), np.zeros(4))
         assert u.shape == (4,) and np.all(np.isfinite(u))
+
+
+@pytest.mark.parametrize("name", sorted(REGISTRY))
+@pytest.mark.parametrize("mismatch", [False, True])
+def test_fast_path_equals_the_reference_law(name, mismatch, plant, arm):
+    """Controller.step (precomputed, the 1 ms loop's path) against Controller.compute (the spec)."""
+    from jointlab.params import perturb
+
+    model = ControllerModel.from_params(perturb(arm, 0.5, 1) if mismatch else arm)
+    ref = report_eq27()
+    fast = simulate(plant, make_controller(name, None, model, dt=1e-3), ref, duration=1.0, q0=np.zeros(2), fast=True)
+    slow = simulate(plant, make_controller(name, None, model, dt=1e-3), ref, duration=1.0, q0=np.zeros(2), fast=False)
+    assert fast.complete == slow.complete and fast.t.size == slow.t.size
+    scale = max(1.0, np.abs(slow.u).max())
+    np.testing.assert_allclose(fast.u, slow.u, rtol=0, atol=1e-9 * scale)
+    np.testing.assert_allclose(fast.q, slow.q, rtol=0, atol=1e-9)
+    for key in slow.extras:
+        np.testing.assert_allclose(fast.extras[key], slow.extras[key], rtol=0, atol=1e-9 * max(1.0, np.abs(slow.extras[key]).max()))

@@ -56,16 +56,24 @@ def test_nan_torque_is_a_classified_stop(plant, model):
     assert tr.failure_kind == "nonfinite_torque" and run_metrics(tr).failure == "nonfinite_torque"
 
 
-def test_a_controller_that_raises_a_numerical_error_ends_only_its_run(plant, model):
-    ctrl = make_controller("fbl", None, model, dt=1e-3)
+@pytest.mark.parametrize("fast", [True, False])
+def test_a_controller_that_raises_a_numerical_error_ends_only_its_run(plant, model, fast):
+    from jointlab.controllers.base import Controller
+    from jointlab.controllers.open_loop import NoGains
 
-    def singular(q, dq, ddq):
-        raise np.linalg.LinAlgError("singular mass matrix")
+    class Singular(Controller):
+        name = "singular"
+        gains_type = NoGains
 
-    ctrl.model = type("Broken", (), {"inverse_dynamics": staticmethod(singular)})()
-    tr = simulate(plant, ctrl, Constant((0.1, 0.1)), duration=1.0, q0=np.zeros(2))
+        def compute(self, t, q, dq, qd, dqd, ddqd):
+            if t >= 0.1:
+                raise np.linalg.LinAlgError("singular mass matrix")
+            return np.zeros(2)
+
+    tr = simulate(plant, Singular(NoGains(), model, dt=1e-3), Constant((0.1, 0.1)), duration=1.0, q0=np.zeros(2), fast=fast)
     assert not tr.complete and tr.failure_kind == "controller_error"
-    assert "LinAlgError: singular mass matrix at step 0" in tr.failure
+    assert "LinAlgError: singular mass matrix at step 100, t = 0.100 s" in tr.failure
+    assert tr.t.size == 100
 
 
 def test_bad_duration_and_joint_count(plant, model):

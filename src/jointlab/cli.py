@@ -39,6 +39,10 @@ REPORT_EXPERIMENTS = (
 #: light: heavy ones go inside the handler) and sets ``handler=fn`` with ``set_defaults``; the
 #: handler takes the parsed arguments and returns the exit code. Add a line per command module.
 PLUGIN_COMMANDS: tuple[str, ...] = (
+    "jointlab.calibrate_cmd",
+    "jointlab.tune_cmd",
+    "jointlab.sweep_cmd",
+    "jointlab.bench_cmd",
 )
 
 

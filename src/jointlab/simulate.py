@@ -75,6 +75,10 @@ class Trajectory:
         return cols
 
 
+#: Rows between two checks for divergence in the loop; a detected stop is placed at its exact row.
+CHECK_EVERY = 64
+
+
 def simulate(
     plant: Plant,
     controller: Controller,
@@ -84,12 +88,15 @@ def simulate(
     q0: np.ndarray,
     dq0: np.ndarray | None = None,
     max_speed: float = MAX_JOINT_SPEED,
+    fast: bool = True,
 ) -> Trajectory:
     """Run ``controller`` on ``plant`` for ``duration`` [s] from (q0, dq0), tracking ``reference``.
 
     Never raises on divergence: a run whose state or torque stops being finite, or whose speed
     exceeds ``max_speed`` [rad/s], returns the rows up to that step with ``complete=False`` and the
-    step and time in ``failure``.
+    step and time in ``failure``. ``fast`` uses the controllers' precomputed fast path
+    (:meth:`Controller.step`, checked every :data:`CHECK_EVERY` rows); ``fast=False`` calls
+    :meth:`Controller.compute` and checks every row -- the reference the fast path is tested against.
     """
     n = plant.n
     if controller.n != n or reference.n != n:
@@ -103,53 +110,116 @@ def simulate(
     rows = steps + 1
     t = np.arange(rows) * dt
     ref = reference.sample(t)
-    qd, dqd, ddqd = ref.q, ref.dq, ref.ddq
-    q_log = np.empty((rows, n))
-    dq_log = np.empty((rows, n))
-    u_log = np.empty((rows, n))
-    extras = {name: np.empty((rows, n)) for name in controller.internal_names}
-    model, data = plant.model, plant.data
+    model = plant.model
     plant.reset(np.asarray(q0, float), None if dq0 is None else np.asarray(dq0, float))
     controller.reset()
+    X = np.empty((rows, 2 * n))
+    U = np.empty((rows, n))
+    extras = {name: np.empty((rows, n)) for name in controller.internal_names}
+    loop = _fast_loop if fast else _reference_loop
+    last, failure, kind = loop(plant, controller, ref, X, U, extras, steps, max_speed)
     gear = np.asarray(model.actuator_gear[:, 0], dtype=float)
-    qpos, qvel, ctrl = data.qpos, data.qvel, data.ctrl
-    internals = controller.internals
-    failure = kind = None
-    last = rows
-    for k in range(rows):
-        q_log[k] = qpos
-        dq_log[k] = qvel
-        if not (np.isfinite(q_log[k]).all() and np.isfinite(dq_log[k]).all()) or np.abs(dq_log[k]).max() > max_speed:
-            failure = f"state left the bounded region (|dq| > {max_speed:g} rad/s or not finite) at step {k}, t = {t[k]:.3f} s"
-            kind, last = "diverged", k
-            break
-        try:
-            tau_m = controller.compute(t[k], q_log[k], dq_log[k], qd[k], dqd[k], ddqd[k])
-        except (ArithmeticError, np.linalg.LinAlgError, ValueError, RuntimeError) as exc:
-            failure = f"controller {controller.name} raised {type(exc).__name__}: {exc} at step {k}, t = {t[k]:.3f} s"
-            kind, last = "controller_error", k
-            break
-        u_log[k] = tau_m
-        for name, arr in extras.items():
-            arr[k] = internals[name]
-        if not np.isfinite(u_log[k]).all():
-            failure = f"controller {controller.name} returned a non-finite torque at step {k}, t = {t[k]:.3f} s"
-            kind, last = "nonfinite_torque", k
-            break
-        if k < steps:
-            ctrl[:] = tau_m
-            mujoco.mj_step(model, data)
     sl = slice(0, last)
     return Trajectory(
         t=t[sl].copy(),
-        q=q_log[sl],
-        dq=dq_log[sl],
-        qd=qd[sl].copy(),
-        dqd=dqd[sl].copy(),
-        u=u_log[sl],
-        tau=u_log[sl] * gear,
+        q=X[sl, :n].copy(),
+        dq=X[sl, n:].copy(),
+        qd=ref.q[sl].copy(),
+        dqd=ref.dq[sl].copy(),
+        u=U[sl],
+        tau=U[sl] * gear,
         extras={k: v[sl] for k, v in extras.items()},
         complete=failure is None,
         failure=failure,
         failure_kind=kind,
     )
+
+
+def _bad_state(x: np.ndarray, n: int, max_speed: float) -> np.ndarray:
+    """Rows of ``x`` (…, 2n) that are not finite or move faster than ``max_speed``."""
+    return ~np.isfinite(x).all(axis=-1) | (np.abs(x[..., n:]) > max_speed).any(axis=-1)
+
+
+def _reference_loop(plant, controller, ref, X, U, extras, steps, max_speed):
+    """One check per row, torque from :meth:`Controller.compute`."""
+    n, dt = plant.n, plant.timestep
+    model, data = plant.model, plant.data
+    qpos, qvel, ctrl = data.qpos, data.qvel, data.ctrl
+    internals = controller.internals
+    for k in range(steps + 1):
+        x = X[k]
+        x[:n] = qpos
+        x[n:] = qvel
+        if _bad_state(x, n, max_speed):
+            return k, _diverged(k, k * dt, max_speed), "diverged"
+        try:
+            U[k] = controller.compute(k * dt, x[:n], x[n:], ref.q[k], ref.dq[k], ref.ddq[k])
+        except (ArithmeticError, np.linalg.LinAlgError, ValueError, RuntimeError) as exc:
+            return k, f"controller {controller.name} raised {type(exc).__name__}: {exc} at step {k}, t = {k * dt:.3f} s", "controller_error"
+        for name, arr in extras.items():
+            arr[k] = internals[name]
+        if not np.isfinite(U[k]).all():
+            return k, _nonfinite(controller, k, k * dt), "nonfinite_torque"
+        if k < steps:
+            ctrl[:] = U[k]
+            mujoco.mj_step(model, data)
+    return steps + 1, None, None
+
+
+def _fast_loop(plant, controller, ref, X, U, extras, steps, max_speed):
+    """Precomputed references, torque written straight into ``ctrl``, checks every CHECK_EVERY rows."""
+    n, dt = plant.n, plant.timestep
+    model, data = plant.model, plant.data
+    qpos, qvel, ctrl = data.qpos, data.qvel, data.ctrl
+    logs = [(arr, controller.internals[name]) for name, arr in extras.items()]
+    step, mj_step = controller.step, mujoco.mj_step
+    bad_qacc = int(mujoco.mjtWarning.mjWARN_BADQACC)
+    resets = data.warning[bad_qacc].number
+    controller.prepare(ref)
+    start = 0
+    for k in range(steps + 1):
+        x = X[k]
+        x[:n] = qpos
+        x[n:] = qvel
+        try:
+            step(k, x, ctrl)
+        except (ArithmeticError, np.linalg.LinAlgError, ValueError, RuntimeError) as exc:
+            stop = _first_bad(X, U, start, k, n, max_speed)
+            if stop is not None:
+                return stop
+            return k, f"controller {controller.name} raised {type(exc).__name__}: {exc} at step {k}, t = {k * dt:.3f} s", "controller_error"
+        U[k] = ctrl
+        for arr, value in logs:
+            arr[k] = value
+        if k - start == CHECK_EVERY - 1 or k == steps:
+            stop = _first_bad(X, U, start, k + 1, n, max_speed, controller=controller, dt=dt)
+            if stop is not None:
+                return stop
+            if data.warning[bad_qacc].number != resets:  # MuJoCo reset the state after a bad acceleration
+                return start, (f"MuJoCo reset the simulation after a non-finite acceleration between steps {start} and {k}, "
+                               f"t = {start * dt:.3f} s"), "diverged"
+            start = k + 1
+        if k < steps:
+            mj_step(model, data)
+    return steps + 1, None, None
+
+
+def _first_bad(X, U, start, stop, n, max_speed, *, controller=None, dt=1e-3):
+    """(row, message, kind) of the first bad row in [start, stop), or None."""
+    bad_x = np.flatnonzero(_bad_state(X[start:stop], n, max_speed))
+    bad_u = np.flatnonzero(~np.isfinite(U[start:stop]).all(axis=1)) if controller is not None else np.array([], int)
+    kx = start + bad_x[0] if bad_x.size else None
+    ku = start + bad_u[0] if bad_u.size else None
+    if kx is not None and (ku is None or kx <= ku):
+        return kx, _diverged(kx, kx * dt, max_speed), "diverged"
+    if ku is not None:
+        return ku, _nonfinite(controller, ku, ku * dt), "nonfinite_torque"
+    return None
+
+
+def _diverged(k: int, t: float, max_speed: float) -> str:
+    return f"state left the bounded region (|dq| > {max_speed:g} rad/s or not finite) at step {k}, t = {t:.3f} s"
+
+
+def _nonfinite(controller: Controller, k: int, t: float) -> str:
+    return f"controller {controller.name} returned a non-finite torque at step {k}, t = {t:.3f} s"

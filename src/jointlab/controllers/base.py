@@ -97,6 +97,44 @@ class Controller(ABC):
     ) -> np.ndarray:
         """Motor torque tau_m [N·m] for joint state (q [rad], q̇ [rad/s]) and reference (q_d, q̇_d, q̈_d)."""
 
+    # --- the fast path ------------------------------------------------------------------------
+    def prepare(self, ref: Any) -> None:
+        """Precompute, before the loop, every term that depends only on the reference.
+
+        ``ref`` is the :class:`~jointlab.references.ReferenceSamples` of the whole horizon, one
+        row per control step. The default keeps it for :meth:`step`; controllers override both
+        to move work out of the 1 ms loop.
+        """
+        self._ref = ref
+
+    def step(self, k: int, x: np.ndarray, out: np.ndarray) -> None:
+        """Motor torque of row ``k`` into ``out`` (the plant's ``ctrl``), for x = (q, q̇) of shape (2n,).
+
+        Equal to :meth:`compute` up to floating-point rounding (tests check it); the default calls it.
+        """
+        r, n = self._ref, self.n
+        out[:] = self.compute(r.t[k], x[:n], x[n:], r.q[k], r.dq[k], r.ddq[k])
+
     def describe(self) -> dict[str, Any]:
         """What the metadata records about this controller: gains and any designed matrices."""
         return {"controller": self.name, "gains": self.gains.to_dict()}
+
+
+class AffineFeedback:
+    """tau_m[k] = ff[k] − G·x_k: a state feedback whose reference term is precomputed.
+
+    Args:
+        G: gain on x = (q, q̇) [N·m/rad, N·m·s/rad], shape (n, 2n).
+        ff: reference term per row [N·m], shape (N, n).
+    """
+
+    __slots__ = ("G", "ff", "tmp")
+
+    def __init__(self, G: np.ndarray, ff: np.ndarray):
+        self.G = np.ascontiguousarray(G, dtype=float)
+        self.ff = np.ascontiguousarray(ff, dtype=float)
+        self.tmp = np.empty(self.G.shape[0])
+
+    def __call__(self, k: int, x: np.ndarray, out: np.ndarray) -> None:
+        np.dot(self.G, x, out=self.tmp)
+        np.subtract(self.ff[k], self.tmp, out=out)

@@ -8,6 +8,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+import pinocchio as pin
+
 
 from jointlab.controllers.base import Controller, Gains, per_joint
 
@@ -32,3 +35,23 @@ class FeedbackLinearization(Controller):
     def compute(self, t, q, dq, qd, dqd, ddqd):
         y = ddqd + self.kd * (dqd - dq) + self.kp * (qd - q)
         return self.model.inverse_dynamics(q, dq, y) / self.gear
+
+    def prepare(self, ref):
+        super().prepare(ref)
+        self._y_ref = ref.ddq + self.kd * ref.dq + self.kp * ref.q
+        self._y = np.empty(self.n)
+        self._tmp = np.empty(self.n)
+        self._fv = np.asarray(self.model.drives.viscous_friction, dtype=float)
+        self._inv_gear = 1.0 / self.gear
+
+    def step(self, k, x, out):
+        n, y, tmp = self.n, self._y, self._tmp
+        q, dq = x[:n], x[n:]
+        np.multiply(self.kp, q, out=y)
+        np.multiply(self.kd, dq, out=tmp)
+        y += tmp
+        np.subtract(self._y_ref[k], y, out=y)
+        tau = pin.rnea(self.model.model, self.model.data, q, dq, y)
+        np.multiply(self._fv, dq, out=tmp)
+        tmp += tau
+        np.multiply(tmp, self._inv_gear, out=out)

@@ -66,6 +66,14 @@ class LQR(PolePlacementDR):
             tau_m = tau_m + self.disturbance(q, dq, ddqd)
         return tau_m
 
+    def pure_feedback(self) -> bool:
+        return not self.reject
+
+    def step(self, k, x, out):
+        self.affine(k, x, out)
+        if self.reject:
+            out += self.fast_disturbance(k, x)
+
     def describe(self):
         out = super().describe()
         out["S"] = np.asarray(self.design.S).tolist()

@@ -7,6 +7,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 
 from jointlab.controllers.base import Controller, Gains
 
@@ -23,6 +24,9 @@ class ZeroTorque(Controller):
     def compute(self, t, q, dq, qd, dqd, ddqd):
         return np.zeros(self.n)
 
+    def step(self, k, x, out):
+        out[:] = 0.0
+
 
 class ModelCompensation(Controller):
     name = "model_comp"
@@ -30,3 +34,16 @@ class ModelCompensation(Controller):
 
     def compute(self, t, q, dq, qd, dqd, ddqd):
         return self.model.nonlinear(q, dq) / self.gear
+
+    def prepare(self, ref):
+        super().prepare(ref)
+        self._fv = np.asarray(self.model.drives.viscous_friction, dtype=float)
+        self._inv_gear = 1.0 / self.gear
+        self._tmp = np.empty(self.n)
+
+    def step(self, k, x, out):
+        n, tmp = self.n, self._tmp
+        q, dq = x[:n], x[n:]
+        np.multiply(self._fv, dq, out=tmp)
+        tmp += pin.nonLinearEffects(self.model.model, self.model.data, q, dq)
+        np.multiply(tmp, self._inv_gear, out=out)

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from jointlab.controllers.base import Controller, Gains, per_joint
+import numpy as np
+
+from jointlab.controllers.base import AffineFeedback, Controller, Gains, per_joint
 
 
 @dataclass(frozen=True)
@@ -30,3 +32,13 @@ class PD(Controller):
 
     def compute(self, t, q, dq, qd, dqd, ddqd):
         return self.joint_torque(q, dq, qd, dqd) / self.gear
+
+    def prepare(self, ref):
+        super().prepare(ref)
+        kp, kd = self.kp / self.gear, self.kd / self.gear
+        self.affine = AffineFeedback(np.hstack([np.diag(kp), np.diag(kd)]), ref.q * kp + ref.dq * kd)
+        if type(self).step is PD.step:
+            self.step = self.affine  # the law is the affine feedback alone: call it directly
+
+    def step(self, k, x, out):
+        self.affine(k, x, out)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pinocchio as pin
+
 from jointlab.controllers.pd import PD, PdGains
 
 
@@ -11,3 +13,12 @@ class PDGravity(PD):
 
     def compute(self, t, q, dq, qd, dqd, ddqd):
         return (self.joint_torque(q, dq, qd, dqd) + self.model.gravity(q)) / self.gear
+
+    def prepare(self, ref):
+        super().prepare(ref)
+        self._inv_gear = 1.0 / self.gear
+
+    def step(self, k, x, out):
+        self.affine(k, x, out)
+        g = pin.computeGeneralizedGravity(self.model.model, self.model.data, x[: self.n])
+        out += g * self._inv_gear

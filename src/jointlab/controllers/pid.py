@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from jointlab.controllers.base import Controller, Gains, per_joint
+from jointlab.controllers.base import AffineFeedback, Controller, Gains, per_joint
 
 
 @dataclass(frozen=True)
@@ -44,3 +44,23 @@ class PID(Controller):
         tau = self.kp * e + self.ki * self.integral + self.kd * (dqd - dq)
         np.clip(self.integral + e * self.dt, -self.limit, self.limit, out=self.integral)
         return tau / self.gear
+
+    def prepare(self, ref):
+        super().prepare(ref)
+        kp, kd = self.kp / self.gear, self.kd / self.gear
+        self.affine = AffineFeedback(np.hstack([np.diag(kp), np.diag(kd)]), ref.q * kp + ref.dq * kd)
+        self._ki = self.ki / self.gear
+        self._dt_qd = ref.q * self.dt
+        self._tmp = np.empty(self.n)
+        self._neg_limit = -self.limit
+
+    def step(self, k, x, out):
+        self.affine(k, x, out)
+        integral, tmp = self.integral, self._tmp
+        np.multiply(self._ki, integral, out=tmp)
+        out += tmp
+        np.multiply(x[: self.n], self.dt, out=tmp)
+        integral += self._dt_qd[k]
+        integral -= tmp
+        np.minimum(integral, self.limit, out=integral)  # the clip of compute(), without np.clip's overhead
+        np.maximum(integral, self._neg_limit, out=integral)

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from jointlab import design
-from jointlab.controllers.base import Controller, Gains
+from jointlab.controllers.base import AffineFeedback, Controller, Gains
 from jointlab.errors import ConfigError
 
 DESIGNS = ("continuous", "discrete")
@@ -104,6 +104,25 @@ class PolePlacement(Controller):
 
     def compute(self, t, q, dq, qd, dqd, ddqd):
         return self.feedback(q, dq, qd, dqd)
+
+    def prepare(self, ref):
+        super().prepare(ref)
+        gear = self.gear
+        if self.scaling == "state":
+            ff = np.hstack([ref.q * gear, ref.dq * gear]) @ self.K.T
+        else:
+            ff = (ref.q * gear) @ self.K_ref.T
+        # K acts on the motor-side state (K_r q, K_r q̇): scale its columns to act on (q, q̇)
+        self.affine = AffineFeedback(self.K * np.concatenate([gear, gear]), ff)
+        if self.pure_feedback():
+            self.step = self.affine  # the law is the affine feedback alone: call it directly
+
+    def pure_feedback(self) -> bool:
+        """Whether the law is the state feedback alone (no d̂, no robust term)."""
+        return True
+
+    def step(self, k, x, out):
+        self.affine(k, x, out)
 
     def describe(self):
         out = super().describe()

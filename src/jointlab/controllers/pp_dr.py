@@ -11,6 +11,7 @@ d̂ is logged as ``d1..dn`` (motor side, N·m).
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 
 from jointlab.controllers.pp import PolePlacement, PpGains
 
@@ -34,3 +35,24 @@ class PolePlacementDR(PolePlacement):
 
     def compute(self, t, q, dq, qd, dqd, ddqd):
         return self.feedback(q, dq, qd, dqd) + self.disturbance(q, dq, ddqd)
+
+    def pure_feedback(self) -> bool:
+        return False
+
+    def prepare(self, ref):
+        super().prepare(ref)
+        self._inv_gear = 1.0 / self.gear
+        self._ddq = np.ascontiguousarray(ref.ddq)
+        self._inertial = ref.ddq * self.m_bar_total / self.gear
+
+    def fast_disturbance(self, k, x):
+        """d̂ of row k into internals["d"] (the fast path of :meth:`disturbance`)."""
+        n, d = self.n, self.internals["d"]
+        tau = pin.rnea(self.model.model, self.model.data, x[:n], x[n:], self._ddq[k])
+        np.multiply(tau, self._inv_gear, out=d)
+        d -= self._inertial[k]
+        return d
+
+    def step(self, k, x, out):
+        self.affine(k, x, out)
+        out += self.fast_disturbance(k, x)

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from jointlab.controllers.base import per_joint
+from jointlab.controllers.base import AffineFeedback, per_joint
 from jointlab.controllers.pp import PpGains
 from jointlab.controllers.pp_dr import PolePlacementDR
 from jointlab.errors import ConfigError
@@ -53,3 +53,28 @@ class PolePlacementSM(PolePlacementDR):
         if self.reject:
             tau_m += self.disturbance(q, dq, ddqd)
         return tau_m
+
+    def prepare(self, ref):
+        super().prepare(ref)
+        n = self.n
+        # one matrix product gives the feedback and the sliding surface together
+        s_gain = np.hstack([np.diag(self.gamma), np.eye(n)])
+        s_ref = self.gamma * ref.q + ref.dq
+        self.stacked = AffineFeedback(np.vstack([self.affine.G, s_gain]), np.hstack([self.affine.ff, s_ref]))
+        self._ks_phi = self.ks / self.phi
+        self._neg_ks = -self.ks
+        both = np.empty(2 * n)
+        self._both, self._lin, self._s = both, both[:n], both[n:]  # views made once, outside the loop
+        self._robust = np.empty(n)
+
+    def step(self, k, x, out):
+        robust, s = self._robust, self._s
+        self.stacked(k, x, self._both)
+        self.internals["s"][:] = s
+        # ks·sat(S/φ) = clip(S·ks/φ, −ks, ks) for ks >= 0; minimum/maximum are much cheaper than clip
+        np.multiply(s, self._ks_phi, out=robust)
+        np.minimum(robust, self.ks, out=robust)
+        np.maximum(robust, self._neg_ks, out=robust)
+        np.add(self._lin, robust, out=out)
+        if self.reject:
+            out += self.fast_disturbance(k, x)

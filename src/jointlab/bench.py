@@ -1,0 +1,319 @@
+"""The benchmark suite: every figure measured beside its baseline, in one process, as ratios.
+
+A noisy machine moves both the figure and its baseline; their ratio holds. Each measurement is
+repeated; the median and the spread (min-max) are reported. Nothing here asserts a time.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import mujoco
+import numpy as np
+
+from jointlab.controllers import make_controller
+from jointlab.model import ControllerModel
+from jointlab.params import ArmParams
+from jointlab.plant import Plant
+from jointlab.references import Sinusoid, report_eq27
+from jointlab.simulate import simulate
+
+REPO = Path(__file__).resolve().parents[2]
+
+#: Controllers of the single-run benchmark, with the gains that make them distinct where needed.
+SINGLE_RUN_CASES: tuple[tuple[str, str, dict | None], ...] = (
+    ("pd", "pd", None),
+    ("pid", "pid", None),
+    ("pp", "pp", None),
+    ("pp_sm", "pp_sm", None),
+    ("pp_sm (no d)", "pp_sm", {"disturbance_rejection": False}),
+    ("lqr", "lqr", None),
+    ("fbl", "fbl", None),
+    ("pd_g", "pd_g", None),
+    ("pp_dr", "pp_dr", None),
+)
+
+
+@dataclass
+class Measure:
+    """A figure and its baseline, median and spread over repeats [µs per step unless stated]."""
+
+    name: str
+    value: float
+    baseline: float
+    ratio: float
+    spread: tuple[float, float]
+    unit: str = "µs/step"
+    note: str = ""
+
+
+@dataclass
+class Report:
+    machine: dict
+    single: list[Measure] = field(default_factory=list)
+    scaling: list[dict] = field(default_factory=list)
+    batch: list[dict] = field(default_factory=list)
+    jobs: list[dict] = field(default_factory=list)
+    peer: dict | None = None
+    notes: list[str] = field(default_factory=list)
+
+
+def machine() -> dict:
+    cpu = platform.processor() or ""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    from jointlab.runner import versions
+
+    return {"cpu": cpu, "cores": os.cpu_count(), **versions()}
+
+
+def _raw_step_time(plant: Plant, steps: int) -> float:
+    """µs per step of a bare ``mj_step`` loop on the same model, zero control."""
+    m, d = plant.model, plant.data
+    mujoco.mj_resetData(m, d)
+    step = mujoco.mj_step
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        step(m, d)
+    return (time.perf_counter() - t0) / steps * 1e6
+
+
+def _paired(run: Callable[[], float], base: Callable[[], float], repeats: int) -> tuple[float, float, list[float]]:
+    """Alternate figure and baseline ``repeats`` times; median figure, median baseline, ratios."""
+    values, bases = [], []
+    for _ in range(repeats):
+        bases.append(base())
+        values.append(run())
+    ratios = [v / b for v, b in zip(values, bases)]
+    return statistics.median(values), statistics.median(bases), ratios
+
+
+def _reference_for(n: int, q0: np.ndarray):
+    """The report's eq. 27 on the 2R; elsewhere a small sinusoid about ``q0`` on every joint."""
+    if n == 2:
+        return report_eq27()
+    return Sinusoid(offset=tuple(q0), amplitude=(0.05,) * n, omega=(3.0,) * n, phase=(0.0,) * n)
+
+
+def _start_pose(plant: Plant) -> np.ndarray:
+    """A pose to run about: q = 0 on the 2R (the report's start), hanging straight down on planar
+    chains, the model's keyframe/home (qpos0) otherwise."""
+    n = plant.n
+    if n == 2:
+        return np.zeros(2)
+    if plant.params is not None:
+        q = np.zeros(n)
+        q[0] = -np.pi / 2
+        return q
+    return np.asarray(plant.model.qpos0, dtype=float).copy()
+
+
+def _timed(plant: Plant, ctrl, ref, steps: int, q0: np.ndarray, notes: list[str], label: str) -> Callable[[], float]:
+    def run() -> float:
+        t0 = time.perf_counter()
+        traj = simulate(plant, ctrl, ref, duration=steps * 1e-3, q0=q0)
+        elapsed = time.perf_counter() - t0
+        if not traj.complete and label not in notes:
+            notes.append(label)
+        return elapsed / traj.t.size * 1e6
+
+    return run
+
+
+def _arm_cases(quick: bool) -> list[tuple[str, Plant, ControllerModel]]:
+    arms = [("2R", ArmParams())]
+    cases = [(label, Plant.from_params(p), ControllerModel.from_params(p)) for label, p in arms]
+    iiwa_xml, iiwa_urdf = REPO / "models" / "iiwa14.xml", REPO / "models" / "iiwa14.urdf"
+    if iiwa_xml.is_file() and iiwa_urdf.is_file():
+        from jointlab.urdf import drives_from_urdf
+
+        text = iiwa_urdf.read_text()
+        cases.append(("7R iiwa14", Plant.from_file(iiwa_xml), ControllerModel.from_robot_urdf(text, drives_from_urdf(text))))
+    else:
+        p = ArmParams.planar(7)
+        cases.append(("7R planar", Plant.from_params(p), ControllerModel.from_params(p)))
+    return cases
+
+
+def _poles(n: int) -> list[float]:
+    base = [-13.0, -15.0, -11.0, -18.0]
+    return [base[i % 4] * (1 + 0.01 * i) for i in range(2 * n)]
+
+
+def _gains_for(ctype: str, gains: dict | None, n: int) -> dict | None:
+    gains = dict(gains or {})
+    if ctype in ("pp", "pp_dr", "pp_sm") and n != 2:
+        gains.setdefault("poles", _poles(n))
+    return gains or None
+
+
+def bench_single(report: Report, *, quick: bool) -> None:
+    steps = 2000 if quick else 10000
+    repeats = 3 if quick else 7
+    incomplete: list[str] = []
+    for label, plant, model in _arm_cases(quick):
+        q0 = _start_pose(plant)
+        ref = _reference_for(plant.n, q0)
+        for name, ctype, gains in SINGLE_RUN_CASES:
+            ctrl = make_controller(ctype, _gains_for(ctype, gains, plant.n), model, dt=1e-3)
+            run = _timed(plant, ctrl, ref, steps, q0, incomplete, f"{label} {name}")
+            value, base, ratios = _paired(run, lambda: _raw_step_time(plant, steps), repeats)
+            report.single.append(Measure(f"{label} {name}", value, base, statistics.median(ratios), (min(ratios), max(ratios)),
+                                         note="closed loop with logging vs raw mj_step loop"))
+    for label in incomplete:
+        report.notes.append(f"{label}: the timed run stopped early (diverged); its µs/step is over the rows it ran")
+
+
+def _fit_exponent(xs: list[float], ys: list[float]) -> float:
+    """Slope of log y against log x (least squares)."""
+    return float(np.polyfit(np.log(xs), np.log(ys), 1)[0])
+
+
+def bench_scaling(report: Report, *, quick: bool) -> None:
+    steps = 1000 if quick else 5000
+    joints = (2, 4, 7) if quick else (2, 4, 7, 14, 20)
+    incomplete: list[str] = []
+    for ctype in ("pp", "fbl"):
+        rows = []
+        for n in joints:
+            p = ArmParams.planar(n)
+            plant, model = Plant.from_params(p), ControllerModel.from_params(p)
+            ctrl = make_controller(ctype, _gains_for(ctype, None, n), model, dt=1e-3)
+            q0 = _start_pose(plant)
+            run = _timed(plant, ctrl, _reference_for(n, q0), steps, q0, incomplete, f"scaling {ctype} n={n}")
+            value, base, _ = _paired(run, lambda: _raw_step_time(plant, steps), 3)
+            rows.append({"joints": n, "step_us": value, "raw_us": base, "overhead_us": max(value - base, 1e-3)})
+        exponent = _fit_exponent([r["joints"] for r in rows], [r["overhead_us"] for r in rows])
+        report.scaling.append({"controller": ctype, "rows": rows, "overhead_exponent": exponent})
+    for label in incomplete:
+        report.notes.append(f"{label}: the timed run stopped early (diverged)")
+
+
+def bench_batch(report: Report, *, quick: bool) -> None:
+    """Batched throughput, when :mod:`jointlab.batch` is there (simulation-steps per second)."""
+    try:
+        from jointlab import batch
+    except ImportError:
+        report.notes.append("batched benchmark skipped: jointlab.batch is not available")
+        return
+    runner = getattr(batch, "benchmark_throughput", None)
+    if runner is None:
+        report.notes.append("batched benchmark skipped: jointlab.batch has no benchmark_throughput")
+        return
+    report.batch.extend(runner(quick=quick))
+
+
+def _job(label: str, args: list[str]) -> dict:
+    """Wall time, CPU time and peak memory (its own, from wait4) of one ``jointlab`` process."""
+    t0 = time.perf_counter()
+    proc = subprocess.Popen([sys.executable, "-m", "jointlab.cli", *args], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    stderr = proc.stderr.read().decode(errors="replace") if proc.stderr else ""
+    _, status, usage = os.wait4(proc.pid, 0)
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    wall = time.perf_counter() - t0
+    out = {"job": label, "command": "jointlab " + " ".join(a for a in args if not a.startswith("/tmp")),
+           "wall_s": wall, "cpu_s": usage.ru_utime + usage.ru_stime, "peak_rss_mb": usage.ru_maxrss / 1024,
+           "exit": proc.returncode}
+    if proc.returncode != 0:
+        out["error"] = stderr.strip().splitlines()[-1] if stderr.strip() else ""
+    return out
+
+
+def bench_jobs(report: Report, *, quick: bool) -> None:
+    with tempfile.TemporaryDirectory() as tmp:
+        report.jobs.append(_job("reproduce --no-video", ["reproduce", "--no-video", "--out", f"{tmp}/a"]))
+        if not quick:
+            job = _job("reproduce (with videos)", ["reproduce", "--out", f"{tmp}/b"])
+            frames = 0
+            for video in Path(f"{tmp}/b").rglob("*.mp4"):
+                import imageio_ffmpeg
+
+                gen = imageio_ffmpeg.read_frames(str(video))
+                next(gen)
+                frames += sum(1 for _ in gen)
+            job["video_frames"] = frames
+            report.jobs.append(job)
+            sweep = REPO / "experiments" / "bench_sweep_1000.toml"
+            if sweep.is_file():
+                report.jobs.append(_job("1000-run sweep", ["sweep", str(sweep), "--out", f"{tmp}/c", "--yes"]))
+            else:
+                report.notes.append("1000-run sweep job skipped: experiments/bench_sweep_1000.toml is not there")
+
+
+def bench_peer(report: Report, *, quick: bool) -> None:
+    """The same 2 s PD + gravity-compensation task with roboticstoolbox-python's fdyn, if installed."""
+    try:
+        import roboticstoolbox as rtb  # noqa: F401
+    except ImportError:
+        report.peer = {"skipped": "roboticstoolbox-python is not installed (pip install 'jointlab[peer]')"}
+        return
+    from jointlab.peer import rtb_pd_gravity_time
+
+    report.peer = rtb_pd_gravity_time(repeats=1 if quick else 3)
+
+
+def run(*, quick: bool) -> Report:
+    report = Report(machine=machine())
+    bench_single(report, quick=quick)
+    bench_scaling(report, quick=quick)
+    bench_batch(report, quick=quick)
+    bench_jobs(report, quick=quick)
+    bench_peer(report, quick=quick)
+    return report
+
+
+def to_markdown(report: Report, *, command: str) -> str:
+    m = report.machine
+    lines = [
+        "# Benchmarks",
+        "",
+        f"Command: `{command}`. Machine: {m['cpu']}, {m['cores']} cores; Python {m['python']}, MuJoCo {m['mujoco']}, "
+        f"Pinocchio {m['pinocchio']}, python-control {m['control']}, NumPy {m['numpy']}.",
+        "Each figure is measured beside its baseline in the same process, alternately; medians, with the",
+        "min-max of the per-repeat ratios.",
+        "",
+        "## Closed-loop step against a raw `mj_step` loop",
+        "",
+        "| case | µs/step | raw mj_step µs/step | ratio | ratio spread |",
+        "|---|---|---|---|---|",
+    ]
+    for s in report.single:
+        lines.append(f"| {s.name} | {s.value:.2f} | {s.baseline:.2f} | {s.ratio:.2f} | {s.spread[0]:.2f}-{s.spread[1]:.2f} |")
+    lines += ["", "## Scaling with the number of joints (planar chains)", ""]
+    for sc in report.scaling:
+        cells = ", ".join(f"n={r['joints']}: {r['step_us']:.2f} µs (raw {r['raw_us']:.2f})" for r in sc["rows"])
+        lines.append(f"- {sc['controller']}: {cells}; per-step overhead ~ n^{sc['overhead_exponent']:.2f}")
+    if report.batch:
+        lines += ["", "## Batched throughput", "", "| case | nsim | sim-steps/s | baseline sim-steps/s | ratio |", "|---|---|---|---|---|"]
+        for b in report.batch:
+            lines.append(f"| {b['case']} | {b['nsim']} | {b['steps_per_s']:.3g} | {b['baseline_steps_per_s']:.3g} | {b['ratio']:.2f} |")
+    if report.jobs:
+        lines += ["", "## Whole jobs (as processes)", "", "| job | wall [s] | CPU [s] | peak RSS [MB] | exit | extra |",
+                  "|---|---|---|---|---|---|"]
+        for j in report.jobs:
+            extra = f"{j['video_frames']} frames, {j['video_frames'] / j['wall_s']:.0f} frames/s overall" if "video_frames" in j else ""
+            lines.append(f"| `{j['command']}` | {j['wall_s']:.1f} | {j['cpu_s']:.1f} | {j['peak_rss_mb']:.0f} | {j['exit']} | {extra} |")
+    if report.peer:
+        lines += ["", "## Peer", "", "```", json.dumps(report.peer, indent=1), "```"]
+    if report.notes:
+        lines += ["", "## Notes", ""] + [f"- {n}" for n in report.notes]
+    return "\n".join(lines) + "\n"
+
+
+def to_json(report: Report) -> str:
+    return json.dumps(asdict(report), indent=2, default=float) + "\n"
