@@ -6,8 +6,8 @@ The ghost and the trail are extra geoms appended to the renderer's scene after
 model on a second ``MjData`` set to q_d, so ghost and arm coincide exactly when e = 0. For a
 planar arm (:class:`ArmParams`) the ghost is one translucent capsule per link through the joint
 points; for any other arm (an MJCF file, e.g. ``models/iiwa14.xml``) it is the arm's own moving
-geoms at q_d (``mjv_addGeoms``), recoloured translucent and slightly fattened. The trail follows
-the site named ``tip`` (else the last body). The caption is drawn with Pillow on the RGB frame.
+geoms at q_d (``mjv_addGeoms``), recoloured translucent and shrunk 10 % so that it hides inside
+the arm at e = 0. The trail follows the site named ``tip`` (else the last body). The caption is drawn with Pillow on the RGB frame.
 Import :mod:`jointlab._gl` before mujoco.
 """
 
@@ -31,8 +31,12 @@ from jointlab.params import ArmParams
 #: arm when tracking is perfect, a separate arm when it is not.
 GHOST_RADIUS_SCALE = 1.3
 GHOST_RGBA = (0.25, 0.25, 0.30, 0.30)
-#: A general arm's ghost geoms are its own, widened by this factor (no z-fighting at e = 0).
-GHOST_GEOM_SCALE = 1.12
+#: A general arm's ghost geoms are its own, shrunk about their centres by this factor: a convex
+#: geom scaled down lies inside itself, so at e = 0 the ghost hides inside the arm (no z-fighting,
+#: no veil over the arm's colours) and shows only where q_d leaves the arm.
+GHOST_GEOM_SCALE = 0.9
+#: A general arm's ghost colour: bluish and denser than the planar sleeve, to show on a light floor.
+GHOST_ARM_RGBA = (0.20, 0.35, 0.80, 0.45)
 TRAIL_RGBA = (0.80, 0.10, 0.10, 0.85)
 CAMERA = "front"
 
@@ -198,9 +202,9 @@ class ArmFrames:
         mujoco.mjv_addGeoms(self.model, self._ghost, self._option, self._perturb, int(mujoco.mjtCatBit.mjCAT_DYNAMIC), scene)
         for k in range(first, scene.ngeom):
             geom = scene.geoms[k]
-            geom.rgba[:] = GHOST_RGBA
+            geom.rgba[:] = GHOST_ARM_RGBA
             geom.matid = -1
-            geom.size[:2] *= GHOST_GEOM_SCALE
+            geom.size[:] *= GHOST_GEOM_SCALE
             geom.category = mujoco.mjtCatBit.mjCAT_DECOR
             geom.segid = -1
 

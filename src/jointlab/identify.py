@@ -526,12 +526,8 @@ def realize_planar(phi: np.ndarray, prior: ArmParams, lengths: Any) -> Realizati
     arm = np.concatenate([[np.nan], phi[3 * n : 4 * n - 1]])
     fv = phi[4 * n - 1 :]
     notes = [f"link lengths {lengths.tolist()} m taken as known (kinematic calibration is a separate procedure)"]
-    for j in range(n):
-        if abs(mz[j]) > 0:
-            notes.append(f"MZR{j + 1} = {mz[j]:.3g} kg·m dropped (ArmParams puts each COM on its link axis)")
-    masses = np.zeros(n)
-    coms = np.zeros(n)
-    inertias = np.zeros(n)
+    notes.append("off-axis first moments MZR = [" + ", ".join(f"{v:.3g}" for v in mz) + "] kg·m dropped "
+                 "(ArmParams puts each COM on its link axis)")
     rotors = np.asarray(prior.rotor_inertias, float).copy()
     for j in range(1, n):
         if arm[j] < 0:
@@ -540,6 +536,29 @@ def realize_planar(phi: np.ndarray, prior: ArmParams, lengths: Any) -> Realizati
     friction = np.maximum(fv, 0.0)
     for j in np.flatnonzero(fv < 0):
         notes.append(f"Fv{j + 1} = {fv[j]:.3g} N·m·s/rad clipped to 0")
+    try:
+        masses, coms, inertias, a1, more = _realize_links(zz, mx, lengths, prior, minimal=False)
+    except ModelError:
+        masses, coms, inertias, a1, more = _realize_links(zz, mx, lengths, prior, minimal=True)
+        more.insert(0, "the prior's masses leave no physical realization; every mass set to 1.01 x its lower bound")
+    notes += more
+    rotors[0] = a1 / kr[0] ** 2
+    notes.append("free parameters (one mass per link, joint 1's armature vs link 1's inertia) from the prior model")
+    params = prior.replace(
+        masses=tuple(masses), lengths=tuple(lengths), com_offsets=tuple(coms), inertias=tuple(inertias),
+        viscous_friction=tuple(friction), rotor_inertias=tuple(rotors),
+    )
+    _, names = planar_grouping(pin.buildModelFromXML(_urdf(params)), lengths)
+    return Realization(params=params, phi=phi, names=names, notes=notes)
+
+
+
+def _realize_links(zz, mx, lengths, prior: ArmParams, *, minimal: bool):
+    """Masses, COM offsets, inertias about the COM, and joint 1's armature, outermost link first."""
+    n = len(lengths)
+    masses, coms, inertias = np.zeros(n), np.zeros(n), np.zeros(n)
+    notes: list[str] = []
+    a1 = 0.0
     beyond = 0.0  # MR_{j+1}
     for j in reversed(range(n)):
         mx_j = mx[j] - lengths[j] * beyond
@@ -550,7 +569,7 @@ def realize_planar(phi: np.ndarray, prior: ArmParams, lengths: Any) -> Realizati
         if zz_j <= 0:
             raise ModelError(f"planar realization: link {j + 1}'s inertia about its joint is {zz_j:.6g} kg·m² <= 0")
         lo = max(mx_j / lengths[j], mx_j**2 / (zz_j * (1 - MIN_INERTIA_FRACTION)), 1e-9)
-        m = float(prior.masses[j])
+        m = lo * 1.01 if minimal else float(prior.masses[j])
         if m < lo:
             notes.append(f"masses[{j}] raised from the prior's {m:.6g} to {lo * 1.01:.6g} kg to keep the COM on the link and I > 0")
             m = lo * 1.01
@@ -561,18 +580,10 @@ def realize_planar(phi: np.ndarray, prior: ArmParams, lengths: Any) -> Realizati
             a1 = min(float(prior.armature[0]), 0.5 * rest)
             if a1 < float(prior.armature[0]):
                 notes.append(f"armature1 lowered from the prior's {float(prior.armature[0]):.6g} to {a1:.6g} kg·m² to keep I1 > 0")
-            rotors[0] = a1 / kr[0] ** 2
             rest -= a1
         inertias[j] = rest
         beyond += m
-    notes.append("free parameters (one mass per link, joint 1's armature vs link 1's inertia) from the prior model")
-    params = prior.replace(
-        masses=tuple(masses), lengths=tuple(lengths), com_offsets=tuple(coms), inertias=tuple(inertias),
-        viscous_friction=tuple(friction), rotor_inertias=tuple(rotors),
-    )
-    _, names = planar_grouping(pin.buildModelFromXML(_urdf(params)), lengths)
-    return Realization(params=params, phi=phi, names=names, notes=notes)
-
+    return masses, coms, inertias, a1, notes
 
 def _urdf(params: ArmParams) -> str:
     from jointlab.urdf import arm_urdf

@@ -321,7 +321,7 @@ def _arm_of(run: RunData) -> PlantSource:
         if not path.is_file():
             raise ConfigError(f"{where}: robot.mjcf: no such file {mjcf!r}")
         return path.resolve()
-    raise ConfigError(f"{where}: no 'arm' or 'robot' object; expected the plant's ArmParams.to_dict() or {{\"mjcf\": path}}")
+    raise ConfigError(f"{where}: no 'arm' object (nor 'robot'); expected the plant's ArmParams.to_dict() or {{\"mjcf\": path}}")
 
 
 def _even(v: int) -> int:
