@@ -486,7 +486,7 @@ def payoff_figure(traces: Mapping[str, tuple[np.ndarray, np.ndarray]], path: Pat
 
 def noise_study(cfg: CalibrationConfig, run: ExcitationRun) -> list[dict[str, Any]]:
     """For each noise level: relative parameter error ‖β̂ − β‖/‖β‖, max per-parameter relative
-    error, and the RMS of ‖e‖ of the study's controller on the study's experiment with that model."""
+    error over the nonzero base parameters (|β_k| ≥ 1e-3·‖β‖∞; the off-axis moments are 0), and the RMS of ‖e‖ of the study's controller on the study's experiment with that model."""
     from jointlab.identify import NoiseModel
     from jointlab.urdf import arm_urdf
     import tempfile
@@ -509,7 +509,8 @@ def noise_study(cfg: CalibrationConfig, run: ExcitationRun) -> list[dict[str, An
 
             row = {"measurement": label, "filtered_derivatives": filtered,
                    "param_error": float(np.linalg.norm(err) / np.linalg.norm(result.beta_true)),
-                   "max_relative_error": float(relative_errors(result.estimate.beta, result.beta_true).max()),
+                   "max_relative_error": float(relative_errors(result.estimate.beta, result.beta_true)[
+                       np.abs(result.beta_true) >= 1e-3 * np.abs(result.beta_true).max()].max()),
                    "residual_rms": result.estimate.residual_rms.tolist()}
             if cfg.noise_experiment is not None:
                 path = Path(tmp) / f"model{i}.urdf"
@@ -523,7 +524,7 @@ def noise_study(cfg: CalibrationConfig, run: ExcitationRun) -> list[dict[str, An
 
 
 def noise_markdown(rows: list[Mapping[str, Any]], controller: str) -> str:
-    lines = [f"| measurement of q | ‖β̂ − β‖/‖β‖ | max relative error | {controller} tracking RMS ‖e‖ [rad] |", "|---|---|---|---|"]
+    lines = [f"| measurement of q | ‖β̂ − β‖/‖β‖ | max relative error (nonzero β_k) | {controller} tracking RMS ‖e‖ [rad] |", "|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r['measurement']} | {r['param_error']:.2e} | {r['max_relative_error']:.2e} | "
                      f"{r.get('tracking_rms_e', float('nan')):.3g} |")

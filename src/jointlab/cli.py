@@ -190,10 +190,9 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 
 def _media(exp_dirs: list[Path], args: argparse.Namespace) -> None:
-    from jointlab.plots import plot_directory
+    from jointlab.plots import plot_directories
 
-    for d in exp_dirs:
-        plot_directory(d, fmt=args.format)
+    plot_directories(exp_dirs, fmt=args.format, jobs=os.cpu_count() or 1)
     if args.no_video:
         return
     from jointlab.video import render_directory

@@ -135,9 +135,17 @@ def _tame_spikes(ax, runs: Sequence[RunData], key: str, j: int) -> None:
         ax.set_ylabel(f"{ax.get_ylabel()} (symlog)")
 
 
+def _fixed_layout(fig: Figure, *, left: float, wspace: float = 0.0) -> None:
+    """Margins in inches turned into fractions: a fixed layout costs one draw, where a layout
+    engine ("constrained", "tight") draws every figure twice -- most of the time of a reproduce."""
+    w, h = fig.get_size_inches()
+    fig.subplots_adjust(left=left / w, right=1 - 0.15 / w, bottom=0.55 / h, top=1 - 0.55 / h, hspace=0.22,
+                        wspace=wspace)
+
+
 def _series_figure(runs: Sequence[RunData], key: str, title: str, *, targets: bool = False) -> Figure:
     n = runs[0].n
-    fig = Figure(figsize=(8, 2.4 * n + 0.8), layout="constrained")
+    fig = Figure(figsize=(8, 2.4 * n + 0.8))
     axes = _joint_axes(fig, n)
     for j in range(n):
         ax = axes[j, 0]
@@ -148,13 +156,14 @@ def _series_figure(runs: Sequence[RunData], key: str, title: str, *, targets: bo
         _tame_spikes(ax, runs, key, j)
     axes[0, 0].legend(loc="best", fontsize="small", ncols=2 if len(runs) > 4 else 1)
     fig.suptitle(title)
+    _fixed_layout(fig, left=0.85)
     return fig
 
 
 def _comparison_figure(runs: Sequence[RunData], title: str) -> Figure:
     """Positions (with target), errors and motor torques of a subset, side by side."""
     n = runs[0].n
-    fig = Figure(figsize=(14, 2.4 * n + 0.8), layout="constrained")
+    fig = Figure(figsize=(14, 2.4 * n + 0.8))
     axes = _joint_axes(fig, n, columns=3)
     for j in range(n):
         for c, key in enumerate(("q", "e", "u")):
@@ -166,6 +175,7 @@ def _comparison_figure(runs: Sequence[RunData], title: str) -> Figure:
         axes[0, c].set_title(heading, fontsize="medium")
     axes[0, 0].legend(loc="best", fontsize="small")
     fig.suptitle(title)
+    _fixed_layout(fig, left=0.85, wspace=0.28)
     return fig
 
 
@@ -284,3 +294,19 @@ def plot_directory(exp_dir: str | Path, *, fmt: str = "png") -> list[Path]:
     runs = load_experiment(exp_dir)
     title, comparisons = read_plot_config(exp_dir)
     return plot_experiment(runs, exp_dir / "plots", title=title, fmt=fmt, comparisons=comparisons)
+
+
+def plot_directories(exp_dirs: Sequence[str | Path], *, fmt: str = "png", jobs: int = 1) -> list[Path]:
+    """:func:`plot_directory` for several experiment folders, in ``jobs`` processes (spawned, so
+    no BLAS or GL state is inherited)."""
+    exp_dirs = [Path(d) for d in exp_dirs]
+    if jobs <= 1 or len(exp_dirs) <= 1:
+        return [p for d in exp_dirs for p in plot_directory(d, fmt=fmt)]
+    import concurrent.futures
+    import functools
+    import multiprocessing
+
+    ctx = multiprocessing.get_context("spawn")
+    with concurrent.futures.ProcessPoolExecutor(max_workers=min(jobs, len(exp_dirs)), mp_context=ctx) as pool:
+        results = list(pool.map(functools.partial(plot_directory, fmt=fmt), exp_dirs))
+    return [p for paths in results for p in paths]
