@@ -5,9 +5,9 @@
   <link name="base"/>
   <link name="link1">
     <inertial>
-      <origin xyz="0.47452143505914357 0 0" rpy="0 0 0"/>
-      <mass value="10.172792096032394"/>
-      <inertia ixx="0.0008699276153813706" ixy="0" ixz="0" iyy="0.8699276153813705" iyz="0" izz="0.8699276153813705"/>
+      <origin xyz="0.474521435059 0 0" rpy="0 0 0"/>
+      <mass value="10.172792096"/>
+      <inertia ixx="0.0008699276153810001" ixy="0" ixz="0" iyy="0.869927615381" iyz="0" izz="0.869927615381"/>
     </inertial>
   </link>
   <joint name="j1" type="revolute">
@@ -16,13 +16,13 @@
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="-1000.0" upper="1000.0" effort="1000000000.0" velocity="1000000000.0"/>
-    <dynamics damping="1.0000000000000002" friction="0"/>
+    <dynamics damping="1.0" friction="0"/>
   </joint>
   <link name="link2">
     <inertial>
-      <origin xyz="0.49150714501971476 0 0" rpy="0 0 0"/>
-      <mass value="10.172792096032394"/>
-      <inertia ixx="0.0008757976082347607" ixy="0" ixz="0" iyy="0.8757976082347607" iyz="0" izz="0.8757976082347607"/>
+      <origin xyz="0.49150714502 0 0" rpy="0 0 0"/>
+      <mass value="10.172792096"/>
+      <inertia ixx="0.000875797608235" ixy="0" ixz="0" iyy="0.875797608235" iyz="0" izz="0.875797608235"/>
     </inertial>
   </link>
   <joint name="j2" type="revolute">
@@ -31,7 +31,7 @@
     <origin xyz="1.0 0 0" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="-1000.0" upper="1000.0" effort="1000000000.0" velocity="1000000000.0"/>
-    <dynamics damping="0.9999999999999981" friction="0"/>
+    <dynamics damping="1.0" friction="0"/>
   </joint>
   <link name="tip"/>
   <joint name="tip_fixed" type="fixed">
@@ -52,7 +52,7 @@
     <joint name="j2"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>
     <actuator name="m2">
       <mechanicalReduction>4.0</mechanicalReduction>
-      <rotorInertia>0.009999999999999828</rotorInertia>
+      <rotorInertia>0.01</rotorInertia>
     </actuator>
   </transmission>
 </robot>

@@ -23,7 +23,16 @@ def with_(**changes):
     return {k: v for k, v in doc.items() if v is not None}
 
 
-@pytest.mark.parametrize("path", sorted(EXPERIMENTS.glob("*.toml")), ids=lambda p: p.stem)
+def _is_experiment(path) -> bool:
+    """Experiment files have a reference and controllers; sweep, calibration and tuning files
+    (beside them in experiments/) are tested by their own modules' tests."""
+    import tomllib
+
+    doc = tomllib.loads(path.read_text())
+    return "reference" in doc and "controllers" in doc
+
+
+@pytest.mark.parametrize("path", sorted(p for p in EXPERIMENTS.glob("*.toml") if _is_experiment(p)), ids=lambda p: p.stem)
 def test_every_shipped_experiment_loads(path):
     exp = load_experiment(path)
     assert exp.name == path.stem

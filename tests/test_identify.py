@@ -12,7 +12,7 @@ import pinocchio as pin
 import pytest
 
 from jointlab import identify as idf
-from jointlab.calibrate_cmd import calibrate, load_calibration, parse_calibration, run_excitation
+from jointlab.calibrate_cmd import calibrate, calibrated_urdf, load_calibration, parse_calibration, run_excitation
 from jointlab.cli import main
 from jointlab.errors import ConfigError
 from jointlab.model import ControllerModel
@@ -92,6 +92,7 @@ def test_realization_is_physical_and_dynamically_identical_to_the_plant(result, 
 
 
 def test_rerunning_calibration_reproduces_the_committed_urdf(result):
+    assert calibrated_urdf(result) == (REPO / "models" / "arm2r_calibrated.urdf").read_text()  # same bytes
     committed = params_from_urdf(REPO / "models" / "arm2r_calibrated.urdf")
     for name in ("masses", "lengths", "com_offsets", "inertias", "gear_ratios", "viscous_friction", "rotor_inertias"):
         np.testing.assert_allclose(getattr(committed, name), getattr(result.params, name), rtol=1e-9, atol=1e-12, err_msg=name)

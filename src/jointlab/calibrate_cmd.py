@@ -342,10 +342,20 @@ def calibrate(cfg: CalibrationConfig, *, run: ExcitationRun | None = None, noise
                              phi=phi, realization=realization, data_note=data.note)
 
 
+#: Significant digits of the calibrated parameters in the URDF. Noise-free identification is good
+#: to ~1e-14 relative, and the last bits of a least-squares solution vary with the BLAS's
+#: summation order; rounding to 12 digits makes reruns write the same bytes.
+URDF_DIGITS = 12
+
+
 def calibrated_urdf(result: CalibrationResult) -> str:
+    """URDF text of the realization, every parameter rounded to :data:`URDF_DIGITS` digits."""
     from jointlab.urdf import arm_urdf
 
-    return arm_urdf(result.params, name=f"{result.config.name}")
+    p = result.params
+    fields = ("masses", "com_offsets", "inertias", "viscous_friction", "rotor_inertias")
+    rounded = p.replace(**{f: tuple(float(f"{v:.{URDF_DIGITS}g}") for v in getattr(p, f)) for f in fields})
+    return arm_urdf(rounded, name=f"{result.config.name}")
 
 
 # ---------------------------------------------------------------------------------------------
