@@ -24,6 +24,10 @@ reproduce: $(VENV)/.installed
 test: $(VENV)/.installed-test
 	MPLBACKEND=Agg $(BIN)/python -m pytest
 
+# The benchmark suite; writes BENCHMARKS.md and benchmarks.json.
+bench: $(VENV)/.installed
+	MPLBACKEND=Agg $(BIN)/jointlab bench --markdown BENCHMARKS.md --json benchmarks.json
+
 clean:
 	rm -rf $(VENV) runs .pytest_cache
 
