@@ -151,21 +151,13 @@ class ArmParams:
             for i, inertia in enumerate(inertias):
                 if inertia <= 0:
                     raise ConfigError(f"inertias[{i}]: expected an inertia > 0 kg·m², got {inertia!r}")
-        gears = _as_float_tuple("gear_ratios", self.gear_ratios, n)
-        for i, k in enumerate(gears):
-            if k <= 0:
-                raise ConfigError(f"gear_ratios[{i}]: expected K_r > 0, got {k!r}")
-        friction = _as_float_tuple("viscous_friction", self.viscous_friction, n)
-        for i, f in enumerate(friction):
-            if f < 0:
-                raise ConfigError(f"viscous_friction[{i}]: expected F_v >= 0 N·m·s/rad, got {f!r}")
-        if self.rotor_inertias is None:
-            rotors = (DEFAULT_ROTOR_INERTIA,) * n
-        else:
-            rotors = _as_float_tuple("rotor_inertias", self.rotor_inertias, n)
-            for i, j in enumerate(rotors):
-                if j < 0:
-                    raise ConfigError(f"rotor_inertias[{i}]: expected J_m >= 0 kg·m², got {j!r}")
+        rotors = (DEFAULT_ROTOR_INERTIA,) * n if self.rotor_inertias is None else self.rotor_inertias
+        drives = DriveParams(  # the drives' own checks (ranges), after the per-joint counts here
+            _as_float_tuple("gear_ratios", self.gear_ratios, n),
+            _as_float_tuple("viscous_friction", self.viscous_friction, n),
+            _as_float_tuple("rotor_inertias", rotors, n),
+        )
+        gears, friction, rotors = drives.gear_ratios, drives.viscous_friction, drives.rotor_inertias
         if isinstance(self.gravity, bool) or not isinstance(self.gravity, (int, float, np.number)):
             raise ConfigError(f"gravity: expected a number in m/s², got {self.gravity!r}")
         gravity = float(self.gravity)
