@@ -1,4 +1,10 @@
-"""Batched simulation: each simulation of a batch is the single run of the same case."""
+"""Batched simulation: each simulation of a batch is the single run of the same case.
+
+The single run here is ``simulate(..., fast=False)``, which calls each controller's ``compute``
+every row: the batch repeats that arithmetic on arrays, so the two agree to rounding (in practice
+bit for bit). simulate's default fast path regroups the affine laws into one matrix product, which
+rounds differently; it is compared with a tolerance that such rounding passes.
+"""
 
 from __future__ import annotations
 
@@ -13,7 +19,12 @@ from jointlab.model import ControllerModel
 from jointlab.params import ArmParams, perturb
 from jointlab.plant import Plant
 from jointlab.references import Constant, report_eq27
-from jointlab.simulate import simulate
+from jointlab.simulate import simulate as _simulate
+
+
+def simulate(*args, **kw):
+    """The reference single run (controller.compute every row)."""
+    return _simulate(*args, fast=False, **kw)
 
 DT = 1e-3
 DURATION = 0.3
@@ -180,3 +191,14 @@ def test_bad_inputs_raise_config_errors(arm, model):
     three = ControllerModel.from_params(ArmParams.planar(3))
     with pytest.raises(ConfigError, match="joint counts differ"):
         simulate_batch(plant, [make_controller("pd", None, three, dt=DT)], Constant((0.0, 0.0)), duration=0.1, q0=np.zeros(2))
+
+
+@pytest.mark.parametrize("name", ["fbl", "pp_sm", "lqr"])
+def test_batch_agrees_with_the_fast_single_path(arm, model, name):
+    res = simulate_batch(Plant.from_params(arm), [make_controller(name, GAINS[name], model, dt=DT)], report_eq27(),
+                         duration=DURATION, q0=np.zeros(2))
+    fast = _simulate(Plant.from_params(arm), make_controller(name, GAINS[name], model, dt=DT), report_eq27(),
+                     duration=DURATION, q0=np.zeros(2))
+    b = res.trajectory(0)
+    np.testing.assert_allclose(b.q, fast.q, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(b.u, fast.u, rtol=1e-7, atol=1e-7 * np.abs(fast.u).max())

@@ -123,27 +123,28 @@ def test_a_dead_worker_loses_only_its_chunk(small, tmp_path, monkeypatch):
     """A worker killed mid-chunk: the pool breaks, its chunks are resubmitted, the table is whole."""
     import jointlab.sweep as sw
 
+    run_sweep(small, tmp_path / "ref", workers=1, chunk_size=12, echo=quiet)
     flag = tmp_path / "killed-once"
-    real = sw.run_chunk
-    monkeypatch.setattr(sw, "run_chunk", _killer(real, flag))
+    monkeypatch.setattr(sw, "run_chunk", _killer(flag))
     out = tmp_path / "run"
     outcome = run_sweep(small, out, workers=2, chunk_size=3, echo=quiet)
     assert flag.exists() and outcome.retried >= 1
-    run_sweep(small, tmp_path / "ref", workers=1, chunk_size=12, echo=quiet)
     assert table(out / "results.csv") == table(tmp_path / "ref" / "results.csv")
 
 
 class _killer:
     """Picklable stand-in for run_chunk that kills its worker process on chunk 1, once."""
 
-    def __init__(self, real, flag: Path):
-        self.real, self.flag = real, flag
+    def __init__(self, flag: Path):
+        self.flag = flag
 
     def __call__(self, task):
+        from jointlab.sweep import run_chunk  # the real one: the worker's module is not patched
+
         if task.chunk == 1 and not self.flag.exists():
             self.flag.write_text("x")
             os.kill(os.getpid(), signal.SIGKILL)
-        return self.real(task)
+        return run_chunk(task)
 
 
 def test_yes_is_needed_above_the_bound(tmp_path):
@@ -234,7 +235,6 @@ def test_parquet_matches_csv_when_pyarrow_exists(small, tmp_path):
     assert pq.read_table(outcome.parquet).num_rows == 12
 
 
-@pytest.mark.slow
 def test_dask_local_cluster_gives_the_local_table(small, tmp_path):
     distributed = pytest.importorskip("dask.distributed")
     run_sweep(small, tmp_path / "local", workers=1, chunk_size=12, echo=quiet)

@@ -584,16 +584,25 @@ def _run(setup: _Setup, *, max_speed: float, record: bool, band: float):
             if bad.any():
                 fail(np.flatnonzero(bad), k, "nonfinite_torque", lambda i: f"controller {names_of[i]} returned a non-finite torque")
             if not record:
-                ok = live
                 e = (qd_k if qd_k.shape[0] > 1 else qd_k[0]) - q
                 abs_e = np.abs(e).max(axis=1)
-                sum_e2[ok] += (e * e)[ok]
-                max_e[ok] = np.maximum(max_e[ok], abs_e[ok])
-                final_e[ok] = abs_e[ok]
-                last_out[ok & (abs_e > band)] = k
-                effort[ok] += (u * u).sum(axis=1)[ok]
-                peak_u[ok] = np.maximum(peak_u[ok], np.abs(u).max(axis=1)[ok])
-                peak_speed[ok] = np.maximum(peak_speed[ok], (np.abs(dq) * s.gear).max(axis=1)[ok])
+                if ids is None:  # every simulation runs: no masks
+                    sum_e2 += e * e
+                    np.maximum(max_e, abs_e, out=max_e)
+                    final_e[:] = abs_e
+                    last_out[abs_e > band] = k
+                    effort += (u * u).sum(axis=1)
+                    np.maximum(peak_u, np.abs(u).max(axis=1), out=peak_u)
+                    np.maximum(peak_speed, (np.abs(dq) * s.gear).max(axis=1), out=peak_speed)
+                else:
+                    ok = live
+                    sum_e2[ok] += (e * e)[ok]
+                    max_e[ok] = np.maximum(max_e[ok], abs_e[ok])
+                    final_e[ok] = abs_e[ok]
+                    last_out[ok & (abs_e > band)] = k
+                    effort[ok] += (u * u).sum(axis=1)[ok]
+                    peak_u[ok] = np.maximum(peak_u[ok], np.abs(u).max(axis=1)[ok])
+                    peak_speed[ok] = np.maximum(peak_speed[ok], (np.abs(dq) * s.gear).max(axis=1)[ok])
             if k < steps:
                 ctrl[:] = u
                 if ids is not None:

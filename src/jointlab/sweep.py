@@ -666,8 +666,10 @@ def _local(tasks: list[ChunkTask], workers: int, on_done) -> int:
                         lost.append(task)
                         continue
                     on_done(task, rows)
-        finally:
-            pool.shutdown(wait=not lost, cancel_futures=True)
+        except BaseException:  # an error in a chunk, or Ctrl-C: do not wait for the others
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+        pool.shutdown(wait=not lost, cancel_futures=True)
         if lost:  # a worker died: the pool is gone with every chunk it still held
             lost += running.values()
             for task in lost:

@@ -135,7 +135,7 @@ def gear_series(cols: dict[str, list[Any]], experiment: str, label: str) -> tupl
 
 def gear_figure(cols: dict[str, list[Any]], experiment: str) -> Figure:
     """Each metric against K_r on log axes, one line per controller; the title reports the trend."""
-    fig = Figure(figsize=(11, 7.5), layout="constrained")
+    fig = Figure(figsize=(11, 8.5), layout="constrained")
     axes = fig.subplots(2, 2).ravel()
     for label in _labels(cols, experiment):
         ks, series = gear_series(cols, experiment, label)
@@ -153,7 +153,7 @@ def gear_figure(cols: dict[str, list[Any]], experiment: str) -> Figure:
     for label, f in findings.items():
         lines.append(f"{label}: final|e| ×{f['final_error']:.2g}, rms ×{f['rms_e']:.2g}, "
                      f"motor speed ×{f['peak_motor_speed']:.2g}")
-    fig.suptitle(f"{experiment}: K_r from min to max of the grid (ratios, median over runs)\n" + "; ".join(lines), fontsize=9)
+    fig.suptitle(f"{experiment}: change from the smallest to the largest K_r (median over runs)\n" + "\n".join(lines), fontsize=9)
     return fig
 
 
