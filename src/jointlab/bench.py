@@ -7,6 +7,7 @@ repeated; the median and the spread (min-max) are reported. Nothing here asserts
 from __future__ import annotations
 
 import json
+import math
 import os
 import platform
 import statistics
@@ -204,18 +205,60 @@ def bench_scaling(report: Report, *, quick: bool) -> None:
         report.notes.append(f"{label}: the timed run stopped early (diverged)")
 
 
+BATCH_CASES: tuple[tuple[str, str, dict | None], ...] = (
+    ("pd", "pd", None),
+    ("pp", "pp", None),
+    ("lqr", "lqr", None),
+    ("pp_sm (no d)", "pp_sm", {"disturbance_rejection": False}),
+    ("fbl", "fbl", None),
+)
+
+
+def _raw_batch_rate(plant: Plant, nsim: int, steps: int) -> float:
+    """Simulation-steps per second of bare batched stepping with a trivial vectorized PD."""
+    from mujoco.batch import Batch
+
+    batch = Batch(plant.model, nsim, 2)
+    qpos, qvel, ctrl = batch.bind("qpos"), batch.bind("qvel"), batch.bind("ctrl")
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        np.multiply(qpos, -50.0, out=ctrl)
+        ctrl -= 5.0 * qvel
+        batch.step()
+    return nsim * steps / (time.perf_counter() - t0)
+
+
 def bench_batch(report: Report, *, quick: bool) -> None:
-    """Batched throughput, when :mod:`jointlab.batch` is there (simulation-steps per second)."""
-    try:
-        from jointlab import batch
-    except ImportError:
-        report.notes.append("batched benchmark skipped: jointlab.batch is not available")
-        return
-    runner = getattr(batch, "benchmark_throughput", None)
-    if runner is None:
-        report.notes.append("batched benchmark skipped: jointlab.batch has no benchmark_throughput")
-        return
-    report.batch.extend(runner(quick=quick))
+    """Batched throughput (simulation-steps per second) on ``mujoco.batch.Batch`` against raw
+    batched stepping of the same model, and the same cases as a loop of single runs."""
+    from jointlab.batch import simulate_batch_summary
+
+    params = ArmParams()
+    plant, model = Plant.from_params(params), ControllerModel.from_params(params)
+    ref = report_eq27()
+    sizes = (1, 16, 256) if quick else (1, 16, 256, 1024)
+    duration = 0.2 if quick else 1.0
+    steps = int(round(duration / 1e-3))
+    for label, ctype, gains in BATCH_CASES:
+        for nsim in sizes:
+            if ctype == "fbl" and nsim > 256 and quick:
+                continue
+            controllers = [make_controller(ctype, gains, model, dt=1e-3) for _ in range(nsim)]
+            t0 = time.perf_counter()
+            simulate_batch_summary(plant, controllers, ref, duration=duration, q0=np.zeros(2))
+            rate = nsim * (steps + 1) / (time.perf_counter() - t0)
+            base = _raw_batch_rate(plant, nsim, steps)
+            report.batch.append({"case": label, "nsim": nsim, "steps_per_s": rate, "baseline_steps_per_s": base,
+                                 "ratio": base / rate})
+        # the same work as a loop of single runs, for comparison
+        nsim = 16
+        ctrl = make_controller(ctype, gains, model, dt=1e-3)
+        t0 = time.perf_counter()
+        for _ in range(nsim):
+            simulate(plant, ctrl, ref, duration=duration, q0=np.zeros(2))
+        rate = nsim * (steps + 1) / (time.perf_counter() - t0)
+        report.batch.append({"case": f"{label} (loop of single runs)", "nsim": nsim, "steps_per_s": rate,
+                             "baseline_steps_per_s": _raw_batch_rate(plant, nsim, steps), "ratio": float("nan")})
 
 
 def _job(label: str, args: list[str]) -> dict:
@@ -248,11 +291,12 @@ def bench_jobs(report: Report, *, quick: bool) -> None:
                 frames += sum(1 for _ in gen)
             job["video_frames"] = frames
             report.jobs.append(job)
-            sweep = REPO / "experiments" / "bench_sweep_1000.toml"
-            if sweep.is_file():
-                report.jobs.append(_job("1000-run sweep", ["sweep", str(sweep), "--out", f"{tmp}/c", "--yes"]))
-            else:
-                report.notes.append("1000-run sweep job skipped: experiments/bench_sweep_1000.toml is not there")
+            sweeps = REPO / "experiments" / "bench"
+            for runs in (100, 1000, 10000):
+                report.jobs.append(_job(f"{runs}-run sweep", ["sweep", str(sweeps / f"sweep_{runs}.toml"), "--out", f"{tmp}/s{runs}", "--yes"]))
+            small, large = (next(j for j in report.jobs if j["job"] == f"{r}-run sweep") for r in (100, 10000))
+            report.notes.append(f"peak memory of a 10,000-run sweep / a 100-run sweep: {large['peak_rss_mb'] / small['peak_rss_mb']:.2f} "
+                                "(the parent process; each local worker streams its chunk's summaries to disk)")
 
 
 def bench_peer(report: Report, *, quick: bool) -> None:
@@ -299,9 +343,13 @@ def to_markdown(report: Report, *, command: str) -> str:
         cells = ", ".join(f"n={r['joints']}: {r['step_us']:.2f} µs (raw {r['raw_us']:.2f})" for r in sc["rows"])
         lines.append(f"- {sc['controller']}: {cells}; per-step overhead ~ n^{sc['overhead_exponent']:.2f}")
     if report.batch:
-        lines += ["", "## Batched throughput", "", "| case | nsim | sim-steps/s | baseline sim-steps/s | ratio |", "|---|---|---|---|---|"]
+        lines += ["", "## Batched throughput (2R, eq. 27 tracking, metrics streamed)", "",
+                  "Baseline: raw `mujoco.batch.Batch` stepping of the same model with a trivial vectorized PD; "
+                  "ratio = baseline / jointlab (lower is better).", "",
+                  "| case | nsim | jointlab sim-steps/s | raw batch sim-steps/s | ratio |", "|---|---|---|---|---|"]
         for b in report.batch:
-            lines.append(f"| {b['case']} | {b['nsim']} | {b['steps_per_s']:.3g} | {b['baseline_steps_per_s']:.3g} | {b['ratio']:.2f} |")
+            ratio = "" if math.isnan(b["ratio"]) else f"{b['ratio']:.2f}"
+            lines.append(f"| {b['case']} | {b['nsim']} | {b['steps_per_s']:.3g} | {b['baseline_steps_per_s']:.3g} | {ratio} |")
     if report.jobs:
         lines += ["", "## Whole jobs (as processes)", "", "| job | wall [s] | CPU [s] | peak RSS [MB] | exit | extra |",
                   "|---|---|---|---|---|---|"]
