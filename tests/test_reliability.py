@@ -152,3 +152,39 @@ def test_sigint_during_a_video_render_keeps_whole_videos_only(tmp_path):
         if path.stem != "grid":
             assert meta["size"] == (320, 240)
         assert sum(1 for _ in frames) == 61  # 2 s at 30 fps, both ends: whole videos only
+
+
+SWEEP = """name = "interruptible"
+experiments = ["{exp}/regulation.toml", "{exp}/tracking_mismatch.toml"]
+controllers = ["fbl", "pd", "pp", "pp_sm"]
+duration = 1.0
+[grid]
+n_r = [0.1, 0.3, 0.5]
+seeds = 25
+"""
+
+
+@pytest.mark.slow
+def test_sigint_during_a_sweep_keeps_finished_chunks_and_resume_completes_it(tmp_path):
+    spec = tmp_path / "sweep.toml"
+    spec.write_text(SWEEP.format(exp=EXPERIMENTS))
+    out = tmp_path / "out"
+    proc = _start(["sweep", str(spec), "--out", str(out), "--chunk-size", "20", "--workers", "2"], REPO)
+    end = time.monotonic() + 120
+    while time.monotonic() < end and not ((out / "chunks").is_dir() and len(list((out / "chunks").glob("chunk-*.csv"))) >= 2):
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert err.strip().splitlines()[-1].startswith("jointlab: interrupted by SIGINT; kept ")
+    kept = sorted((out / "chunks").glob("chunk-*.csv"))
+    assert 2 <= len(kept) < 30, "the sweep should have been cut short"
+    assert not [p for p in out.rglob(".*") if p.is_file()], "a temporary file was left behind"
+    assert not (out / "results.csv").exists()
+    resumed = subprocess.run([sys.executable, "-m", "jointlab.cli", "sweep", str(spec), "--out", str(out), "--resume"],
+                             cwd=REPO, capture_output=True, text=True)
+    assert resumed.returncode == 0, resumed.stderr
+    fresh = subprocess.run([sys.executable, "-m", "jointlab.cli", "sweep", str(spec), "--out", str(tmp_path / "fresh"),
+                            "--chunk-size", "20"], cwd=REPO, capture_output=True, text=True)
+    assert fresh.returncode == 0, fresh.stderr
+    assert (out / "results.csv").read_bytes() == (tmp_path / "fresh" / "results.csv").read_bytes()

@@ -146,9 +146,15 @@ def _arm_cases(quick: bool) -> list[tuple[str, Plant, ControllerModel]]:
         text = iiwa_urdf.read_text()
         cases.append(("7R iiwa14", Plant.from_file(iiwa_xml), ControllerModel.from_robot_urdf(text, drives_from_urdf(text))))
     else:
-        p = ArmParams.planar(7)
+        p = _chain(7)
         cases.append(("7R planar", Plant.from_params(p), ControllerModel.from_params(p)))
     return cases
+
+
+def _chain(n: int) -> ArmParams:
+    """A planar chain for timing: the report's links, K_r = 100 (with K_r = 4 a long chain's
+    coupling swamps the decentralized model and pole placement diverges within milliseconds)."""
+    return ArmParams.planar(n, gear_ratios=(100.0,) * n)
 
 
 def _poles(n: int) -> list[float]:
@@ -160,6 +166,8 @@ def _gains_for(ctype: str, gains: dict | None, n: int) -> dict | None:
     gains = dict(gains or {})
     if ctype in ("pp", "pp_dr", "pp_sm") and n != 2:
         gains.setdefault("poles", _poles(n))
+    if ctype == "lqr" and n != 2:
+        gains.setdefault("design", "discrete")  # unit weights on light rotors are too fast for a continuous design at 1 ms
     return gains or None
 
 
@@ -192,7 +200,7 @@ def bench_scaling(report: Report, *, quick: bool) -> None:
     for ctype in ("pp", "fbl"):
         rows = []
         for n in joints:
-            p = ArmParams.planar(n)
+            p = _chain(n)
             plant, model = Plant.from_params(p), ControllerModel.from_params(p)
             ctrl = make_controller(ctype, _gains_for(ctype, None, n), model, dt=1e-3)
             q0 = _start_pose(plant)
