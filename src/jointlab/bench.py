@@ -136,19 +136,24 @@ def _timed(plant: Plant, ctrl, ref, steps: int, q0: np.ndarray, notes: list[str]
     return run
 
 
-def _arm_cases(quick: bool) -> list[tuple[str, Plant, ControllerModel]]:
-    arms = [("2R", ArmParams())]
-    cases = [(label, Plant.from_params(p), ControllerModel.from_params(p)) for label, p in arms]
-    iiwa_xml, iiwa_urdf = REPO / "models" / "iiwa14.xml", REPO / "models" / "iiwa14.urdf"
-    if iiwa_xml.is_file() and iiwa_urdf.is_file():
-        from jointlab.urdf import drives_from_urdf
+#: The experiments whose arm, reference, start and gains the single-run benchmark times.
+SINGLE_RUN_EXPERIMENTS = (("2R", "tracking.toml"), ("7R iiwa14", "iiwa14_tracking.toml"))
 
-        text = iiwa_urdf.read_text()
-        cases.append(("7R iiwa14", Plant.from_file(iiwa_xml), ControllerModel.from_robot_urdf(text, drives_from_urdf(text))))
-    else:
-        p = _chain(7)
-        cases.append(("7R planar", Plant.from_params(p), ControllerModel.from_params(p)))
-    return cases
+
+def _experiment_cases():
+    """(label, plant, model, reference, q0, gains by controller type) for each timed experiment."""
+    from jointlab.experiments import load_experiment
+    from jointlab.runner import controller_model_of, plant_of
+
+    out = []
+    for label, name in SINGLE_RUN_EXPERIMENTS:
+        exp = load_experiment(REPO / "experiments" / name)
+        model, _ = controller_model_of(exp)
+        gains: dict[str, dict] = {}
+        for spec in exp.controllers:
+            gains.setdefault(spec.type, dict(spec.gains))
+        out.append((label, plant_of(exp), model, exp.reference, np.array(exp.q0), gains))
+    return out
 
 
 def _chain(n: int) -> ArmParams:
@@ -166,8 +171,6 @@ def _gains_for(ctype: str, gains: dict | None, n: int) -> dict | None:
     gains = dict(gains or {})
     if ctype in ("pp", "pp_dr", "pp_sm") and n != 2:
         gains.setdefault("poles", _poles(n))
-    if ctype == "lqr" and n != 2:
-        gains.setdefault("design", "discrete")  # unit weights on light rotors are too fast for a continuous design at 1 ms
     return gains or None
 
 
@@ -175,11 +178,10 @@ def bench_single(report: Report, *, quick: bool) -> None:
     steps = 2000 if quick else 10000
     repeats = 3 if quick else 7
     incomplete: list[str] = []
-    for label, plant, model in _arm_cases(quick):
-        q0 = _start_pose(plant)
-        ref = _reference_for(plant.n, q0)
-        for name, ctype, gains in SINGLE_RUN_CASES:
-            ctrl = make_controller(ctype, _gains_for(ctype, gains, plant.n), model, dt=1e-3)
+    for label, plant, model, ref, q0, file_gains in _experiment_cases():
+        for name, ctype, extra in SINGLE_RUN_CASES:
+            gains = {**file_gains.get(ctype, {}), **(extra or {})}
+            ctrl = make_controller(ctype, gains or None, model, dt=1e-3)
             run = _timed(plant, ctrl, ref, steps, q0, incomplete, f"{label} {name}")
             value, base, ratios = _paired(run, lambda: _raw_step_time(plant, steps), repeats)
             report.single.append(Measure(f"{label} {name}", value, base, statistics.median(ratios), (min(ratios), max(ratios)),
