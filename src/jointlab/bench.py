@@ -66,6 +66,7 @@ class Report:
     batch: list[dict] = field(default_factory=list)
     jobs: list[dict] = field(default_factory=list)
     peer: dict | None = None
+    profiles: dict = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
 
 
@@ -271,6 +272,11 @@ def bench_batch(report: Report, *, quick: bool) -> None:
                              "baseline_steps_per_s": _raw_batch_rate(plant, nsim, steps), "ratio": float("nan")})
 
 
+def _short(arg: str) -> str:
+    """A path inside the repository, relative to it (for the tables)."""
+    return arg[len(str(REPO)) + 1:] if arg.startswith(str(REPO) + "/") else arg
+
+
 def _job(label: str, args: list[str]) -> dict:
     """Wall time, CPU time and peak memory (its own, from wait4) of one ``jointlab`` process."""
     t0 = time.perf_counter()
@@ -279,7 +285,7 @@ def _job(label: str, args: list[str]) -> dict:
     _, status, usage = os.wait4(proc.pid, 0)
     proc.returncode = os.waitstatus_to_exitcode(status)
     wall = time.perf_counter() - t0
-    out = {"job": label, "command": "jointlab " + " ".join(a for a in args if not a.startswith("/tmp")),
+    out = {"job": label, "command": "jointlab " + " ".join(_short(a) for a in args if not a.startswith("/tmp")),
            "wall_s": wall, "cpu_s": usage.ru_utime + usage.ru_stime, "peak_rss_mb": usage.ru_maxrss / 1024,
            "exit": proc.returncode}
     if proc.returncode != 0:
@@ -306,7 +312,7 @@ def bench_jobs(report: Report, *, quick: bool) -> None:
                 report.jobs.append(_job(f"{runs}-run sweep", ["sweep", str(sweeps / f"sweep_{runs}.toml"), "--out", f"{tmp}/s{runs}", "--yes"]))
             small, large = (next(j for j in report.jobs if j["job"] == f"{r}-run sweep") for r in (100, 10000))
             report.notes.append(f"peak memory of a 10,000-run sweep / a 100-run sweep: {large['peak_rss_mb'] / small['peak_rss_mb']:.2f} "
-                                "(the parent process; each local worker streams its chunk's summaries to disk)")
+                                "(peak RSS is that of the job's largest process, from wait4; workers stream chunk summaries to disk)")
 
 
 def bench_peer(report: Report, *, quick: bool) -> None:
@@ -321,9 +327,39 @@ def bench_peer(report: Report, *, quick: bool) -> None:
     report.peer = rtb_pd_gravity_time(repeats=1 if quick else 3)
 
 
+#: The issue's targets: ratio to raw mj_step per single-run step.
+SINGLE_TARGETS = {"pd": 2.5, "pid": 2.5, "pp": 2.5, "pp_sm": 2.5, "pp_sm (no d)": 2.5, "lqr": 2.5, "fbl": 4.0, "pd_g": 4.0, "pp_dr": 4.0}
+
+
+def bench_profile(report: Report, *, quick: bool) -> None:
+    """Where the time of a single run goes, for the cases that miss their target (cProfile, tottime)."""
+    import cProfile
+    import pstats
+
+    (label, plant, model, ref, q0, file_gains), *_ = _experiment_cases()
+    missing = [m for m in report.single if m.name.startswith(f"{label} ")
+               and m.ratio > SINGLE_TARGETS.get(m.name[len(label) + 1:], float("inf"))]
+    for m in missing:
+        case = m.name[len(label) + 1:]
+        ctype, extra = next((c, g) for n, c, g in SINGLE_RUN_CASES if n == case)
+        ctrl = make_controller(ctype, {**file_gains.get(ctype, {}), **(extra or {})}, model, dt=1e-3)
+        profiler = cProfile.Profile()
+        profiler.enable()
+        simulate(plant, ctrl, ref, duration=2.0 if quick else 10.0, q0=q0)
+        profiler.disable()
+        stats = pstats.Stats(profiler)
+        rows = sorted(stats.stats.items(), key=lambda kv: kv[1][2], reverse=True)[:6]
+        calls = rows[0][1][1] if rows else 1
+        report.profiles[m.name] = [
+            {"function": f"{Path(fn).name}:{line}({func})", "calls": nc, "tottime_us_per_step": tt / max(calls, 1) * 1e6}
+            for (fn, line, func), (cc, nc, tt, ct, callers) in rows
+        ]
+
+
 def run(*, quick: bool) -> Report:
     report = Report(machine=machine())
     bench_single(report, quick=quick)
+    bench_profile(report, quick=quick)
     bench_scaling(report, quick=quick)
     bench_batch(report, quick=quick)
     bench_jobs(report, quick=quick)
@@ -348,6 +384,22 @@ def to_markdown(report: Report, *, command: str) -> str:
     ]
     for s in report.single:
         lines.append(f"| {s.name} | {s.value:.2f} | {s.baseline:.2f} | {s.ratio:.2f} | {s.spread[0]:.2f}-{s.spread[1]:.2f} |")
+    lines += ["", "Targets (ratio to raw `mj_step`, 2R): "
+              + "; ".join(f"{case} ≤ {t:g}× {'met' if m.ratio <= t else '**missed**'} ({m.ratio:.2f})"
+                          for case, t in SINGLE_TARGETS.items() for m in report.single if m.name == f"2R {case}") + "."]
+    if report.profiles:
+        lines += ["", "### Where the time goes in the cases that miss (cProfile, own time per step, profiler overhead included)", ""]
+        for name, rows in report.profiles.items():
+            lines.append(f"- {name}: " + "; ".join(f"`{r['function']}` {r['tottime_us_per_step']:.2f} µs" for r in rows[:5]))
+        batched = [b for b in report.batch if b["case"] == "pp" and not math.isnan(b["ratio"])]
+        amortized = f" (pp: {batched[-1]['ratio']:.2f}× raw batched stepping at nsim = {batched[-1]['nsim']})" if batched else ""
+        lines += ["", "Each NumPy call on an n-vector costs a few tenths of a µs, a good fraction of MuJoCo's whole step for "
+                  "this arm: the laws' arithmetic is negligible, their dispatch is not. pid adds an integrator with "
+                  "anti-windup to pd's one matrix product (six more calls); pp_sm adds the sliding surface and its "
+                  "saturation (four) and, by default (eq. 23), the disturbance estimate (Pinocchio's rnea and two more). "
+                  "What would reach the target: fusing each law into one compiled call (a small C extension or numba "
+                  "kernel that reads x and writes ctrl), or running a per-joint PD inside MuJoCo (a `general` actuator's "
+                  f"gain and bias terms); batched runs already amortize the dispatch{amortized}."]
     lines += ["", "## Scaling with the number of joints (planar chains)", ""]
     for sc in report.scaling:
         cells = ", ".join(f"n={r['joints']}: {r['step_us']:.2f} µs (raw {r['raw_us']:.2f})" for r in sc["rows"])
