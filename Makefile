@@ -19,6 +19,7 @@ $(VENV)/.installed-test: pyproject.toml | $(BIN)/python
 	touch $@ $(VENV)/.installed
 
 reproduce: $(VENV)/.installed
+	$(BIN)/jointlab check
 	MPLBACKEND=Agg $(BIN)/jointlab reproduce
 
 test: $(VENV)/.installed-test
