@@ -195,11 +195,10 @@ def _media(exp_dirs: list[Path], args: argparse.Namespace) -> None:
     plot_directories(exp_dirs, fmt=args.format, jobs=os.cpu_count() or 1)
     if args.no_video:
         return
-    from jointlab.video import render_directory
+    from jointlab.video import render_directories
 
     try:
-        for d in exp_dirs:
-            render_directory(d, jobs=os.cpu_count() or 1)
+        render_directories(exp_dirs, jobs=os.cpu_count() or 1)
     except RenderError as exc:
         print(f"jointlab: videos skipped: {exc}", file=sys.stderr)
 

@@ -362,7 +362,24 @@ def render_directory(
             run without arm metadata, or a malformed run file.
         RenderError: no off-screen GL backend works (one line: what failed and the fix).
     """
-    exp_dir = Path(exp_dir)
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise ConfigError(f"jobs: expected a whole number >= 1, got {jobs!r}")
+    tasks = _video_tasks(Path(exp_dir), controllers=controllers, fps=fps, size=size, gif=gif, grid=grid)
+    return _run_tasks(tasks, jobs=jobs, gif=gif, progress=progress)
+
+
+def render_directories(exp_dirs: Sequence[str | Path], *, fps: float = 30, size: tuple[int, int] = (640, 480),
+                       gif: bool = False, jobs: int = 1, progress: bool = True) -> list[Path]:
+    """:func:`render_directory` for several experiment folders, all their videos in one pool of
+    ``jobs`` processes (longest first), so no pool is started per folder."""
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise ConfigError(f"jobs: expected a whole number >= 1, got {jobs!r}")
+    tasks = [t for d in exp_dirs for t in _video_tasks(Path(d), controllers=None, fps=fps, size=size, gif=gif, grid=True)]
+    return _run_tasks(tasks, jobs=jobs, gif=gif, progress=progress)
+
+
+def _video_tasks(exp_dir: Path, *, controllers, fps, size, gif, grid) -> list[tuple]:
+    """The render tasks of one experiment folder: (kind, run CSVs, output, fps, size, frames)."""
     runs = load_experiment(exp_dir)
     if controllers is not None:
         if isinstance(controllers, str):
@@ -371,8 +388,6 @@ def render_directory(
         if unknown:
             raise ConfigError(f"controllers: unknown {', '.join(map(repr, unknown))}; available: {', '.join(runs)}")
         runs = {name: runs[name] for name in dict.fromkeys(controllers)}
-    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
-        raise ConfigError(f"jobs: expected a whole number >= 1, got {jobs!r}")
     fps = _check_fps(fps)
     size = _check_size(size, gif=gif)
     if GRID_FILE in runs and grid and len(runs) > 1:
@@ -388,12 +403,20 @@ def render_directory(
         scale = min(cols, 2)
         cell = (_even(size[0] // scale), _even(size[1] // scale))
         tasks.append(("grid", [str(r.path) for r in runs.values()], str(out_dir / f"{GRID_FILE}{suffix}"), fps, cell))
+    weight = {str(r.path): r.duration for r in runs.values()}
+    # rough cost for ordering: duration x cells
+    return [(task, sum(weight[p] for p in task[1])) for task in tasks]
+
+
+def _run_tasks(weighted: list[tuple], *, jobs: int, gif: bool, progress: bool) -> list[Path]:
+    tasks = [task for task, _ in weighted]
     if jobs == 1 or len(tasks) == 1:
         return [Path(_render_task(*task, gif, progress)) for task in tasks]
+    order = sorted(range(len(tasks)), key=lambda i: -weighted[i][1])  # longest first: better balance
     context = multiprocessing.get_context("spawn")
     results: dict[int, Path] = {}
     with concurrent.futures.ProcessPoolExecutor(max_workers=min(jobs, len(tasks)), mp_context=context) as pool:
-        futures = {pool.submit(_render_task, *task, gif, False): i for i, task in enumerate(tasks)}
+        futures = {pool.submit(_render_task, *tasks[i], gif, False): i for i in order}
         from tqdm import tqdm  # noqa: PLC0415
 
         with tqdm(total=len(tasks), desc="videos", unit="file", disable=not progress or not sys.stderr.isatty()) as bar:
@@ -404,4 +427,4 @@ def render_directory(
 
 
 # Re-exported for callers that draw their own frames.
-__all__ += ["ArmFrames", "FrameStyle", "draw_caption", "grid_shape"]
+__all__ += ["ArmFrames", "FrameStyle", "draw_caption", "grid_shape", "render_directories"]
