@@ -81,14 +81,16 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"jointlab: error: {message} (see '{self.prog} --help')\n")
 
 
-def _positive_int(name: str, lo: int = 1, hi: int = 10**7):
+def whole_number(lo: int = 1, hi: int = 10**7):
+    """An argparse type: a whole number from ``lo`` to ``hi`` (argparse names the flag in the error)."""
+
     def parse(text: str) -> int:
         try:
             value = int(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{name}: expected a whole number, got {text!r}") from None
+            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
         if not lo <= value <= hi:
-            raise argparse.ArgumentTypeError(f"{name}: expected a whole number from {lo} to {hi}, got {value}")
+            raise argparse.ArgumentTypeError(f"expected a whole number from {lo} to {hi}, got {value}")
         return value
 
     return parse
@@ -98,16 +100,16 @@ def _size(text: str) -> tuple[int, int]:
     try:
         w, h = (int(v) for v in text.lower().split("x"))
     except ValueError:
-        raise argparse.ArgumentTypeError(f"--size: expected WIDTHxHEIGHT such as 640x480, got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT such as 640x480, got {text!r}") from None
     if not (16 <= w <= 4096 and 16 <= h <= 4096):
-        raise argparse.ArgumentTypeError(f"--size: expected each side from 16 to 4096 pixels, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected each side from 16 to 4096 pixels, got {text!r}")
     return w, h
 
 
 def _controllers_list(text: str) -> list[str]:
     names = [s.strip() for s in text.split(",") if s.strip()]
     if not names:
-        raise argparse.ArgumentTypeError(f"--controllers: expected names separated by commas, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected names separated by commas, got {text!r}")
     return names
 
 
@@ -116,8 +118,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     p = sub.add_parser("check", help="cross-check the dynamics of MuJoCo, Pinocchio and the analytic 2R model")
-    p.add_argument("--states", type=_positive_int("--states", 1, 10**6), default=1000, help="random states per arm (default 1000)")
-    p.add_argument("--seed", type=_positive_int("--seed", 0, 2**32 - 1), default=0, help="seed of the states and of the perturbed arm")
+    p.add_argument("--states", type=whole_number(1, 10**6), default=1000, help="random states per arm (default 1000)")
+    p.add_argument("--seed", type=whole_number(0, 2**32 - 1), default=0, help="seed of the states and of the perturbed arm")
 
     def outputs(p: argparse.ArgumentParser) -> None:
         p.add_argument("--out", type=Path, default=None, help="output folder (default runs/<timestamp>/)")
@@ -140,10 +142,10 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("video", help="render an experiment's videos from its CSV files")
     p.add_argument("folder", type=Path)
     p.add_argument("--controllers", type=_controllers_list, default=None)
-    p.add_argument("--fps", type=_positive_int("--fps", 1, 240), default=30)
+    p.add_argument("--fps", type=whole_number(1, 240), default=30)
     p.add_argument("--size", type=_size, default=(640, 480), help="WIDTHxHEIGHT (default 640x480)")
     p.add_argument("--gif", action="store_true", help="write GIF clips instead of MP4")
-    p.add_argument("--jobs", type=_positive_int("--jobs", 1, 64), default=os.cpu_count() or 1)
+    p.add_argument("--jobs", type=whole_number(1, 64), default=os.cpu_count() or 1)
     for module in PLUGIN_COMMANDS:
         importlib.import_module(module).register(sub)
     return parser

@@ -32,8 +32,6 @@ name any serial arm as ``[robot]`` with ``mjcf = "plant.xml"`` and ``urdf = "mod
 
 from __future__ import annotations
 
-import math
-import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -44,8 +42,12 @@ from jointlab import references as refs
 from jointlab.controllers import controller_class
 from jointlab.errors import ConfigError, ModelError
 from jointlab.params import ArmParams
+from jointlab.validate import check_name
+from jointlab.validate import keys as _keys
+from jointlab.validate import number as _number
+from jointlab.validate import table as _table
+from jointlab.validate import vector as _vector
 
-NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")
 TOP_KEYS = ("name", "description", "duration", "arm", "robot", "mismatch", "controller_model", "initial", "reference", "controllers", "comparisons")
 #: Longest horizon a file may ask for [s] (a million control steps).
 MAX_DURATION = 1000.0
@@ -110,52 +112,6 @@ class Experiment:
                 raise ConfigError(f"--controllers: unknown controller {label!r} in {self.name}; expected some of: {', '.join(known)}")
         keep = tuple(c for c in self.controllers if c.label in labels)
         return Experiment(**{**self.__dict__, "controllers": keep})
-
-
-def check_name(where: str, value: Any) -> str:
-    """A name that is safe as a file or folder name: no separators, no '..', no leading dot."""
-    if not isinstance(value, str) or not NAME_PATTERN.match(value) or ".." in value:
-        raise ConfigError(
-            f"{where}: expected a name of letters, digits, '_', '-' or '.' (1-64 characters, not starting "
-            f"with '.' or containing '..'), got {value!r}"
-        )
-    return value
-
-
-def _number(where: str, value: Any, *, minimum: float | None = None, strict: bool = False, maximum: float | None = None) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(f"{where}: expected a number, got {value!r}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ConfigError(f"{where}: expected a finite number, got {value!r}")
-    if minimum is not None and (value <= minimum if strict else value < minimum):
-        raise ConfigError(f"{where}: expected a value {'>' if strict else '>='} {minimum:g}, got {value!r}")
-    if maximum is not None and value > maximum:
-        raise ConfigError(f"{where}: expected a value <= {maximum:g}, got {value!r}")
-    return value
-
-
-def _vector(where: str, value: Any, n: int) -> tuple[float, ...]:
-    if not isinstance(value, list):
-        raise ConfigError(f"{where}: expected a list of {n} numbers, got {value!r}")
-    if len(value) != n:
-        raise ConfigError(f"{where}: expected {n} numbers (one per joint), got {len(value)}")
-    return tuple(_number(f"{where}[{i}]", v) for i, v in enumerate(value))
-
-
-def _table(where: str, value: Any) -> dict[str, Any]:
-    if not isinstance(value, dict):
-        raise ConfigError(f"{where}: expected a table, got {value!r}")
-    return value
-
-
-def _keys(where: str, table: Mapping[str, Any], allowed: tuple[str, ...], required: tuple[str, ...] = ()) -> None:
-    for key in table:
-        if key not in allowed:
-            raise ConfigError(f"{where}{'.' if where else ''}{key}: unknown key; expected one of: {', '.join(allowed)}")
-    for key in required:
-        if key not in table:
-            raise ConfigError(f"{where}{'.' if where else ''}{key}: missing; this key is required")
 
 
 REFERENCE_KEYS = {

@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 import os
 import tomllib
 import warnings
@@ -41,7 +40,10 @@ from typing import Any, Iterator, Mapping
 import numpy as np
 
 from jointlab.errors import ConfigError, ModelError
-from jointlab.experiments import Experiment, check_name, load_experiment
+from jointlab.experiments import Experiment, load_experiment
+from jointlab.validate import check_name
+from jointlab.validate import keys as _keys
+from jointlab.validate import number as _number
 
 #: A sweep with more runs than this needs ``--yes`` (about 3 h of 2 s runs on 2 cores).
 MAX_RUNS_WITHOUT_YES = 100_000
@@ -134,28 +136,6 @@ class RunSpec:
 
 
 # --- parsing ----------------------------------------------------------------------------------
-def _keys(where: str, table: Mapping[str, Any], allowed: tuple[str, ...], required: tuple[str, ...] = ()) -> None:
-    for key in table:
-        if key not in allowed:
-            raise ConfigError(f"{where}{key}: unknown key; expected one of: {', '.join(allowed)}")
-    for key in required:
-        if key not in table:
-            raise ConfigError(f"{where}{key}: missing; this key is required")
-
-
-def _number(where: str, value: Any, *, minimum: float | None = None, strict: bool = False, maximum: float | None = None) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(f"{where}: expected a number, got {value!r}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ConfigError(f"{where}: expected a finite number, got {value!r}")
-    if minimum is not None and (value <= minimum if strict else value < minimum):
-        raise ConfigError(f"{where}: expected a value {'>' if strict else '>='} {minimum:g}, got {value!r}")
-    if maximum is not None and value > maximum:
-        raise ConfigError(f"{where}: expected a value <= {maximum:g}, got {value!r}")
-    return value
-
-
 def _axis(where: str, values: list[Any], parse) -> tuple[Any, ...]:
     if not isinstance(values, list) or not values:
         raise ConfigError(f"{where}: expected a non-empty list, got {values!r}")
@@ -179,7 +159,7 @@ def _gears(where: str, value: Any) -> tuple[float, ...]:
         return _axis(where, value, lambda w, v: _number(w, v, minimum=0, strict=True, maximum=1e6))
     if not isinstance(value, dict):
         raise ConfigError(f"{where}: expected a list of K_r or a table {{min, max, count, spacing}}, got {value!r}")
-    _keys(f"{where}.", value, GEAR_KEYS, ("min", "max", "count"))
+    _keys(where, value, GEAR_KEYS, ("min", "max", "count"))
     lo = _number(f"{where}.min", value["min"], minimum=0, strict=True, maximum=1e6)
     hi = _number(f"{where}.max", value["max"], minimum=lo, maximum=1e6)
     count = value["count"]
@@ -254,7 +234,7 @@ def parse_sweep(data: Mapping[str, Any], *, source: Path | None = None, fingerpr
     grid = data.get("grid", {})
     if not isinstance(grid, dict):
         raise ConfigError(f"grid: expected a table, got {grid!r}")
-    _keys("grid.", grid, GRID_KEYS)
+    _keys("grid", grid, GRID_KEYS)
     n_r = seeds = gears = None
     if "n_r" in grid:
         n_r = _axis("grid.n_r", grid["n_r"], lambda w, v: _number(w, v, minimum=0, maximum=10.0))

@@ -8,20 +8,9 @@ import os
 from pathlib import Path
 
 
-def _whole(name: str, lo: int, hi: int):
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name}: expected a whole number, got {text!r}") from None
-        if not lo <= value <= hi:
-            raise argparse.ArgumentTypeError(f"{name}: expected a whole number from {lo} to {hi}, got {value}")
-        return value
-
-    return parse
-
-
 def register(subparsers) -> None:
+    from jointlab.cli import whole_number as _whole
+
     p = subparsers.add_parser("sweep", help="run a sweep file (grid of experiments, controllers, n_r, seeds, K_r)")
     p.add_argument("file", type=Path, help="the sweep file (TOML)")
     p.add_argument("--out", type=Path, default=None, help="output folder (default runs/<timestamp>-<sweep name>/)")

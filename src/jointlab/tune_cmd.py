@@ -29,7 +29,11 @@ from typing import Any, Mapping
 import numpy as np
 
 from jointlab.errors import ConfigError, ModelError
-from jointlab.experiments import _keys, _number, _table, _vector, check_name
+from jointlab.validate import check_name
+from jointlab.validate import keys as _keys
+from jointlab.validate import number as _number
+from jointlab.validate import table as _table
+from jointlab.validate import vector as _vector
 from jointlab.params import ArmParams
 
 TOP_KEYS = ("name", "description", "arm", "step", "spec", "search", "verify")
