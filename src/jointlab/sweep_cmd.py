@@ -15,9 +15,9 @@ def register(subparsers) -> None:
     p.add_argument("file", type=Path, help="the sweep file (TOML)")
     p.add_argument("--out", type=Path, default=None, help="output folder (default runs/<timestamp>-<sweep name>/)")
     p.add_argument("--executor", default="local", help="local (default) or dask://HOST:PORT (pip install jointlab[cluster])")
-    p.add_argument("--workers", type=_whole("--workers", 1, 1024), default=os.cpu_count() or 1,
+    p.add_argument("--workers", type=_whole(1, 1024), default=os.cpu_count() or 1,
                    help="local worker processes (default: the cores)")
-    p.add_argument("--chunk-size", type=_whole("--chunk-size", 1, 100_000), default=None,
+    p.add_argument("--chunk-size", type=_whole(1, 100_000), default=None,
                    help="runs per chunk (default 64; a resumed sweep keeps its own)")
     p.add_argument("--resume", action="store_true", help="run only the chunks missing from --out")
     p.add_argument("--yes", action="store_true", help="run a sweep larger than the safety bound (100,000 runs)")
