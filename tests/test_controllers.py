@@ -177,3 +177,15 @@ def test_fast_path_equals_the_reference_law(name, mismatch, plant, arm):
     np.testing.assert_allclose(fast.q, slow.q, rtol=0, atol=1e-9)
     for key in slow.extras:
         np.testing.assert_allclose(fast.extras[key], slow.extras[key], rtol=0, atol=1e-9 * max(1.0, np.abs(slow.extras[key]).max()))
+
+
+def test_reference_scaling_kref_is_the_state_law_for_a_constant_target(plant, model):
+    """Fig. 3's u = K_ref r − K x with unit DC gain equals eq. 17's K(x_d − x) when q̇_d = 0."""
+    a = make_controller("pp", None, model, dt=1e-3)
+    b = make_controller("pp", {"reference_scaling": "kref"}, model, dt=1e-3)
+    n = 2
+    np.testing.assert_allclose(b.K_ref, a.K[:, :n], rtol=1e-9, atol=1e-12)
+    ref = Constant(tuple(Q_GOAL))
+    ta = simulate(plant, a, ref, duration=0.5, q0=np.zeros(2))
+    tb = simulate(plant, b, ref, duration=0.5, q0=np.zeros(2))
+    np.testing.assert_allclose(tb.q, ta.q, atol=1e-9)
