@@ -189,3 +189,34 @@ def test_reference_scaling_kref_is_the_state_law_for_a_constant_target(plant, mo
     ta = simulate(plant, a, ref, duration=0.5, q0=np.zeros(2))
     tb = simulate(plant, b, ref, duration=0.5, q0=np.zeros(2))
     np.testing.assert_allclose(tb.q, ta.q, atol=1e-9)
+
+
+@pytest.mark.parametrize("name", ["pp", "pp_dr", "pp_sm", "lqr"])
+def test_feedforward_fast_path_and_batch_equal_the_reference_law(name, plant, model):
+    from jointlab.batch import simulate_batch
+
+    ref = report_eq27()
+    slow = simulate(plant, make_controller(name, {"feedforward": True}, model, dt=1e-3), ref, duration=0.5, q0=np.zeros(2), fast=False)
+    fast = simulate(plant, make_controller(name, {"feedforward": True}, model, dt=1e-3), ref, duration=0.5, q0=np.zeros(2))
+    batch = simulate_batch(plant, [make_controller(name, {"feedforward": True}, model, dt=1e-3)], ref, duration=0.5, q0=np.zeros(2))
+    scale = max(1.0, np.abs(slow.u).max())
+    np.testing.assert_allclose(fast.u, slow.u, rtol=0, atol=1e-9 * scale)
+    np.testing.assert_array_equal(batch.trajectory(0).u, slow.u)
+
+
+def test_feedforward_is_the_linear_models_torque_along_the_reference(model):
+    ctrl = make_controller("pp", {"feedforward": True}, model, dt=1e-3)
+    off = make_controller("pp", None, model, dt=1e-3)
+    q, dq, qd, dqd, ddqd = np.zeros(2), np.zeros(2), np.zeros(2), np.array([1.0, -2.0]), np.array([3.0, 4.0])
+    diff = ctrl.compute(0.0, q, dq, qd, dqd, ddqd) - off.compute(0.0, q, dq, qd, dqd, ddqd)
+    lin = ctrl.linear
+    gear = model.gear_ratios
+    np.testing.assert_allclose(diff, lin.M_m @ (gear * ddqd) + lin.F_m @ (gear * dqd), rtol=1e-12)
+
+
+def test_feedforward_cuts_the_tracking_error_of_pp_dr(plant, model):
+    ref = report_eq27()
+    plain = simulate(plant, make_controller("pp_dr", None, model, dt=1e-3), ref, duration=2.0, q0=np.zeros(2))
+    ff = simulate(plant, make_controller("pp_dr", {"feedforward": True}, model, dt=1e-3), ref, duration=2.0, q0=np.zeros(2))
+    rms = lambda tr: np.sqrt(np.mean(tr.e**2, axis=0))  # noqa: E731
+    assert np.all(rms(ff) < 0.5 * rms(plain))

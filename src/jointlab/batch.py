@@ -298,8 +298,11 @@ class _Pp(_Group):
         self.K_ref = _stack(controllers, "K_ref")
         kref = np.array([c.scaling == "kref" for c in controllers])
         self.kref = kref if kref.any() else None
+        self.ff_acc = _stack(controllers, "ff_acc")  # zero rows where feedforward is off
+        self.ff_vel = _stack(controllers, "ff_vel")
+        self.any_ff = any(c.feedforward for c in controllers)
 
-    def feedback(self, q, dq, qd, dqd):
+    def feedback(self, q, dq, qd, dqd, ddqd):
         gear = self.gear
         x = np.concatenate([gear * q, gear * dq], axis=1)
         xd = np.concatenate([gear * qd, gear * dqd], axis=1)
@@ -307,6 +310,8 @@ class _Pp(_Group):
         if self.kref is not None:
             alt = np.einsum("sij,sj->si", self.K_ref, gear * np.broadcast_to(qd, gear.shape)) - np.einsum("sij,sj->si", self.K, x)
             fb[self.kref] = alt[self.kref]
+        if self.any_ff:
+            fb = fb + self.ff_acc * ddqd + self.ff_vel * dqd
         return fb
 
     def disturbance(self, q, dq, ddqd, live):
@@ -315,7 +320,7 @@ class _Pp(_Group):
         return tau / self.gear
 
     def compute(self, t, q, dq, qd, dqd, ddqd, out, live):
-        out[:] = self.feedback(q, dq, qd, dqd)
+        out[:] = self.feedback(q, dq, qd, dqd, ddqd)
 
 
 class _PpDr(_Pp):
@@ -329,7 +334,7 @@ class _PpDr(_Pp):
     def compute(self, t, q, dq, qd, dqd, ddqd, out, live):
         d = self.disturbance(q, dq, ddqd, live)
         self.internals["d"][:] = d
-        np.add(self.feedback(q, dq, qd, dqd), d, out=out)
+        np.add(self.feedback(q, dq, qd, dqd, ddqd), d, out=out)
 
 
 class _Lqr(_PpDr):
@@ -338,7 +343,7 @@ class _Lqr(_PpDr):
         self.reject = np.array([bool(c.reject) for c in controllers])
 
     def compute(self, t, q, dq, qd, dqd, ddqd, out, live):
-        out[:] = self.feedback(q, dq, qd, dqd)
+        out[:] = self.feedback(q, dq, qd, dqd, ddqd)
         if self.reject.any():
             d = self.disturbance(q, dq, ddqd, live & self.reject)
             self.internals["d"][self.reject] = d[self.reject]
@@ -359,7 +364,7 @@ class _PpSm(_PpDr):
         s = self.internals["s"]
         np.multiply(self.gamma, qd - q, out=s)
         s += dqd - dq
-        out[:] = self.feedback(q, dq, qd, dqd) + self.ks * np.clip(s / self.phi, -1.0, 1.0)
+        out[:] = self.feedback(q, dq, qd, dqd, ddqd) + self.ks * np.clip(s / self.phi, -1.0, 1.0)
         if self.reject.any():
             d = self.disturbance(q, dq, ddqd, live & self.reject)
             self.internals["d"][self.reject] = d[self.reject]

@@ -33,13 +33,15 @@ def _weight(field: str, value: Any) -> Any:
 @dataclass(frozen=True)
 class LqrGains(Gains):
     """Q: state weight (number × I, 2n diagonal or 2n×2n), R: input weight (number, n diagonal or
-    n×n); design: continuous | discrete; disturbance_rejection: add d̂ (eq. 20)."""
+    n×n); design: continuous | discrete; disturbance_rejection: add d̂ (eq. 20); feedforward: as
+    pole placement's."""
 
     Q: Any = 1.0
     R: Any = 1.0
     design: str = "continuous"
     reference_scaling: str = "state"
     disturbance_rejection: bool = False
+    feedforward: bool = False
 
 
 class LQR(PolePlacementDR):
@@ -61,7 +63,7 @@ class LQR(PolePlacementDR):
         return design.lqr_gains(self.linear, Q, R, discrete=self.design_kind == "discrete", dt=self.dt)
 
     def compute(self, t, q, dq, qd, dqd, ddqd):
-        tau_m = self.feedback(q, dq, qd, dqd)
+        tau_m = self.feedback(q, dq, qd, dqd, ddqd)
         if self.reject:
             tau_m = tau_m + self.disturbance(q, dq, ddqd)
         return tau_m

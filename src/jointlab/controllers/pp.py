@@ -59,12 +59,15 @@ class PpGains(Gains):
     (ZOH at the control step, poles mapped by z = exp(s·dt)); reference_scaling: state | kref;
     structure: per_joint (poles 2i, 2i+1 placed on joint i alone: a block-diagonal, truly
     decentralized K) | coupled (``control.place`` on the whole 2n-state model, as the report calls
-    it, which may couple the joints through off-diagonal gains)."""
+    it, which may couple the joints through off-diagonal gains); feedforward: add the linear
+    model's own reference torque M_m K_r q̈_d + F_m K_r q̇_d (not in the report's eq. 17 and 20,
+    whose law only reacts to the error; off by default)."""
 
     poles: tuple[Any, ...] = (-13.0, -15.0, -11.0, -18.0)
     design: str = "continuous"
     reference_scaling: str = "state"
     structure: str = "per_joint"
+    feedforward: bool = False
 
 
 class PolePlacement(Controller):
@@ -80,6 +83,13 @@ class PolePlacement(Controller):
         self.design = self._design(gains)
         self.K = np.asarray(self.design.K, dtype=float)
         self.K_ref = np.asarray(design.reference_gain(self.linear, self.K), dtype=float)
+        if not isinstance(gains.feedforward, bool):
+            raise ConfigError(f"{self.name}.feedforward: expected true or false, got {gains.feedforward!r}")
+        self.feedforward = gains.feedforward
+        # tau_m of the linear model along the reference: M_m K_r q̈_d + F_m K_r q̇_d (zero when off)
+        on = 1.0 if self.feedforward else 0.0
+        self.ff_acc = on * np.diag(self.linear.M_m) * self.gear
+        self.ff_vel = on * np.diag(self.linear.F_m) * self.gear
         self._x = np.zeros(2 * self.n)
         self._xd = np.zeros(2 * self.n)
 
@@ -90,8 +100,8 @@ class PolePlacement(Controller):
             self.linear, poles, discrete=self.design_kind == "discrete", dt=self.dt, per_joint=structure == "per_joint"
         )
 
-    def feedback(self, q, dq, qd, dqd):
-        """The linear state-feedback part of tau_m [N·m]."""
+    def feedback(self, q, dq, qd, dqd, ddqd):
+        """The linear part of tau_m [N·m]: state feedback (and the reference feedforward if on)."""
         n, gear = self.n, self.gear
         x, xd = self._x, self._xd
         np.multiply(gear, q, out=x[:n])
@@ -99,11 +109,15 @@ class PolePlacement(Controller):
         if self.scaling == "state":
             np.multiply(gear, qd, out=xd[:n])
             np.multiply(gear, dqd, out=xd[n:])
-            return self.K @ (xd - x)
-        return self.K_ref @ (gear * qd) - self.K @ x
+            u = self.K @ (xd - x)
+        else:
+            u = self.K_ref @ (gear * qd) - self.K @ x
+        if self.feedforward:
+            u = u + self.ff_acc * ddqd + self.ff_vel * dqd
+        return u
 
     def compute(self, t, q, dq, qd, dqd, ddqd):
-        return self.feedback(q, dq, qd, dqd)
+        return self.feedback(q, dq, qd, dqd, ddqd)
 
     def prepare(self, ref):
         super().prepare(ref)
@@ -112,6 +126,8 @@ class PolePlacement(Controller):
             ff = np.hstack([ref.q * gear, ref.dq * gear]) @ self.K.T
         else:
             ff = (ref.q * gear) @ self.K_ref.T
+        if self.feedforward:
+            ff = ff + ref.ddq * self.ff_acc + ref.dq * self.ff_vel
         # K acts on the motor-side state (K_r q, K_r q̇): scale its columns to act on (q, q̇)
         self.affine = AffineFeedback(self.K * np.concatenate([gear, gear]), ff)
         if self.pure_feedback():
@@ -128,6 +144,7 @@ class PolePlacement(Controller):
         out = super().describe()
         out.update(
             K=self.K.tolist(),
+            feedforward=self.feedforward,
             K_ref=self.K_ref.tolist(),
             closed_loop_poles=[[float(p.real), float(p.imag)] for p in np.asarray(self.design.poles, complex)],
             design=self.design_kind,

@@ -34,7 +34,7 @@ class PolePlacementDR(PolePlacement):
         return d
 
     def compute(self, t, q, dq, qd, dqd, ddqd):
-        return self.feedback(q, dq, qd, dqd) + self.disturbance(q, dq, ddqd)
+        return self.feedback(q, dq, qd, dqd, ddqd) + self.disturbance(q, dq, ddqd)
 
     def pure_feedback(self) -> bool:
         return False

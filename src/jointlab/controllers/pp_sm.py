@@ -49,7 +49,7 @@ class PolePlacementSM(PolePlacementDR):
         s = self.internals["s"]
         np.multiply(self.gamma, qd - q, out=s)
         s += dqd - dq
-        tau_m = self.feedback(q, dq, qd, dqd) + self.ks * np.clip(s / self.phi, -1.0, 1.0)
+        tau_m = self.feedback(q, dq, qd, dqd, ddqd) + self.ks * np.clip(s / self.phi, -1.0, 1.0)
         if self.reject:
             tau_m += self.disturbance(q, dq, ddqd)
         return tau_m
