@@ -28,7 +28,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
@@ -36,7 +35,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from jointlab.errors import ConfigError, ModelError
-from jointlab.validate import check_name
+from jointlab.validate import check_name, read_toml
 from jointlab.validate import keys as _keys
 from jointlab.validate import number as _number
 from jointlab.validate import table as _table
@@ -222,14 +221,7 @@ def parse_calibration(data: Mapping[str, Any], *, source: Path | None = None) ->
 def load_calibration(path: str | Path) -> CalibrationConfig:
     """Read and validate a calibration file (ConfigError with the file name and key path)."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_bytes().decode("utf-8"))
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: no such calibration file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{path}: cannot read the calibration file: {exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+    data, _ = read_toml(path, "calibration")
     try:
         return parse_calibration(data, source=path)
     except (ConfigError, ModelError) as exc:

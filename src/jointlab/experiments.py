@@ -32,7 +32,6 @@ name any serial arm as ``[robot]`` with ``mjcf = "plant.xml"`` and ``urdf = "mod
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
@@ -42,7 +41,7 @@ from jointlab import references as refs
 from jointlab.controllers import controller_class
 from jointlab.errors import ConfigError, ModelError
 from jointlab.params import ArmParams
-from jointlab.validate import check_name
+from jointlab.validate import check_name, read_toml
 from jointlab.validate import keys as _keys
 from jointlab.validate import number as _number
 from jointlab.validate import table as _table
@@ -323,16 +322,7 @@ def parse_robot(table: Mapping[str, Any], source: Path | None) -> RobotSpec:
 def load_experiment(path: str | Path) -> Experiment:
     """Read and validate an experiment file."""
     path = Path(path)
-    try:
-        text = path.read_bytes().decode("utf-8")
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: no such experiment file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{path}: cannot read the experiment file: {exc}") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+    data, _ = read_toml(path, "experiment")
     try:
         return parse_experiment(data, source=path)
     except (ConfigError, ModelError) as exc:

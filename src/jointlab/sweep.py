@@ -31,7 +31,6 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import tomllib
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -41,7 +40,7 @@ import numpy as np
 
 from jointlab.errors import ConfigError, ModelError
 from jointlab.experiments import Experiment, load_experiment
-from jointlab.validate import check_name
+from jointlab.validate import check_name, read_toml
 from jointlab.validate import keys as _keys
 from jointlab.validate import number as _number
 
@@ -270,17 +269,7 @@ def parse_sweep(data: Mapping[str, Any], *, source: Path | None = None, fingerpr
 def load_sweep(path: str | Path) -> Sweep:
     """Read and validate a sweep file and its base experiment files."""
     path = Path(path)
-    try:
-        raw = path.read_bytes()
-        text = raw.decode("utf-8")
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: no such sweep file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{path}: cannot read the sweep file: {exc}") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+    data, raw = read_toml(path, "sweep")
     try:
         sweep = parse_sweep(data, source=path)
     except (ConfigError, ModelError) as exc:

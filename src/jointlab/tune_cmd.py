@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping
@@ -29,7 +28,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from jointlab.errors import ConfigError, ModelError
-from jointlab.validate import check_name
+from jointlab.validate import check_name, read_toml
 from jointlab.validate import keys as _keys
 from jointlab.validate import number as _number
 from jointlab.validate import table as _table
@@ -113,14 +112,7 @@ def parse_tune(data: Mapping[str, Any]) -> TuneConfig:
 
 def load_tune(path: str | Path) -> TuneConfig:
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_bytes().decode("utf-8"))
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: no such tune file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{path}: cannot read the tune file: {exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+    data, _ = read_toml(path, "tune")
     try:
         return parse_tune(data)
     except (ConfigError, ModelError) as exc:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import re
+from pathlib import Path
 from typing import Any, Mapping
 
 from jointlab.errors import ConfigError
@@ -56,3 +57,21 @@ def keys(where: str, doc: Mapping[str, Any], allowed: tuple[str, ...], required:
     for key in required:
         if key not in doc:
             raise ConfigError(f"{where}{'.' if where else ''}{key}: missing; this key is required")
+
+
+def read_toml(path: Path, kind: str) -> tuple[dict[str, Any], bytes]:
+    """(the parsed document, its bytes) of the ``kind`` file at ``path`` (e.g. "experiment");
+    a ConfigError naming the file when it is missing, unreadable or not TOML. Never evaluates it."""
+    import tomllib
+
+    try:
+        raw = path.read_bytes()
+        text = raw.decode("utf-8")
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such {kind} file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{path}: cannot read the {kind} file: {exc}") from None
+    try:
+        return tomllib.loads(text), raw
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
