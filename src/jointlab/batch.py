@@ -674,7 +674,9 @@ def simulate_batch(
         max_speed: a simulation whose joint speed exceeds it [rad/s] is stopped as diverged.
 
     Returns:
-        The logged runs; ``trajectory(i)`` equals :func:`jointlab.simulate.simulate` of case i.
+        The logged runs; ``trajectory(i)`` equals :func:`jointlab.simulate.simulate` of case i
+        with ``fast=False`` bit for bit (the default fast path rounds its precomputed reference
+        terms differently: ~1e-10 relative).
     """
     setup = _setup(model, controllers, reference, duration=duration, q0=q0, dq0=dq0, plant_fields=plant_fields, nthread=nthread)
     return _run(setup, max_speed=max_speed, record=True, band=SETTLING_BAND)
