@@ -48,3 +48,10 @@ gallery: $(VENV)/.installed
 	f = [x for i, x in zip(range(8), g)][-1]; \
 	Image.fromarray(np.frombuffer(f, np.uint8).reshape(h, w, 3)).save(sys.argv[2])" \
 	$(GALLERY)/regulation/videos/grid.mp4 media/regulation_grid_frame.png
+	MPLBACKEND=Agg $(BIN)/jointlab run experiments/iiwa14_tracking_mismatch.toml --out $(GALLERY) --force --no-video --controllers fbl,pd,pp,pp_sm
+	$(BIN)/jointlab video $(GALLERY)/iiwa14_tracking_mismatch --size 640x480 --fps 10
+	$(BIN)/python -c "import sys, numpy as np, imageio_ffmpeg; from PIL import Image; \
+	g = imageio_ffmpeg.read_frames(sys.argv[1]); w, h = next(g)['size']; \
+	f = [x for i, x in zip(range(12), g)][-1]; \
+	Image.fromarray(np.frombuffer(f, np.uint8).reshape(h, w, 3)).save(sys.argv[2])" \
+	$(GALLERY)/iiwa14_tracking_mismatch/videos/grid.mp4 media/iiwa14_grid_frame.png
