@@ -118,8 +118,21 @@ def test_c8_sliding_mode_cuts_the_peak_q2_error(results):
     assert claim.holds, claim.measured
 
 
+def test_c9_sliding_surface_phases_what_holds(results):
+    """The robust term starts saturated (joint 1 starts 10 rad/s behind its reference). What holds
+    after that, with mismatch and eq. 27's fast reference: S keeps leaving the boundary layer, so
+    the report's clean split into a reaching and a sliding phase does not appear (reproduction.md)."""
+    run = results["tracking_mismatch"].by_label()["pp_sm"]
+    s, phi = run.trajectory.extras["s"], np.asarray(run.controller.phi)
+    assert np.all(np.abs(s[1:10, 0]) > phi[0])
+    np.testing.assert_allclose(s, 10.0 * run.trajectory.e + (run.trajectory.dqd - run.trajectory.dq), rtol=1e-12, atol=1e-12)
+    before, after = rp.sliding_phases(run.trajectory, phi)
+    assert after.max() > 0.05
+    assert not rp.c9_sliding_phases(results).holds
+
+
 def test_reproduction_table_lists_every_claim(results, tmp_path):
     path = rp.write_reproduction(results, tmp_path)
     text = path.read_text()
-    for key in ("F6", "F1", "C1", "C2", "C3", "C4", "C5", "C6", "C7", "C8"):
+    for key in ("F6", "F1", "C1", "C2", "C3", "C4", "C5", "C6", "C7", "C8", "C9"):
         assert f"| {key} |" in text

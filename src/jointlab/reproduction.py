@@ -225,6 +225,29 @@ def c8_sliding(results: Results) -> Claim:
                  bool(ratio >= 3.0), "tracking_mismatch/pp_vs_pp_sm.png")
 
 
+def sliding_phases(tr: Trajectory, phi: np.ndarray, split: float = 0.15) -> tuple[np.ndarray, np.ndarray]:
+    """Per joint, the fraction of time the sliding surface is outside the boundary layer
+    (|S| > φ: the robust term saturated, "discontinuous") before and after ``split`` [s]."""
+    outside = np.abs(tr.extras["s"]) > phi
+    early = tr.t < split
+    return outside[early].mean(axis=0), outside[~early].mean(axis=0)
+
+
+def c9_sliding_phases(results: Results) -> Claim:
+    res = results["tracking_mismatch"]
+    run = res.by_label()["pp_sm"]
+    phi = np.asarray(run.controller.phi)
+    before, after = sliding_phases(run.trajectory, phi)
+    holds = bool(np.all(after < 0.05) and np.any(before > after))
+    return Claim("C9", "pp_sm: discontinuous (saturated) control in the initial phase, then |S| stays within φ (equivalent control)",
+                 "Fig. 16: SM applies discontinuous control until the sliding surface reaches φ, after which equivalent control takes over",
+                 f"fraction of time |S| > φ = {_fmt(phi)} rad/s: first 150 ms {_fmt(before)}, afterwards {_fmt(after)}",
+                 holds, "tracking_mismatch/sliding.png",
+                 "" if holds else "with mismatch the fast reference keeps pushing S out of the layer: the two phases do not "
+                 "separate with φ = 1 rad/s. Measured beside it: φ = 5 rad/s gives them (joint 1 saturated 25% of "
+                 "the first 150 ms, never afterwards); a larger K_s (1000, 3000 N m) does not, it chatters more")
+
+
 def f1_model_compensation(results: Results) -> Claim:
     ok = _traj(results, "model_compensation", "model_comp")
     bad = _traj(results, "model_compensation_mismatch", "model_comp")
@@ -249,7 +272,7 @@ def f6_free_evolution(results: Results) -> Claim:
 
 CLAIMS: tuple[Callable[[Results], Claim], ...] = (
     f6_free_evolution, f1_model_compensation, c1_fbl_nominal, c2_pd_offset, c3_pp_offset_gear, c4_pp_dr,
-    c5_lqr, c6_tracking, c7_mismatch, c8_sliding,
+    c5_lqr, c6_tracking, c7_mismatch, c8_sliding, c9_sliding_phases,
 )
 
 
