@@ -136,3 +136,14 @@ def test_reproduction_table_lists_every_claim(results, tmp_path):
     text = path.read_text()
     for key in ("F6", "F1", "C1", "C2", "C3", "C4", "C5", "C6", "C7", "C8", "C9"):
         assert f"| {key} |" in text
+
+
+def test_c9_a_wider_boundary_layer_gives_the_two_phases(results):
+    res = results["tracking_mismatch"]
+    spec = next(s for s in res.experiment.controllers if s.label == "pp_sm")
+    exp = res.experiment
+    plant = Plant.from_params(exp.arm)
+    ctrl = make_controller("pp_sm", {**spec.gains, "phi": 5.0}, res.model, dt=1e-3)
+    tr = simulate(plant, ctrl, exp.reference, duration=exp.duration, q0=np.array(exp.q0))
+    before, after = rp.sliding_phases(tr, np.asarray(ctrl.phi))
+    assert before[0] > 0.1 and np.all(after < 0.05)
