@@ -1,6 +1,7 @@
-"""``jointlab calibrate FILE.toml [--out DIR]``: identify a planar arm's dynamics, write a URDF.
+"""``jointlab calibrate FILE.toml [--out DIR]``: identify an arm's dynamics, write a URDF.
 
-The file names the plant (``[arm]``, the truth), the model one starts from (``[mismatch]``, as in
+The file names the plant (``[arm]``, a planar arm, or ``[robot]`` with ``mjcf`` and ``urdf`` for
+any serial arm: see :mod:`jointlab.calibrate_robot`), the model one starts from (``[mismatch]``, as in
 the experiment files: the excitation is tracked by a controller built on it, and it supplies the
 parameters the base parameters leave free), the excitation, the tracking controller, the
 identification options, the sensor model and where the calibrated URDF goes::
@@ -42,7 +43,7 @@ from jointlab.validate import table as _table
 from jointlab.validate import vector as _vector
 from jointlab.params import ArmParams, perturbation
 
-TOP_KEYS = ("name", "description", "arm", "mismatch", "excitation", "controller", "identification", "noise", "output",
+TOP_KEYS = ("name", "description", "arm", "robot", "mismatch", "excitation", "controller", "identification", "noise", "output",
             "noise_study", "payoff")
 EXCITATION_KEYS = ("base_frequency", "harmonics", "periods", "seed", "center", "amplitude", "max_speed",
                    "max_acceleration", "max_motor_torque")
@@ -69,7 +70,7 @@ class CalibrationConfig:
 
     name: str
     description: str
-    arm: ArmParams
+    arm: ArmParams | None
     mismatch: tuple[float, int] | None
     excitation: ExcitationSpec
     controller_type: str
@@ -86,6 +87,13 @@ class CalibrationConfig:
     payoff: tuple[tuple[str, tuple[Path, Path, Path]], ...] = ()
     payoff_controllers: tuple[str, ...] = ("fbl", "pp_dr")
     source: Path | None = None
+    #: a [robot] arm (MJCF plant, URDF nominal model and kinematics) instead of the planar ``arm``
+    robot: Any = None
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return self.robot.n if self.robot is not None else self.arm.n
 
 
 def _int(where: str, value: Any, lo: int, hi: int) -> int:
@@ -125,10 +133,17 @@ def parse_calibration(data: Mapping[str, Any], *, source: Path | None = None) ->
     description = data.get("description", "")
     if not isinstance(description, str):
         raise ConfigError(f"description: expected a string, got {description!r}")
-    if "robot" in data:  # pragma: no cover - refused by _keys already
-        raise ConfigError("robot: calibrate writes planar-arm URDFs; give an [arm]")
-    arm = ArmParams.from_dict(_table("arm", data.get("arm", {})), where="arm")
-    n = arm.n
+    robot, arm = None, None
+    if "robot" in data:
+        from jointlab.experiments import parse_robot
+
+        if "arm" in data:
+            raise ConfigError("robot: give either [arm] (a planar arm) or [robot] (model files), not both")
+        robot = parse_robot(_table("robot", data["robot"]), source)
+        n = robot.n
+    else:
+        arm = ArmParams.from_dict(_table("arm", data.get("arm", {})), where="arm")
+        n = arm.n
 
     mismatch = None
     if "mismatch" in data:
@@ -163,7 +178,12 @@ def parse_calibration(data: Mapping[str, Any], *, source: Path | None = None) ->
 
     t = _table("identification", data.get("identification", {}))
     _keys("identification", t, ("lengths", "samples", "seed"))
-    lengths = _positive_vector("identification.lengths", t.get("lengths", list(arm.lengths)), n)
+    if robot is not None:
+        if "lengths" in t:
+            raise ConfigError("identification.lengths: a [robot] takes its kinematics from robot.urdf; remove lengths")
+        lengths = ()
+    else:
+        lengths = _positive_vector("identification.lengths", t.get("lengths", list(arm.lengths)), n)
     samples = _int("identification.samples", t.get("samples", 100), 10, 100000)
     basis_seed = _int("identification.seed", t.get("seed", 0), 0, 2**32 - 1)
 
@@ -214,7 +234,7 @@ def parse_calibration(data: Mapping[str, Any], *, source: Path | None = None) ->
         name=name, description=description, arm=arm, mismatch=mismatch, excitation=exc,
         controller_type=ctl["type"], controller_gains=gains, lengths=lengths, samples=samples, basis_seed=basis_seed,
         noise=noise, urdf=urdf, noise_std=stds, noise_counts=counts, noise_experiment=noise_exp,
-        noise_controller=noise_ctl, payoff=tuple(payoff), payoff_controllers=tuple(pctl), source=source,
+        noise_controller=noise_ctl, payoff=tuple(payoff), payoff_controllers=tuple(pctl), source=source, robot=robot,
     )
 
 
@@ -226,6 +246,13 @@ def load_calibration(path: str | Path) -> CalibrationConfig:
         return parse_calibration(data, source=path)
     except (ConfigError, ModelError) as exc:
         raise ConfigError(f"{path.name}: {exc}") from None
+
+
+def _robot():
+    """The [robot] half of calibration (imported on demand: it needs this module's types)."""
+    from jointlab import calibrate_robot
+
+    return calibrate_robot
 
 
 # ---------------------------------------------------------------------------------------------
@@ -273,7 +300,7 @@ def excitation_reference(cfg: CalibrationConfig):
 
     e = cfg.excitation
     return idf.fourier_excitation(
-        cfg.arm.n, base_frequency=e.base_frequency, harmonics=e.harmonics, seed=e.seed, center=e.center,
+        cfg.n, base_frequency=e.base_frequency, harmonics=e.harmonics, seed=e.seed, center=e.center,
         amplitude=e.amplitude, max_speed=e.max_speed, max_acceleration=e.max_acceleration,
     )
 
@@ -287,7 +314,8 @@ def run_excitation(cfg: CalibrationConfig, model=None, basis=None) -> Excitation
     from jointlab.simulate import simulate
 
     ref = excitation_reference(cfg)
-    model = model or idf.planar_model(cfg.lengths)
+    if model is None:
+        model = idf.planar_model(cfg.lengths) if cfg.robot is None else _robot().kinematics_model(cfg)
     basis = basis or idf.base_parameters(model, samples=cfg.samples, seed=cfg.basis_seed)
     duration = cfg.excitation.periods * ref.period
     # the designed trajectory must excite every base parameter (checked before running anything)
@@ -295,10 +323,15 @@ def run_excitation(cfg: CalibrationConfig, model=None, basis=None) -> Excitation
     s = ref.sample(t)
     W1 = idf.data_regressor(model, basis, idf.IdentificationData(s.q, s.dq, s.ddq, np.zeros_like(s.q)))
     idf.check_rank(W1, basis.rank, where="excitation")
-    prior = prior_of(cfg)
-    plant = Plant.from_params(cfg.arm)
-    ctrl = make_controller(cfg.controller_type, cfg.controller_gains, ControllerModel.from_params(prior), dt=plant.timestep,
-                           where="controller")
+    if cfg.robot is None:
+        prior = prior_of(cfg)
+        plant = Plant.from_params(cfg.arm)
+        controller_model = ControllerModel.from_params(prior)
+    else:
+        prior = _robot().prior_urdf(cfg)
+        plant = Plant.from_file(cfg.robot.mjcf, expected_joints=cfg.robot.n)
+        controller_model = _robot().prior_model(prior)
+    ctrl = make_controller(cfg.controller_type, cfg.controller_gains, controller_model, dt=plant.timestep, where="controller")
     s0 = ref.sample([0.0])
     traj = simulate(plant, ctrl, ref, duration=duration, q0=s0.q[0], dq0=s0.dq[0])
     if not traj.complete:
@@ -322,6 +355,8 @@ def calibrate(cfg: CalibrationConfig, *, run: ExcitationRun | None = None, noise
     parameters are those of the plant's parameters, mapped by the same basis."""
     from jointlab import identify as idf
 
+    if cfg.robot is not None:
+        return _robot().calibrate_robot(cfg, run=run, noise=noise, filtered=filtered)
     model = idf.planar_model(cfg.lengths)
     basis = idf.base_parameters(model, samples=cfg.samples, seed=cfg.basis_seed)
     run = run or run_excitation(cfg, model, basis)
@@ -348,6 +383,8 @@ def calibrated_urdf(result: CalibrationResult) -> str:
     """URDF text of the realization, every parameter rounded to :data:`URDF_DIGITS` digits."""
     from jointlab.urdf import arm_urdf
 
+    if result.config.robot is not None:
+        return result.urdf_text
     p = result.params
     fields = ("masses", "com_offsets", "inertias", "viscous_friction", "rotor_inertias")
     rounded = p.replace(**{f: tuple(float(f"{v:.{URDF_DIGITS}g}") for v in getattr(p, f)) for f in fields})
@@ -364,6 +401,8 @@ def _g(x: float) -> str:
 def identification_summary(result: CalibrationResult) -> dict[str, Any]:
     from jointlab import identify as idf
 
+    if result.config.robot is not None:
+        return _robot().robot_summary(result)
     est, basis = result.estimate, result.basis
     rel = idf.relative_errors(est.beta, result.beta_true)
     _, names = idf.planar_grouping(idf.planar_model(result.config.lengths), result.config.lengths)
@@ -396,6 +435,8 @@ def identification_summary(result: CalibrationResult) -> dict[str, Any]:
 
 
 def identification_markdown(summary: Mapping[str, Any]) -> str:
+    if "links" in summary:
+        return _robot().robot_markdown(summary)
     lines = [
         f"# Calibration {summary['name']}", "",
         f"Data: {summary['data']}; {summary['samples']} samples.",
@@ -426,7 +467,9 @@ def _run_with_model(exp_path: Path, controllers: tuple[str, ...], urdf: Path | N
     from jointlab.runner import run_experiment
 
     exp = load_experiment(exp_path).select(list(controllers))
-    if urdf is not None:
+    if urdf is not None and exp.robot is not None:
+        exp = Experiment(**{**exp.__dict__, "robot": dataclasses.replace(exp.robot, urdf=urdf), "mismatch": None})
+    elif urdf is not None:
         exp = Experiment(**{**exp.__dict__, "controller_model": urdf, "mismatch": None})
     return run_experiment(exp)
 
@@ -494,7 +537,6 @@ def noise_study(cfg: CalibrationConfig, run: ExcitationRun) -> list[dict[str, An
     """For each noise level: relative parameter error ‖β̂ − β‖/‖β‖, max per-parameter relative
     error over the nonzero base parameters (|β_k| ≥ 1e-3·‖β‖∞; the off-axis moments are 0), and the RMS of ‖e‖ of the study's controller on the study's experiment with that model."""
     from jointlab.identify import NoiseModel
-    from jointlab.urdf import arm_urdf
     import tempfile
 
     levels: list[tuple[str, NoiseModel | None]] = [("exact (MuJoCo qacc)", None), ("noise-free, filtered", NoiseModel(std=0.0, counts_per_rev=0, window=cfg.noise.window, polyorder=cfg.noise.polyorder))]
@@ -520,7 +562,7 @@ def noise_study(cfg: CalibrationConfig, run: ExcitationRun) -> list[dict[str, An
                    "residual_rms": result.estimate.residual_rms.tolist()}
             if cfg.noise_experiment is not None:
                 path = Path(tmp) / f"model{i}.urdf"
-                path.write_text(arm_urdf(result.params))
+                path.write_text(calibrated_urdf(result))
                 res = _run_with_model(cfg.noise_experiment, (cfg.noise_controller,), path)
                 e = np.linalg.norm(res.runs[0].trajectory.e, axis=1)
                 row["tracking_rms_e"] = float(np.sqrt(np.mean(e**2)))
@@ -541,7 +583,7 @@ def noise_markdown(rows: list[Mapping[str, Any]], controller: str) -> str:
 # Command line
 # ---------------------------------------------------------------------------------------------
 def register(subparsers: Any) -> None:
-    p = subparsers.add_parser("calibrate", help="identify a planar arm's dynamic parameters and write a calibrated URDF")
+    p = subparsers.add_parser("calibrate", help="identify an arm's dynamic parameters and write a calibrated URDF")
     p.add_argument("file", type=Path)
     p.add_argument("--out", type=Path, default=None, help="output folder (default runs/<timestamp>/)")
     p.add_argument("--force", action="store_true", help="write into an existing non-empty folder")

@@ -1,0 +1,280 @@
+"""Calibration of any serial arm given as files: ``[robot]`` in a calibration file.
+
+The plant is the MJCF (``robot.mjcf``, the truth); ``robot.urdf`` is the nominal controller model
+and supplies the kinematics, taken as known (kinematic calibration is a separate procedure). The
+model one starts from is that URDF, perturbed by :func:`jointlab.robot.perturb_urdf` when the file
+has ``[mismatch]``; it tracks the excitation and supplies what the base parameters leave free.
+
+Steps: the excitation run of :func:`jointlab.calibrate_cmd.run_excitation`; least squares for the
+base parameters on Pinocchio's regressor of the known kinematics (:mod:`jointlab.identify`); one
+physically consistent set of standard parameters with those base parameters, nearest to the prior
+(:func:`jointlab.consistent.consistent_parameters`); and the URDF: the kinematics file with every
+moving link's inertial, every joint's ``<dynamics damping>`` and every transmission's
+``rotorInertia`` (= armature / K_r²) replaced. The gear ratios are the URDF's.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+import pinocchio as pin
+
+from jointlab.errors import ModelError
+
+#: Significant digits written to the URDF (see :data:`jointlab.calibrate_cmd.URDF_DIGITS`).
+URDF_DIGITS = 12
+
+
+@dataclass
+class RobotCalibrationResult:
+    """What :func:`calibrate_robot` found; the fields the planar result shares keep its names."""
+
+    config: Any
+    run: Any  # calibrate_cmd.ExcitationRun, with prior = the prior URDF text
+    basis: Any
+    estimate: Any
+    beta_true: np.ndarray
+    pi_true: np.ndarray
+    pi_prior: np.ndarray
+    consistent: Any  # consistent.Consistent
+    urdf_text: str
+    data_note: str
+
+
+def kinematics_model(cfg: Any) -> pin.Model:
+    """Pinocchio model of ``robot.urdf``: the known kinematics the regressor is built on."""
+    return pin.buildModelFromXML(Path(cfg.robot.urdf).read_text())
+
+
+def prior_urdf(cfg: Any) -> str:
+    """The URDF one starts from: ``robot.urdf``, perturbed when the file has ``[mismatch]``."""
+    from jointlab.robot import perturb_urdf
+
+    text = Path(cfg.robot.urdf).read_text()
+    if cfg.mismatch is None:
+        return text
+    return perturb_urdf(text, cfg.mismatch[0], cfg.mismatch[1])[0]
+
+
+def prior_model(text: str):
+    """The controller model of a URDF text, with the drives its transmissions declare."""
+    from jointlab.model import ControllerModel
+    from jointlab.urdf import drives_from_urdf
+
+    return ControllerModel.from_robot_urdf(text, drives_from_urdf(text))
+
+
+def standard_of(text: str) -> np.ndarray:
+    """π of a URDF text: Pinocchio's 10 per moving body (fixed children merged), armature, friction."""
+    from jointlab import identify as idf
+    from jointlab.urdf import drives_from_urdf
+
+    drives = drives_from_urdf(text)
+    return idf.standard_parameters(pin.buildModelFromXML(text), drives.armature, drives.viscous_friction)
+
+
+def calibrate_robot(cfg: Any, *, run: Any = None, noise: Any = None, filtered: bool | None = None) -> RobotCalibrationResult:
+    """Identify the base parameters of a ``[robot]`` arm and write them as a physical URDF.
+
+    Data are exact (logged q, q̇, MuJoCo's qacc) unless ``filtered`` (default: when the noise
+    model adds noise or quantization). The truth is the plant's: the URDF's link inertias (the
+    MJCF's, cross-checked by ``jointlab check``'s tests) with the MJCF's armature and damping.
+
+    Raises:
+        ModelError: no physically consistent model has the identified base parameters.
+    """
+    from jointlab import identify as idf
+    from jointlab.calibrate_cmd import run_excitation
+    from jointlab.consistent import consistent_parameters
+
+    model = kinematics_model(cfg)
+    basis = idf.base_parameters(model, samples=cfg.samples, seed=cfg.basis_seed)
+    run = run or run_excitation(cfg, model, basis)
+    noise = cfg.noise if noise is None else noise
+    if filtered is None:
+        filtered = noise.std > 0 or noise.counts_per_rev > 0
+    data = run.exact if not filtered else idf.measured_data(run.trajectory, run.exact.tau, run.dt, noise)
+    est = idf.estimate(model, basis, data)
+    pi_true = idf.standard_parameters(model, run.plant.model.dof_armature, run.plant.model.dof_damping)
+    pi_prior = standard_of(run.prior)
+    found = consistent_parameters(basis.matrix, est.beta, pi_prior)
+    text = robot_urdf(Path(cfg.robot.urdf).read_text(), model, found.pi, note=f"jointlab calibrate {cfg.name}: {data.note}")
+    return RobotCalibrationResult(config=cfg, run=run, basis=basis, estimate=est, beta_true=basis.map(pi_true), pi_true=pi_true,
+                                  pi_prior=pi_prior, consistent=found, urdf_text=text, data_note=data.note)
+
+
+#: Absolute resolution of the values written, relative to their link's scale: COM to 1e-10 of the
+#: link's size, inertia to 1e-10 of its largest entry. Values that are zero in the truth come out of
+#: least squares as rounding noise (~1e-15); snapping them makes reruns on other BLAS builds write
+#: the same bytes.
+URDF_RESOLUTION = 1e-10
+
+
+def _num(v: float, scale: float | None = None) -> str:
+    v = float(v)
+    if scale is not None and scale > 0:
+        step = URDF_RESOLUTION * scale
+        v = round(v / step) * step
+    v = float(f"{v:.{URDF_DIGITS}g}")
+    return repr(v + 0.0 if v != 0 else 0.0)
+
+
+def robot_urdf(kinematics: str, model: pin.Model, pi: np.ndarray, *, note: str = "") -> str:
+    """``kinematics`` (URDF text) with the dynamic parameters ``pi`` written in.
+
+    Each moving body j of ``model`` gets one ``<inertial>`` on the child link of its joint: mass,
+    COM (rpy 0) and the inertia about the COM in the link frame. Links hung on it by fixed joints
+    lose theirs, since Pinocchio merges them into that body and ``pi`` holds the sum. Damping goes
+    to ``<dynamics damping>``, armature / K_r² to the transmission's ``rotorInertia`` (a
+    transmission with K_r = 1 is added where a joint has none).
+    """
+    root = ET.fromstring(kinematics)
+    links = {link.get("name"): link for link in root.findall("link")}
+    joints = {joint.get("name"): joint for joint in root.findall("joint")}
+    fixed_children: dict[str, list[str]] = {}
+    for joint in root.findall("joint"):
+        if joint.get("type") == "fixed":
+            fixed_children.setdefault(joint.find("parent").get("link"), []).append(joint.find("child").get("link"))
+    transmissions = {}
+    for tr in root.findall("transmission"):
+        j = tr.find("joint")
+        if j is not None:
+            transmissions[j.get("name")] = tr
+    n = model.nv
+    for j in range(1, model.njoints):
+        name = model.names[j]
+        joint = joints.get(name)
+        if joint is None:
+            raise ModelError(f"URDF: Pinocchio's joint {name!r} is not a <joint> of the file")
+        link = links[joint.find("child").get("link")]
+        for old in link.findall("inertial"):
+            link.remove(old)
+        inertia = pin.Inertia.FromDynamicParameters(np.asarray(pi[10 * (j - 1) : 10 * j]))
+        I = inertia.inertia
+        size = max(float(np.linalg.norm(inertia.lever)), float(np.sqrt(max(np.trace(I), 0.0) / inertia.mass)))
+        big = float(np.abs(I).max())
+        inertial = ET.Element("inertial")
+        ET.SubElement(inertial, "origin", xyz=" ".join(_num(v, size) for v in inertia.lever), rpy="0 0 0")
+        ET.SubElement(inertial, "mass", value=_num(inertia.mass))
+        ET.SubElement(inertial, "inertia", ixx=_num(I[0, 0], big), ixy=_num(I[0, 1], big), ixz=_num(I[0, 2], big),
+                      iyy=_num(I[1, 1], big), iyz=_num(I[1, 2], big), izz=_num(I[2, 2], big))
+        link.insert(0, inertial)
+        stack = list(fixed_children.get(link.get("name"), []))
+        while stack:  # merged into this body by Pinocchio
+            child = links[stack.pop()]
+            for old in child.findall("inertial"):
+                child.remove(old)
+            stack += fixed_children.get(child.get("name"), [])
+        dyn = joint.find("dynamics")
+        if dyn is None:
+            dyn = ET.SubElement(joint, "dynamics", friction="0")
+        dyn.set("damping", _num(pi[11 * n + j - 1]))
+        tr = transmissions.get(name)
+        if tr is None:
+            tr = ET.SubElement(root, "transmission", name=f"{name}_transmission")
+            ET.SubElement(tr, "type").text = "transmission_interface/SimpleTransmission"
+            ET.SubElement(tr, "joint", name=name)
+            act = ET.SubElement(tr, "actuator", name=f"{name}_motor")
+            ET.SubElement(act, "mechanicalReduction").text = "1.0"
+        act = tr.find("actuator")
+        gear = float(act.findtext("mechanicalReduction", "1"))
+        rotor = act.find("rotorInertia")
+        if rotor is None:
+            rotor = ET.SubElement(act, "rotorInertia")
+        rotor.text = _num(pi[10 * n + j - 1] / gear**2)
+    ET.indent(root, space="  ")
+    header = f"<!-- Calibrated controller model written by {note}. Kinematics and gear ratios as in the source URDF. -->\n" if note else ""
+    return '<?xml version="1.0"?>\n' + header + ET.tostring(root, encoding="unicode") + "\n"
+
+
+def robot_summary(result: RobotCalibrationResult) -> dict[str, Any]:
+    """What calibration.json records for a [robot] arm."""
+    from jointlab import identify as idf
+
+    est, basis, found = result.estimate, result.basis, result.consistent
+    rel = idf.relative_errors(est.beta, result.beta_true)
+    written = standard_of(result.urdf_text)
+    n = result.config.n
+    model = kinematics_model(result.config)
+    links = []
+    for j in range(n):
+        true_i = pin.Inertia.FromDynamicParameters(result.pi_true[10 * j : 10 * j + 10])
+        cal_i = pin.Inertia.FromDynamicParameters(found.pi[10 * j : 10 * j + 10])
+        prior_i = pin.Inertia.FromDynamicParameters(result.pi_prior[10 * j : 10 * j + 10])
+        links.append({"joint": model.names[j + 1], "mass_true": true_i.mass, "mass_prior": prior_i.mass, "mass_calibrated": cal_i.mass,
+                      "com_true": true_i.lever.tolist(), "com_calibrated": cal_i.lever.tolist(),
+                      "min_scaled_eigenvalue": float(found.min_eigenvalues[j]),
+                      "armature_true": float(result.pi_true[10 * n + j]), "armature_calibrated": float(found.pi[10 * n + j]),
+                      "friction_true": float(result.pi_true[11 * n + j]), "friction_calibrated": float(found.pi[11 * n + j])})
+    return {
+        "name": result.config.name,
+        "data": result.data_note,
+        "samples": est.samples,
+        "base_parameters": basis.rank,
+        "standard_parameters": len(basis.names),
+        "rank_tolerance": basis.tol,
+        "rank": est.rank,
+        "condition_number": est.condition,
+        "residual_rms": est.residual_rms.tolist(),
+        "tau_rms": est.tau_rms.tolist(),
+        "beta": [{"combination": lab, "true": float(t), "identified": float(h), "relative_error": float(r)}
+                 for lab, t, h, r in zip(basis.labels(), result.beta_true, est.beta, rel)],
+        "max_relative_error": float(rel.max()),
+        "urdf_base_error": float(np.max(idf.relative_errors(basis.map(written), est.beta))),
+        "moved_to_consistency": found.moved,
+        "distance_to_prior": found.distance,
+        "links": links,
+        "excitation": {
+            "base_frequency": result.run.reference.base_frequency,
+            "harmonics": result.run.reference.harmonics,
+            "periods": result.config.excitation.periods,
+            "peak_motor_torque": np.abs(result.run.trajectory.u).max(axis=0).tolist(),
+            "peak_speed": np.abs(result.run.trajectory.dq).max(axis=0).tolist(),
+            "limits": {"max_motor_torque": list(result.config.excitation.max_motor_torque)},
+        },
+    }
+
+
+def _g(x: float) -> str:
+    return f"{x:.6g}"
+
+
+def robot_markdown(summary: Mapping[str, Any]) -> str:
+    """calibration.md for a [robot] arm."""
+    lines = [
+        f"# Calibration {summary['name']}", "",
+        f"Data: {summary['data']}; {summary['samples']} samples.",
+        f"Base parameters: {summary['base_parameters']} of {summary['standard_parameters']} standard "
+        f"(pivoted QR, |R_kk| > {summary['rank_tolerance']:g}·|R_00|). Data regressor: rank {summary['rank']}, "
+        f"condition number {summary['condition_number']:.4g}. Largest relative error of a base parameter: "
+        f"{summary['max_relative_error']:.2e}.",
+        "Residual torque RMS per joint [N·m]: " + ", ".join(f"{v:.3g}" for v in summary["residual_rms"])
+        + " (torque RMS " + ", ".join(f"{v:.3g}" for v in summary["tau_rms"]) + ").", "",
+        "Written URDF: physically consistent (every link's pseudo-inertia positive definite), "
+        + ("moved from the point nearest the prior to reach consistency" if summary["moved_to_consistency"]
+           else "the point nearest the prior was already consistent")
+        + f"; scaled distance to the prior {summary['distance_to_prior']:.3g}; its base parameters match the estimate "
+        f"to {summary['urdf_base_error']:.1e} relative.", "",
+        "| joint | mass true / prior / calibrated [kg] | COM true [m] | COM calibrated [m] | armature true / calibrated [kg·m²] | F_v true / calibrated [N·m·s/rad] |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in summary["links"]:
+        com_t = ", ".join(f"{v:.3f}" for v in r["com_true"])
+        com_c = ", ".join(f"{v:.3f}" for v in r["com_calibrated"])
+        lines.append(f"| {r['joint']} | {r['mass_true']:.4g} / {r['mass_prior']:.4g} / {r['mass_calibrated']:.4g} | ({com_t}) | ({com_c}) | "
+                     f"{r['armature_true']:.4g} / {r['armature_calibrated']:.4g} | {r['friction_true']:.4g} / {r['friction_calibrated']:.4g} |")
+    lines += ["", "Masses and COMs need not match the truth: only the base parameters are identifiable, and any "
+              "physical model with the same base parameters has the same M(q), C(q, q̇), g(q) and friction.", "",
+              "| base parameter | true | identified | relative error |", "|---|---|---|---|"]
+    for row in summary["beta"]:
+        lines.append(f"| {row['combination']} | {_g(row['true'])} | {_g(row['identified'])} | {row['relative_error']:.2e} |")
+    exc = summary["excitation"]
+    lines += ["", f"Excitation: {exc['harmonics']} harmonics of {exc['base_frequency']:g} Hz, {exc['periods']} periods; "
+              "peak motor torque " + ", ".join(f"{v:.3g}" for v in exc["peak_motor_torque"]) + " N·m (limits "
+              + ", ".join(f"{v:g}" for v in exc["limits"]["max_motor_torque"]) + "), peak speed "
+              + ", ".join(f"{v:.3g}" for v in exc["peak_speed"]) + " rad/s.", ""]
+    return "\n".join(lines)
