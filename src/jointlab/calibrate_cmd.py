@@ -552,14 +552,17 @@ def noise_study(cfg: CalibrationConfig, run: ExcitationRun) -> list[dict[str, An
                 rows.append({"measurement": label, "filtered_derivatives": filtered, "param_error": float("nan"),
                              "max_relative_error": float("nan"), "note": str(exc)})
                 continue
-            err = result.estimate.beta - result.beta_true
+            # a [robot]'s URDF may come from the constrained fit: judge the base parameters written
+            beta = result.beta_written if cfg.robot is not None else result.estimate.beta
+            err = beta - result.beta_true
             from jointlab.identify import relative_errors
 
             row = {"measurement": label, "filtered_derivatives": filtered,
                    "param_error": float(np.linalg.norm(err) / np.linalg.norm(result.beta_true)),
-                   "max_relative_error": float(relative_errors(result.estimate.beta, result.beta_true)[
+                   "max_relative_error": float(relative_errors(beta, result.beta_true)[
                        np.abs(result.beta_true) >= 1e-3 * np.abs(result.beta_true).max()].max()),
-                   "residual_rms": result.estimate.residual_rms.tolist()}
+                   "residual_rms": result.estimate.residual_rms.tolist(),
+                   "constrained_fit": bool(getattr(result, "constrained", False))}
             if cfg.noise_experiment is not None:
                 path = Path(tmp) / f"model{i}.urdf"
                 path.write_text(calibrated_urdf(result))
@@ -574,7 +577,8 @@ def noise_study(cfg: CalibrationConfig, run: ExcitationRun) -> list[dict[str, An
 def noise_markdown(rows: list[Mapping[str, Any]], controller: str) -> str:
     lines = [f"| measurement of q | ‖β̂ − β‖/‖β‖ | max relative error (nonzero β_k) | {controller} tracking RMS ‖e‖ [rad] |", "|---|---|---|---|"]
     for r in rows:
-        lines.append(f"| {r['measurement']} | {r['param_error']:.2e} | {r['max_relative_error']:.2e} | "
+        fit = " (constrained fit)" if r.get("constrained_fit") else ""
+        lines.append(f"| {r['measurement']}{fit} | {r['param_error']:.2e} | {r['max_relative_error']:.2e} | "
                      f"{r.get('tracking_rms_e', float('nan')):.3g} |")
     return "\n".join(lines) + "\n"
 

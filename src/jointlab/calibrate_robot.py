@@ -43,6 +43,14 @@ class RobotCalibrationResult:
     consistent: Any  # consistent.Consistent
     urdf_text: str
     data_note: str
+    #: True when the plain estimate had no physical realization and the URDF comes from the
+    #: consistency-constrained fit (:func:`jointlab.consistent.consistent_fit`)
+    constrained: bool = False
+
+    @property
+    def beta_written(self) -> np.ndarray:
+        """The base parameters of the written URDF (the estimate's unless ``constrained``)."""
+        return self.basis.matrix @ self.consistent.pi
 
 
 def kinematics_model(cfg: Any) -> pin.Model:
@@ -84,12 +92,15 @@ def calibrate_robot(cfg: Any, *, run: Any = None, noise: Any = None, filtered: b
     model adds noise or quantization). The truth is the plant's: the URDF's link inertias (the
     MJCF's, cross-checked by ``jointlab check``'s tests) with the MJCF's armature and damping.
 
+    When no physical model has the least-squares base parameters (noisy data), the URDF comes
+    from least squares with the consistency constraint instead, and ``constrained`` says so.
+
     Raises:
-        ModelError: no physically consistent model has the identified base parameters.
+        ModelError: not even the constrained fit is physical.
     """
     from jointlab import identify as idf
     from jointlab.calibrate_cmd import run_excitation
-    from jointlab.consistent import consistent_parameters
+    from jointlab.consistent import consistent_fit, consistent_parameters
 
     model = kinematics_model(cfg)
     basis = idf.base_parameters(model, samples=cfg.samples, seed=cfg.basis_seed)
@@ -101,10 +112,16 @@ def calibrate_robot(cfg: Any, *, run: Any = None, noise: Any = None, filtered: b
     est = idf.estimate(model, basis, data)
     pi_true = idf.standard_parameters(model, run.plant.model.dof_armature, run.plant.model.dof_damping)
     pi_prior = standard_of(run.prior)
-    found = consistent_parameters(basis.matrix, est.beta, pi_prior)
-    text = robot_urdf(Path(cfg.robot.urdf).read_text(), model, found.pi, note=f"jointlab calibrate {cfg.name}: {data.note}")
+    constrained = False
+    try:
+        found = consistent_parameters(basis.matrix, est.beta, pi_prior)
+    except ModelError:
+        found = consistent_fit(idf.data_regressor(model, basis, data), np.asarray(data.tau, float).ravel(), basis.matrix, pi_prior)
+        constrained = True
+    note = f"jointlab calibrate {cfg.name}: {data.note}" + ("; consistency-constrained least squares" if constrained else "")
+    text = robot_urdf(Path(cfg.robot.urdf).read_text(), model, found.pi, note=note)
     return RobotCalibrationResult(config=cfg, run=run, basis=basis, estimate=est, beta_true=basis.map(pi_true), pi_true=pi_true,
-                                  pi_prior=pi_prior, consistent=found, urdf_text=text, data_note=data.note)
+                                  pi_prior=pi_prior, consistent=found, urdf_text=text, data_note=data.note, constrained=constrained)
 
 
 #: Absolute resolution of the values written, relative to their link's scale: COM to 1e-10 of the
@@ -224,7 +241,9 @@ def robot_summary(result: RobotCalibrationResult) -> dict[str, Any]:
         "beta": [{"combination": lab, "true": float(t), "identified": float(h), "relative_error": float(r)}
                  for lab, t, h, r in zip(basis.labels(), result.beta_true, est.beta, rel)],
         "max_relative_error": float(rel.max()),
-        "urdf_base_error": float(np.max(idf.relative_errors(basis.map(written), est.beta))),
+        "urdf_base_error": float(np.max(idf.relative_errors(basis.map(written), result.beta_written))),
+        "constrained_fit": result.constrained,
+        "written_max_relative_error": float(np.max(idf.relative_errors(basis.map(written), result.beta_true))),
         "moved_to_consistency": found.moved,
         "distance_to_prior": found.distance,
         "links": links,
@@ -254,11 +273,15 @@ def robot_markdown(summary: Mapping[str, Any]) -> str:
         f"{summary['max_relative_error']:.2e}.",
         "Residual torque RMS per joint [N·m]: " + ", ".join(f"{v:.3g}" for v in summary["residual_rms"])
         + " (torque RMS " + ", ".join(f"{v:.3g}" for v in summary["tau_rms"]) + ").", "",
-        "Written URDF: physically consistent (every link's pseudo-inertia positive definite), "
+        ("The least-squares estimate has no physical realization: the URDF comes from least squares with the "
+         "consistency constraint (its base parameters are within "
+         f"{summary['written_max_relative_error']:.2e} relative of the truth). " if summary["constrained_fit"] else "")
+        + "Written URDF: physically consistent (every link's pseudo-inertia positive definite), "
         + ("moved from the point nearest the prior to reach consistency" if summary["moved_to_consistency"]
            else "the point nearest the prior was already consistent")
-        + f"; scaled distance to the prior {summary['distance_to_prior']:.3g}; its base parameters match the estimate "
-        f"to {summary['urdf_base_error']:.1e} relative.", "",
+        + f"; scaled distance to the prior {summary['distance_to_prior']:.3g}; its base parameters match the "
+        + ("constrained fit" if summary["constrained_fit"] else "estimate") + " to"
+        + f" {summary['urdf_base_error']:.1e} relative.", "",
         "| joint | mass true / prior / calibrated [kg] | COM true [m] | COM calibrated [m] | armature true / calibrated [kg·m²] | F_v true / calibrated [N·m·s/rad] |",
         "|---|---|---|---|---|---|",
     ]

@@ -135,20 +135,7 @@ def consistent_parameters(B: np.ndarray, beta: np.ndarray, pi_prior: np.ndarray)
 
     def objective(z):
         pi = pi0 + N @ z
-        grad_pi = np.zeros_like(pi)
-        value = 0.0
-        for j in range(n):
-            Jh = D[j][:, None] * pseudo_inertia(pi[10 * j : 10 * j + 10]) * D[j][None, :]
-            lam, V = np.linalg.eigh(Jh)
-            short = np.maximum(MARGIN - lam, 0.0)
-            value += float(np.sum(short**2))
-            for k in np.flatnonzero(short > 0):
-                v = D[j] * V[:, k]  # dλ/dπ_p = vᵀ D E_p D v
-                grad_pi[10 * j : 10 * j + 10] += -2.0 * short[k] * np.einsum("i,pij,j->p", v, _E, v)
-        a = pi[arm] / S[arm]
-        neg = np.minimum(a, 0.0)
-        value += float(np.sum(neg**2))
-        grad_pi[arm] += 2.0 * neg / S[arm]
+        value, grad_pi = _penalty(pi, S, D)
         d = (pi - pi_prior) / S
         value += DISTANCE_WEIGHT * float(d @ d)
         grad_pi += DISTANCE_WEIGHT * 2.0 * d / S
@@ -161,6 +148,35 @@ def consistent_parameters(B: np.ndarray, beta: np.ndarray, pi_prior: np.ndarray)
         res = scipy.optimize.minimize(objective, z0, jac=True, method="L-BFGS-B", options={"maxiter": 5000, "ftol": 1e-15, "gtol": 1e-12})
         z = res.x
     pi = pi0 + N @ z
+    lam = _accept(pi, D, n)
+    return Consistent(pi=pi, min_eigenvalues=lam, distance=float(np.linalg.norm((pi - pi_prior) / S)), moved=moved,
+                      base_residual=float(np.max(np.abs(B @ pi - beta))))
+
+
+def _penalty(pi: np.ndarray, S: np.ndarray, D: np.ndarray) -> tuple[float, np.ndarray]:
+    """Σ max(0, ε − λ_k(Ĵ_i))² over links, plus the squared scaled negative parts of armature and
+    friction; and its gradient with respect to π."""
+    n = D.shape[0]
+    grad_pi = np.zeros_like(pi)
+    value = 0.0
+    for j in range(n):
+        Jh = D[j][:, None] * pseudo_inertia(pi[10 * j : 10 * j + 10]) * D[j][None, :]
+        lam, V = np.linalg.eigh(Jh)
+        short = np.maximum(MARGIN - lam, 0.0)
+        value += float(np.sum(short**2))
+        for k in np.flatnonzero(short > 0):
+            v = D[j] * V[:, k]  # dλ/dπ_p = vᵀ D E_p D v
+            grad_pi[10 * j : 10 * j + 10] += -2.0 * short[k] * np.einsum("i,pij,j->p", v, _E, v)
+    drives = slice(10 * n, 12 * n)
+    neg = np.minimum(pi[drives] / S[drives], 0.0)
+    value += float(np.sum(neg**2))
+    grad_pi[drives] += 2.0 * neg / S[drives]
+    return value, grad_pi
+
+
+def _accept(pi: np.ndarray, D: np.ndarray, n: int) -> np.ndarray:
+    """The smallest scaled eigenvalue per link, after checking that π is physical (else ModelError);
+    clips armature within rounding of 0 to 0, in place."""
     lam = scaled_eigenvalues(pi, D)[:, 0]
     worst = int(np.argmin(lam))
     if lam[worst] < MIN_EIGENVALUE:
@@ -174,6 +190,52 @@ def consistent_parameters(B: np.ndarray, beta: np.ndarray, pi_prior: np.ndarray)
         j = int(np.argmin(friction))
         raise ModelError(f"calibration: joint {j + 1}'s identified viscous friction is {friction[j]:.3g} N·m·s/rad < 0; "
                          "expected >= 0 (noisy or biased data)")
+    arm = slice(10 * n, 11 * n)
     pi[arm] = np.maximum(pi[arm], 0.0)  # within rounding of 0 at most
-    return Consistent(pi=pi, min_eigenvalues=lam, distance=float(np.linalg.norm((pi - pi_prior) / S)), moved=moved,
-                      base_residual=float(np.max(np.abs(B @ pi - beta))))
+    return lam
+
+
+#: Penalty weights tried in turn by :func:`consistent_fit` until the fit is physical.
+FIT_PENALTIES = (1e-2, 1.0, 1e2, 1e4, 1e6, 1e8)
+
+
+def consistent_fit(W1: np.ndarray, tau: np.ndarray, B: np.ndarray, pi_prior: np.ndarray) -> Consistent:
+    """Least squares with the physical-consistency constraint, for data whose plain estimate has no
+    physical realization (noise, quantization).
+
+    Minimizes over π, in the prior's scaled coordinates π = π_p + S y,
+
+        ‖W₁ B π − τ‖² / ‖τ‖²  +  μ·(consistency penalty of the module docstring)  +  α ‖y‖²,
+
+    raising μ through :data:`FIT_PENALTIES` (L-BFGS-B, warm started) until every link is physical.
+    ``W1`` is the data's base regressor (rows: samples × joints) and ``tau`` the stacked torques
+    [N·m]. The returned ``base_residual`` is the RMS torque residual [N·m] of the fit.
+
+    Raises:
+        ModelError: still not physical at the largest penalty.
+    """
+    W1, tau, B, pi_prior = (np.asarray(a, float) for a in (W1, tau, B, pi_prior))
+    n = pi_prior.size // 12
+    S, D = link_scales(pi_prior, n)
+    A = W1 @ (B * S)
+    r = tau - W1 @ (B @ pi_prior)
+    norm = max(float(tau @ tau), 1e-300)
+    H, g, c = A.T @ A / norm, A.T @ r / norm, float(r @ r) / norm
+    y = np.linalg.lstsq(A, r, rcond=None)[0]
+
+    for mu in FIT_PENALTIES:
+        def objective(y, mu=mu):
+            pi = pi_prior + S * y
+            value, grad_pi = _penalty(pi, S, D)
+            Hy = H @ y
+            fit = float(y @ Hy - 2.0 * g @ y + c)
+            return fit + mu * value + DISTANCE_WEIGHT * float(y @ y), 2.0 * (Hy - g) + mu * S * grad_pi + 2.0 * DISTANCE_WEIGHT * y
+
+        y = scipy.optimize.minimize(objective, y, jac=True, method="L-BFGS-B", options={"maxiter": 20000, "ftol": 1e-15, "gtol": 1e-12}).x
+        pi = pi_prior + S * y
+        if scaled_eigenvalues(pi, D)[:, 0].min() >= MIN_EIGENVALUE and pi[11 * n :].min() >= 0:
+            break
+    lam = _accept(pi, D, n)
+    residual = float(np.sqrt(np.mean((W1 @ (B @ pi) - tau) ** 2)))
+    return Consistent(pi=pi, min_eigenvalues=lam, distance=float(np.linalg.norm((pi - pi_prior) / S)), moved=True,
+                      base_residual=residual)
