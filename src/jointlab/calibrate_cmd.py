@@ -347,6 +347,22 @@ def run_excitation(cfg: CalibrationConfig, model=None, basis=None) -> Excitation
                          dt=plant.timestep)
 
 
+def fit_excitation(cfg: CalibrationConfig, model: Any, *, run: ExcitationRun | None, noise: Any, filtered: bool | None):
+    """(basis, run, data, estimate): the base parameters of ``model``'s kinematics, the excitation
+    run (made unless given), its data -- exact, or measured through ``noise`` (default the file's)
+    when ``filtered`` (default: when that noise model adds noise or quantization) -- and the
+    least-squares estimate."""
+    from jointlab import identify as idf
+
+    basis = idf.base_parameters(model, samples=cfg.samples, seed=cfg.basis_seed)
+    run = run or run_excitation(cfg, model, basis)
+    noise = cfg.noise if noise is None else noise
+    if filtered is None:
+        filtered = noise.std > 0 or noise.counts_per_rev > 0
+    data = run.exact if not filtered else idf.measured_data(run.trajectory, run.exact.tau, run.dt, noise)
+    return basis, run, data, idf.estimate(model, basis, data)
+
+
 def calibrate(cfg: CalibrationConfig, *, run: ExcitationRun | None = None, noise=None, filtered: bool | None = None) -> CalibrationResult:
     """Identify the base parameters from the excitation and realize them as a physical ArmParams.
 
@@ -358,13 +374,7 @@ def calibrate(cfg: CalibrationConfig, *, run: ExcitationRun | None = None, noise
     if cfg.robot is not None:
         return _robot().calibrate_robot(cfg, run=run, noise=noise, filtered=filtered)
     model = idf.planar_model(cfg.lengths)
-    basis = idf.base_parameters(model, samples=cfg.samples, seed=cfg.basis_seed)
-    run = run or run_excitation(cfg, model, basis)
-    noise = cfg.noise if noise is None else noise
-    if filtered is None:
-        filtered = noise.std > 0 or noise.counts_per_rev > 0
-    data = run.exact if not filtered else idf.measured_data(run.trajectory, run.exact.tau, run.dt, noise)
-    est = idf.estimate(model, basis, data)
+    basis, run, data, est = fit_excitation(cfg, model, run=run, noise=noise, filtered=filtered)
     T, _ = idf.planar_transform(model, basis, cfg.lengths)
     beta_true = basis.map(idf.planar_true_parameters(cfg.arm))
     phi = T @ est.beta
@@ -398,14 +408,13 @@ def _g(x: float) -> str:
     return f"{x:.6g}"
 
 
-def identification_summary(result: CalibrationResult) -> dict[str, Any]:
+def estimate_summary(result: Any) -> dict[str, Any]:
+    """What every calibration records of its estimate (planar or [robot]): data, ranks,
+    residuals, the base parameters against the truth, and the excitation as run."""
     from jointlab import identify as idf
 
-    if result.config.robot is not None:
-        return _robot().robot_summary(result)
     est, basis = result.estimate, result.basis
     rel = idf.relative_errors(est.beta, result.beta_true)
-    _, names = idf.planar_grouping(idf.planar_model(result.config.lengths), result.config.lengths)
     return {
         "name": result.config.name,
         "data": result.data_note,
@@ -419,10 +428,7 @@ def identification_summary(result: CalibrationResult) -> dict[str, Any]:
         "tau_rms": est.tau_rms.tolist(),
         "beta": [{"combination": lab, "true": float(t), "identified": float(h), "relative_error": float(r)}
                  for lab, t, h, r in zip(basis.labels(), result.beta_true, est.beta, rel)],
-        "physical": [{"parameter": nm, "true": float(t), "identified": float(h)} for nm, t, h in zip(names, result.phi_true, result.phi)],
         "max_relative_error": float(rel.max()),
-        "realization": result.params.to_dict(),
-        "notes": result.realization.notes,
         "excitation": {
             "base_frequency": result.run.reference.base_frequency,
             "harmonics": result.run.reference.harmonics,
@@ -434,32 +440,57 @@ def identification_summary(result: CalibrationResult) -> dict[str, Any]:
     }
 
 
-def identification_markdown(summary: Mapping[str, Any]) -> str:
-    if "links" in summary:
-        return _robot().robot_markdown(summary)
-    lines = [
+def identification_summary(result: CalibrationResult) -> dict[str, Any]:
+    from jointlab import identify as idf
+
+    if result.config.robot is not None:
+        return _robot().robot_summary(result)
+    _, names = idf.planar_grouping(idf.planar_model(result.config.lengths), result.config.lengths)
+    return {
+        **estimate_summary(result),
+        "physical": [{"parameter": nm, "true": float(t), "identified": float(h)} for nm, t, h in zip(names, result.phi_true, result.phi)],
+        "realization": result.params.to_dict(),
+        "notes": result.realization.notes,
+    }
+
+
+def estimate_markdown_head(summary: Mapping[str, Any]) -> list[str]:
+    """The opening lines of calibration.md: data, ranks, residuals."""
+    return [
         f"# Calibration {summary['name']}", "",
         f"Data: {summary['data']}; {summary['samples']} samples.",
         f"Base parameters: {summary['base_parameters']} of {summary['standard_parameters']} standard "
         f"(pivoted QR, |R_kk| > {summary['rank_tolerance']:g}·|R_00|). Data regressor: rank {summary['rank']}, "
-        f"condition number {summary['condition_number']:.4g}.",
+        f"condition number {summary['condition_number']:.4g}. Largest relative error of a base parameter: "
+        f"{summary['max_relative_error']:.2e}.",
         "Residual torque RMS per joint [N·m]: " + ", ".join(f"{v:.3g}" for v in summary["residual_rms"])
         + " (torque RMS " + ", ".join(f"{v:.3g}" for v in summary["tau_rms"]) + ").", "",
-        "| base parameter | true | identified | relative error |", "|---|---|---|---|",
     ]
+
+
+def estimate_markdown_tables(summary: Mapping[str, Any]) -> list[str]:
+    """The base-parameter table and the excitation line of calibration.md."""
+    lines = ["| base parameter | true | identified | relative error |", "|---|---|---|---|"]
     for row in summary["beta"]:
         lines.append(f"| {row['combination']} | {_g(row['true'])} | {_g(row['identified'])} | {row['relative_error']:.2e} |")
-    lines += ["", "| grouped (physical) parameter | true | identified |", "|---|---|---|"]
-    for row in summary["physical"]:
-        lines.append(f"| {row['parameter']} | {_g(row['true'])} | {_g(row['identified'])} |")
-    lines += ["", "Realization written as URDF: " + ", ".join(f"{k} = {v}" for k, v in summary["realization"].items()), ""]
-    lines += [f"- {note}" for note in summary["notes"]]
     exc = summary["excitation"]
     lines += ["", f"Excitation: {exc['harmonics']} harmonics of {exc['base_frequency']:g} Hz, {exc['periods']} periods; "
               "peak motor torque " + ", ".join(f"{v:.3g}" for v in exc["peak_motor_torque"]) + " N·m (limits "
               + ", ".join(f"{v:g}" for v in exc["limits"]["max_motor_torque"]) + "), peak speed "
               + ", ".join(f"{v:.3g}" for v in exc["peak_speed"]) + " rad/s.", ""]
-    return "\n".join(lines)
+    return lines
+
+
+def identification_markdown(summary: Mapping[str, Any]) -> str:
+    if "links" in summary:
+        return _robot().robot_markdown(summary)
+    lines = estimate_markdown_head(summary) + estimate_markdown_tables(summary)
+    lines += ["| grouped (physical) parameter | true | identified |", "|---|---|---|"]
+    for row in summary["physical"]:
+        lines.append(f"| {row['parameter']} | {_g(row['true'])} | {_g(row['identified'])} |")
+    lines += ["", "Realization written as URDF: " + ", ".join(f"{k} = {v}" for k, v in summary["realization"].items()), ""]
+    lines += [f"- {note}" for note in summary["notes"]]
+    return "\n".join(lines) + "\n"
 
 
 def _run_with_model(exp_path: Path, controllers: tuple[str, ...], urdf: Path | None):

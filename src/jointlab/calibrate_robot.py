@@ -99,17 +99,11 @@ def calibrate_robot(cfg: Any, *, run: Any = None, noise: Any = None, filtered: b
         ModelError: not even the constrained fit is physical.
     """
     from jointlab import identify as idf
-    from jointlab.calibrate_cmd import run_excitation
+    from jointlab.calibrate_cmd import fit_excitation
     from jointlab.consistent import consistent_fit, consistent_parameters
 
     model = kinematics_model(cfg)
-    basis = idf.base_parameters(model, samples=cfg.samples, seed=cfg.basis_seed)
-    run = run or run_excitation(cfg, model, basis)
-    noise = cfg.noise if noise is None else noise
-    if filtered is None:
-        filtered = noise.std > 0 or noise.counts_per_rev > 0
-    data = run.exact if not filtered else idf.measured_data(run.trajectory, run.exact.tau, run.dt, noise)
-    est = idf.estimate(model, basis, data)
+    basis, run, data, est = fit_excitation(cfg, model, run=run, noise=noise, filtered=filtered)
     pi_true = idf.standard_parameters(model, run.plant.model.dof_armature, run.plant.model.dof_damping)
     pi_prior = standard_of(run.prior)
     constrained = False
@@ -211,9 +205,9 @@ def robot_urdf(kinematics: str, model: pin.Model, pi: np.ndarray, *, note: str =
 def robot_summary(result: RobotCalibrationResult) -> dict[str, Any]:
     """What calibration.json records for a [robot] arm."""
     from jointlab import identify as idf
+    from jointlab.calibrate_cmd import estimate_summary
 
-    est, basis, found = result.estimate, result.basis, result.consistent
-    rel = idf.relative_errors(est.beta, result.beta_true)
+    basis, found = result.basis, result.consistent
     written = standard_of(result.urdf_text)
     n = result.config.n
     model = kinematics_model(result.config)
@@ -228,51 +222,21 @@ def robot_summary(result: RobotCalibrationResult) -> dict[str, Any]:
                       "armature_true": float(result.pi_true[10 * n + j]), "armature_calibrated": float(found.pi[10 * n + j]),
                       "friction_true": float(result.pi_true[11 * n + j]), "friction_calibrated": float(found.pi[11 * n + j])})
     return {
-        "name": result.config.name,
-        "data": result.data_note,
-        "samples": est.samples,
-        "base_parameters": basis.rank,
-        "standard_parameters": len(basis.names),
-        "rank_tolerance": basis.tol,
-        "rank": est.rank,
-        "condition_number": est.condition,
-        "residual_rms": est.residual_rms.tolist(),
-        "tau_rms": est.tau_rms.tolist(),
-        "beta": [{"combination": lab, "true": float(t), "identified": float(h), "relative_error": float(r)}
-                 for lab, t, h, r in zip(basis.labels(), result.beta_true, est.beta, rel)],
-        "max_relative_error": float(rel.max()),
+        **estimate_summary(result),
         "urdf_base_error": float(np.max(idf.relative_errors(basis.map(written), result.beta_written))),
         "constrained_fit": result.constrained,
         "written_max_relative_error": float(np.max(idf.relative_errors(basis.map(written), result.beta_true))),
         "moved_to_consistency": found.moved,
         "distance_to_prior": found.distance,
         "links": links,
-        "excitation": {
-            "base_frequency": result.run.reference.base_frequency,
-            "harmonics": result.run.reference.harmonics,
-            "periods": result.config.excitation.periods,
-            "peak_motor_torque": np.abs(result.run.trajectory.u).max(axis=0).tolist(),
-            "peak_speed": np.abs(result.run.trajectory.dq).max(axis=0).tolist(),
-            "limits": {"max_motor_torque": list(result.config.excitation.max_motor_torque)},
-        },
     }
-
-
-def _g(x: float) -> str:
-    return f"{x:.6g}"
 
 
 def robot_markdown(summary: Mapping[str, Any]) -> str:
     """calibration.md for a [robot] arm."""
-    lines = [
-        f"# Calibration {summary['name']}", "",
-        f"Data: {summary['data']}; {summary['samples']} samples.",
-        f"Base parameters: {summary['base_parameters']} of {summary['standard_parameters']} standard "
-        f"(pivoted QR, |R_kk| > {summary['rank_tolerance']:g}·|R_00|). Data regressor: rank {summary['rank']}, "
-        f"condition number {summary['condition_number']:.4g}. Largest relative error of a base parameter: "
-        f"{summary['max_relative_error']:.2e}.",
-        "Residual torque RMS per joint [N·m]: " + ", ".join(f"{v:.3g}" for v in summary["residual_rms"])
-        + " (torque RMS " + ", ".join(f"{v:.3g}" for v in summary["tau_rms"]) + ").", "",
+    from jointlab.calibrate_cmd import estimate_markdown_head, estimate_markdown_tables
+
+    lines = estimate_markdown_head(summary) + [
         ("The least-squares estimate has no physical realization: the URDF comes from least squares with the "
          "consistency constraint (its base parameters are within "
          f"{summary['written_max_relative_error']:.2e} relative of the truth). " if summary["constrained_fit"] else "")
@@ -291,13 +255,5 @@ def robot_markdown(summary: Mapping[str, Any]) -> str:
         lines.append(f"| {r['joint']} | {r['mass_true']:.4g} / {r['mass_prior']:.4g} / {r['mass_calibrated']:.4g} | ({com_t}) | ({com_c}) | "
                      f"{r['armature_true']:.4g} / {r['armature_calibrated']:.4g} | {r['friction_true']:.4g} / {r['friction_calibrated']:.4g} |")
     lines += ["", "Masses and COMs need not match the truth: only the base parameters are identifiable, and any "
-              "physical model with the same base parameters has the same M(q), C(q, q̇), g(q) and friction.", "",
-              "| base parameter | true | identified | relative error |", "|---|---|---|---|"]
-    for row in summary["beta"]:
-        lines.append(f"| {row['combination']} | {_g(row['true'])} | {_g(row['identified'])} | {row['relative_error']:.2e} |")
-    exc = summary["excitation"]
-    lines += ["", f"Excitation: {exc['harmonics']} harmonics of {exc['base_frequency']:g} Hz, {exc['periods']} periods; "
-              "peak motor torque " + ", ".join(f"{v:.3g}" for v in exc["peak_motor_torque"]) + " N·m (limits "
-              + ", ".join(f"{v:g}" for v in exc["limits"]["max_motor_torque"]) + "), peak speed "
-              + ", ".join(f"{v:.3g}" for v in exc["peak_speed"]) + " rad/s.", ""]
-    return "\n".join(lines)
+              "physical model with the same base parameters has the same M(q), C(q, q̇), g(q) and friction.", ""]
+    return "\n".join(lines + estimate_markdown_tables(summary))
