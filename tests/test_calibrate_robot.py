@@ -183,3 +183,13 @@ def test_noisy_data_fall_back_to_the_consistency_constrained_fit(result, cfg):
     assert unconstrained <= noisy.consistent.base_residual <= 1.01 * unconstrained
     error = np.linalg.norm(noisy.beta_written - noisy.beta_true) / np.linalg.norm(noisy.beta_true)
     assert error < 0.05
+
+
+def test_a_calibration_that_fails_leaves_no_output_folder(tmp_path, capsys):
+    text = CAL.read_text().replace('"../models/', f'"{REPO / "models"}/').replace("amplitude = 0.8 ", "amplitude = 0.0 ")
+    text = text.replace(str(REPO / "models") + "/iiwa14_calibrated.urdf", str(tmp_path / "c.urdf")).split("# --noise-study")[0]
+    path = tmp_path / "still.toml"
+    path.write_text(text)
+    assert main(["calibrate", str(path), "--out", str(tmp_path / "out")]) == 2
+    assert "need rank 55" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists() and not (tmp_path / "c.urdf").exists()

@@ -641,8 +641,14 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         raise ConfigError(f"--payoff: {args.file.name} has no [payoff] table")
     if args.noise_study and not (cfg.noise_std or cfg.noise_counts):
         raise ConfigError(f"--noise-study: {args.file.name} has no [noise_study] std or counts_per_rev")
+    existed = args.out is not None and args.out.exists()
     out = _output_dir(args)
-    result = calibrate(cfg)
+    try:
+        result = calibrate(cfg)
+    except BaseException:  # nothing was written: do not leave an empty folder behind
+        if not existed and out.is_dir() and not any(out.iterdir()):
+            out.rmdir()
+        raise
     summary = identification_summary(result)
     urdf_text = calibrated_urdf(result)
     urdf_name = cfg.urdf.name if cfg.urdf is not None else f"{cfg.name}.urdf"
