@@ -10,9 +10,9 @@
   </link>
   <link name="link1">
     <inertial>
-      <origin xyz="0.0 -0.049317026516 0.197268106084" rpy="0 0 0" />
+      <origin xyz="0.0 -0.049317026516 0.197268106064" rpy="0 0 0" />
       <mass value="5.85952824731" />
-      <inertia ixx="0.0674249898109" ixy="0.0" ixz="0.0" iyy="0.0668175574708" iyz="0.0" izz="0.0228018514569" />
+      <inertia ixx="0.0674249898109" ixy="0.0" ixz="0.0" iyy="0.0668175574709" iyz="0.0" izz="0.0228084249552" />
     </inertial>
   </link>
   <joint name="j1" type="revolute">
@@ -25,9 +25,9 @@
   </joint>
   <link name="link2">
     <inertial>
-      <origin xyz="0.000267752622529 0.0912048617761 0.0510127630276" rpy="0 0 0" />
-      <mass value="7.11477629511" />
-      <inertia ixx="0.0633153855941" ixy="6.13502582515e-05" ixz="1.71693138489e-05" iyy="0.0880424356317" iyz="0.0173669935751" izz="0.0356150420312" />
+      <origin xyz="0.000268391883582 0.0915875399163 0.0512482701433" rpy="0 0 0" />
+      <mass value="7.09782821175" />
+      <inertia ixx="0.0630917540194" ixy="6.20792543998e-05" ixz="1.76179207025e-05" iyy="0.0876448061214" iyz="0.0175797974029" izz="0.0357736093388" />
     </inertial>
   </link>
   <joint name="j2" type="revolute">
@@ -40,9 +40,9 @@
   </joint>
   <link name="link3">
     <inertial>
-      <origin xyz="0.0 0.0276709559864 0.165925912737" rpy="0 0 0" />
-      <mass value="3.71907717081" />
-      <inertia ixx="0.0920700012706" ixy="0.0" ixz="0.0" iyy="0.094930470657" iyz="0.00387580982636" izz="0.00353953061428" />
+      <origin xyz="0.0 0.0276311504011 0.165764662381" rpy="0 0 0" />
+      <mass value="3.71665893765" />
+      <inertia ixx="0.0921791437143" ixy="0.0" ixz="0.0" iyy="0.0950403256861" iyz="0.0038699014973" izz="0.00353881797329" />
     </inertial>
   </link>
   <joint name="j3" type="revolute">
@@ -55,9 +55,9 @@
   </joint>
   <link name="link4">
     <inertial>
-      <origin xyz="0.0 0.132935950384 0.0365106869724" rpy="0 0 0" />
-      <mass value="3.20208767501" />
-      <inertia ixx="0.0212239827279" ixy="0.0" ixz="0.0" iyy="0.0205403598827" iyz="0.00756859789099" izz="0.00608362284485" />
+      <origin xyz="0.0 0.132856135436 0.0364232502548" rpy="0 0 0" />
+      <mass value="3.20387557836" />
+      <inertia ixx="0.0212151738108" ixy="0.0" ixz="0.0" iyy="0.020569153799" iyz="0.00753072139497" izz="0.00604602001346" />
     </inertial>
   </link>
   <joint name="j4" type="revolute">
@@ -70,9 +70,9 @@
   </joint>
   <link name="link5">
     <inertial>
-      <origin xyz="9.91680435853e-05 0.0258657040197 0.11906491399" rpy="0 0 0" />
-      <mass value="3.52936283603" />
-      <inertia ixx="0.0189219404841" ixy="1.70299549458e-06" ixz="1.50727205753e-05" iyy="0.0203402491309" iyz="0.0014497436048" izz="0.00177169193399" />
+      <origin xyz="9.92129074222e-05 0.0258654409444 0.119141488463" rpy="0 0 0" />
+      <mass value="3.52776724092" />
+      <inertia ixx="0.0188879811537" ixy="1.70290330883e-06" ixz="1.50995132247e-05" iyy="0.0203043235144" iyz="0.00146080032167" izz="0.00177365819107" />
     </inertial>
   </link>
   <joint name="j5" type="revolute">
@@ -85,9 +85,9 @@
   </joint>
   <link name="link6">
     <inertial>
-      <origin xyz="0.0 0.0165761658061 0.0150327416061" rpy="0 0 0" />
-      <mass value="1.23127603605" />
-      <inertia ixx="0.00563361180711" ixy="0.0" ixz="0.0" iyy="0.00632258249986" iyz="0.000306383786534" izz="0.00271102930666" />
+      <origin xyz="0.0 0.0165635889956 0.0149932255133" rpy="0 0 0" />
+      <mass value="1.23170661205" />
+      <inertia ixx="0.00563419075419" ixy="0.0" ixz="0.0" iyy="0.00632309587528" iyz="0.0003054520245" izz="0.00271109487454" />
     </inertial>
   </link>
   <joint name="j6" type="revolute">
@@ -100,9 +100,9 @@
   </joint>
   <link name="link7">
     <inertial>
-      <origin xyz="0.0 0.0 0.0332438302744" rpy="0 0 0" />
-      <mass value="0.89169072881" />
-      <inertia ixx="0.00215446411427" ixy="0.0" ixz="0.0" iyy="0.00215446411427" iyz="0.0" izz="0.00100000000002" />
+      <origin xyz="0.0 0.0 0.0332339693309" rpy="0 0 0" />
+      <mass value="0.891840828832" />
+      <inertia ixx="0.00215484387288" ixy="0.0" ixz="0.0" iyy="0.00215484387288" iyz="0.0" izz="0.000999999999292" />
     </inertial>
   </link>
   <joint name="j7" type="revolute">
@@ -126,7 +126,7 @@
     </joint>
     <actuator name="m1">
       <mechanicalReduction>160.0</mechanicalReduction>
-      <rotorInertia>5.66982427441e-05</rotorInertia>
+      <rotorInertia>5.67085638568e-05</rotorInertia>
     </actuator>
   </transmission>
   <transmission name="drive2">
@@ -136,7 +136,7 @@
     </joint>
     <actuator name="m2">
       <mechanicalReduction>160.0</mechanicalReduction>
-      <rotorInertia>5.80686730779e-05</rotorInertia>
+      <rotorInertia>5.80692757411e-05</rotorInertia>
     </actuator>
   </transmission>
   <transmission name="drive3">

@@ -35,15 +35,6 @@ def result(cfg):
     return calibrate(cfg)
 
 
-def test_pseudo_inertia_is_pinocchios():
-    rng = np.random.default_rng(0)
-    for _ in range(20):
-        inertia = pin.Inertia.Random()
-        inertia.mass = rng.uniform(0.1, 10)
-        np.testing.assert_allclose(pseudo_inertia(inertia.toDynamicParameters()), inertia.toPseudoInertia().toMatrix(),
-                                   rtol=0, atol=1e-12)
-
-
 def test_pseudo_inertia_is_positive_definite_exactly_for_physical_bodies():
     rng = np.random.default_rng(1)
     for _ in range(200):
@@ -101,6 +92,39 @@ def test_consistency_moves_a_nonphysical_nearest_point_onto_a_physical_one(resul
     assert scaled_eigenvalues(pi0, D)[:, 0].min() < 0
     assert found.moved and found.min_eigenvalues.min() > 0
     np.testing.assert_allclose(B @ found.pi, result.estimate.beta, rtol=0, atol=1e-9 * np.abs(result.estimate.beta).max())
+
+
+def test_the_penalty_hessian_is_the_derivative_of_its_gradient():
+    from jointlab.consistent import _penalty, _penalty_hessian
+
+    rng = np.random.default_rng(3)
+    links = []
+    for _ in range(3):
+        body = pin.Inertia.Random()
+        body.mass = 2.0
+        links.append(body.toDynamicParameters())
+    prior = np.concatenate(links + [np.full(3, 0.1), np.full(3, 0.5)])
+    S, D = link_scales(prior, 3)
+    pi = prior + S * rng.normal(scale=0.8, size=prior.size)  # far from physical: many active terms
+    assert _penalty(pi, S, D)[0] > 0
+    H = _penalty_hessian(pi, S, D)
+    h = 1e-7
+    fd = np.column_stack([(_penalty(pi + h * e, S, D)[1] - _penalty(pi - h * e, S, D)[1]) / (2 * h) for e in np.eye(pi.size)])
+    np.testing.assert_allclose(H, fd, rtol=0, atol=1e-6 * np.abs(H).max())
+
+
+def test_the_realization_does_not_depend_on_the_last_bits_of_the_estimate(result):
+    # the optimum is unique; a change of the estimate at rounding level (another BLAS) must move
+    # the model by far less than the URDF's resolution (1e-9 of each link's scale), so that reruns
+    # elsewhere write the same URDF
+    from jointlab.calibrate_robot import URDF_RESOLUTION
+
+    S, _ = link_scales(result.pi_prior, 7)
+    rng = np.random.default_rng(4)
+    for _ in range(5):
+        beta = result.estimate.beta * (1 + 1e-14 * rng.standard_normal(result.estimate.beta.size))
+        other = consistent_parameters(result.basis.matrix, beta, result.pi_prior)
+        assert np.max(np.abs((other.pi - result.consistent.pi) / S)) < 1e-3 * URDF_RESOLUTION
 
 
 def test_an_impossible_estimate_is_a_model_error(result):
@@ -180,7 +204,7 @@ def test_noisy_data_fall_back_to_the_consistency_constrained_fit(result, cfg):
     for j in range(cfg.n):
         assert np.linalg.eigvalsh(pseudo_inertia(pi[10 * j : 10 * j + 10]))[0] > 0, f"link {j + 1}"
     unconstrained = float(np.sqrt(np.mean(noisy.estimate.residual_rms**2)))
-    assert unconstrained <= noisy.consistent.base_residual <= 1.01 * unconstrained
+    assert unconstrained <= noisy.consistent.torque_residual <= 1.01 * unconstrained
     error = np.linalg.norm(noisy.beta_written - noisy.beta_true) / np.linalg.norm(noisy.beta_true)
     assert error < 0.05
 

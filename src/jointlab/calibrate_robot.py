@@ -23,10 +23,10 @@ from typing import Any, Mapping
 import numpy as np
 import pinocchio as pin
 
+from jointlab import identify as idf
+from jointlab.calibrate_cmd import URDF_DIGITS, estimate_markdown_head, estimate_markdown_tables, estimate_summary, fit_excitation
+from jointlab.consistent import consistent_fit, consistent_parameters
 from jointlab.errors import ModelError
-
-#: Significant digits written to the URDF (see :data:`jointlab.calibrate_cmd.URDF_DIGITS`).
-URDF_DIGITS = 12
 
 
 @dataclass
@@ -78,7 +78,6 @@ def prior_model(text: str):
 
 def standard_of(text: str) -> np.ndarray:
     """π of a URDF text: Pinocchio's 10 per moving body (fixed children merged), armature, friction."""
-    from jointlab import identify as idf
     from jointlab.urdf import drives_from_urdf
 
     drives = drives_from_urdf(text)
@@ -98,11 +97,8 @@ def calibrate_robot(cfg: Any, *, run: Any = None, noise: Any = None, filtered: b
     Raises:
         ModelError: not even the constrained fit is physical.
     """
-    from jointlab import identify as idf
-    from jointlab.calibrate_cmd import fit_excitation
-    from jointlab.consistent import consistent_fit, consistent_parameters
-
-    model = kinematics_model(cfg)
+    kinematics = Path(cfg.robot.urdf).read_text()
+    model = pin.buildModelFromXML(kinematics)
     basis, run, data, est = fit_excitation(cfg, model, run=run, noise=noise, filtered=filtered)
     pi_true = idf.standard_parameters(model, run.plant.model.dof_armature, run.plant.model.dof_damping)
     pi_prior = standard_of(run.prior)
@@ -113,16 +109,17 @@ def calibrate_robot(cfg: Any, *, run: Any = None, noise: Any = None, filtered: b
         found = consistent_fit(idf.data_regressor(model, basis, data), np.asarray(data.tau, float).ravel(), basis.matrix, pi_prior)
         constrained = True
     note = f"jointlab calibrate {cfg.name}: {data.note}" + ("; consistency-constrained least squares" if constrained else "")
-    text = robot_urdf(Path(cfg.robot.urdf).read_text(), model, found.pi, note=note)
+    text = robot_urdf(kinematics, model, found.pi, note=note)
     return RobotCalibrationResult(config=cfg, run=run, basis=basis, estimate=est, beta_true=basis.map(pi_true), pi_true=pi_true,
                                   pi_prior=pi_prior, consistent=found, urdf_text=text, data_note=data.note, constrained=constrained)
 
 
-#: Absolute resolution of the values written, relative to their link's scale: COM to 1e-10 of the
-#: link's size, inertia to 1e-10 of its largest entry. Values that are zero in the truth come out of
-#: least squares as rounding noise (~1e-15); snapping them makes reruns on other BLAS builds write
-#: the same bytes.
-URDF_RESOLUTION = 1e-10
+#: Absolute resolution of the values written, relative to their link's scale: COM to 1e-9 of the
+#: link's size, inertia to 1e-9 of its largest entry. Values that are zero in the truth come out of
+#: least squares as rounding noise (~1e-15), and the realization moves by ~1e-13 of scale when the
+#: estimate changes in its last bits (another BLAS); snapping to 1e-9 makes reruns write the same
+#: bytes unless a value falls within ~1e-13 of a rounding boundary.
+URDF_RESOLUTION = 1e-9
 
 
 def _num(v: float, scale: float | None = None) -> str:
@@ -204,19 +201,16 @@ def robot_urdf(kinematics: str, model: pin.Model, pi: np.ndarray, *, note: str =
 
 def robot_summary(result: RobotCalibrationResult) -> dict[str, Any]:
     """What calibration.json records for a [robot] arm."""
-    from jointlab import identify as idf
-    from jointlab.calibrate_cmd import estimate_summary
-
     basis, found = result.basis, result.consistent
     written = standard_of(result.urdf_text)
     n = result.config.n
-    model = kinematics_model(result.config)
     links = []
     for j in range(n):
         true_i = pin.Inertia.FromDynamicParameters(result.pi_true[10 * j : 10 * j + 10])
         cal_i = pin.Inertia.FromDynamicParameters(found.pi[10 * j : 10 * j + 10])
         prior_i = pin.Inertia.FromDynamicParameters(result.pi_prior[10 * j : 10 * j + 10])
-        links.append({"joint": model.names[j + 1], "mass_true": true_i.mass, "mass_prior": prior_i.mass, "mass_calibrated": cal_i.mass,
+        joint = basis.names[10 * j].rsplit(".", 1)[0]  # the name of "<joint>.m" (identify.parameter_names)
+        links.append({"joint": joint, "mass_true": true_i.mass, "mass_prior": prior_i.mass, "mass_calibrated": cal_i.mass,
                       "com_true": true_i.lever.tolist(), "com_calibrated": cal_i.lever.tolist(),
                       "min_scaled_eigenvalue": float(found.min_eigenvalues[j]),
                       "armature_true": float(result.pi_true[10 * n + j]), "armature_calibrated": float(found.pi[10 * n + j]),
@@ -234,8 +228,6 @@ def robot_summary(result: RobotCalibrationResult) -> dict[str, Any]:
 
 def robot_markdown(summary: Mapping[str, Any]) -> str:
     """calibration.md for a [robot] arm."""
-    from jointlab.calibrate_cmd import estimate_markdown_head, estimate_markdown_tables
-
     lines = estimate_markdown_head(summary) + [
         ("The least-squares estimate has no physical realization: the URDF comes from least squares with the "
          "consistency constraint (its base parameters are within "

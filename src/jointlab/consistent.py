@@ -15,18 +15,21 @@ triangle inequalities. Add armature I_a ≥ 0 and friction F_v ≥ 0 per joint.
 :func:`consistent_parameters` parametrizes the affine set by its null space, π = π₀ + N z, π₀ the
 point nearest to the prior model's π_p in a per-link scaled norm, and moves z only as far as needed:
 
-    minimize_z  Σ_links Σ_k max(0, ε − λ_k(Ĵ_i(z)))²  +  Σ_j max(0, −I_a,j/s_a,j)²
-                + α ‖S⁻¹(π(z) − π_p)‖²
+    minimize_z  ‖S⁻¹(π(z) − π_p)‖²  +  μ·[Σ_links Σ_k max(0, ε − λ_k(Ĵ_i(z)))²  +  Σ_j max(0, −x_j/s_j)²]
 
-(Ĵ_i the pseudo-inertia scaled by the prior link's mass and size so that its eigenvalues are of
-order 1; L-BFGS-B with the analytic gradient dλ_k = v_kᵀ dĴ v_k). The result is accepted only if
-every scaled eigenvalue is above :data:`MIN_EIGENVALUE` and B π reproduces β̂; otherwise a
-:class:`ModelError` names the link and its smallest eigenvalue.
+with Ĵ_i the pseudo-inertia scaled by the prior link's mass and size so that its eigenvalues are
+of order 1, x_j running over the armatures and frictions and s_j their prior scales.
+Σ_k max(0, ε − λ_k(Ĵ))² is the squared distance of Ĵ − ε·1 to the cone of positive semidefinite
+matrices, a convex function of Ĵ and so of z: with the distance term the problem is strictly
+convex, its minimum unique, and damped Newton steps on the exact Hessian
+(:func:`_penalty_hessian`) reach it to rounding whatever the path -- so reruns write the same
+model. The result is accepted only if every scaled eigenvalue is above :data:`MIN_EIGENVALUE` and
+B π reproduces β̂ (:data:`BASE_TOLERANCE`); otherwise a :class:`ModelError` says why.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pinocchio as pin
@@ -39,22 +42,22 @@ from jointlab.errors import ModelError
 MARGIN = 1e-3
 #: Smallest scaled eigenvalue accepted in the result (dimensionless).
 MIN_EIGENVALUE = 1e-6
-#: Weight α of the distance to the prior (dimensionless; small: consistency first).
+#: Weight μ of the consistency penalty against the scaled distance to the prior (dimensionless;
+#: large: a minimizer falls short of the margin ε by about 1/μ at most).
+PENALTY_WEIGHT = 1e6
+#: Weight α of ‖y‖² in :func:`consistent_fit`'s stage 1 (dimensionless; a small regularization).
 DISTANCE_WEIGHT = 1e-6
+#: Largest |B π − β̂| accepted, relative to max |β̂| (the null-space step keeps it at rounding).
+BASE_TOLERANCE = 1e-9
 #: Smallest length scale of a link [m] used to scale its parameters.
 MIN_LINK_SCALE = 0.05
 
 
 def pseudo_inertia(pi_link: np.ndarray) -> np.ndarray:
     """The 4×4 pseudo-inertia [kg·m², kg·m, kg] of Pinocchio's 10 dynamic parameters
-    [m, mc_x, mc_y, mc_z, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz] (inertia about the frame origin)."""
-    m, hx, hy, hz, ixx, ixy, iyy, ixz, iyz, izz = np.asarray(pi_link, float)
-    I = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
-    J = np.empty((4, 4))
-    J[:3, :3] = 0.5 * np.trace(I) * np.eye(3) - I
-    J[:3, 3] = J[3, :3] = (hx, hy, hz)
-    J[3, 3] = m
-    return J
+    [m, mc_x, mc_y, mc_z, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz] (inertia about the frame origin),
+    by ``pin.PseudoInertia``; linear in them, so defined for non-physical values too."""
+    return pin.PseudoInertia.FromDynamicParameters(np.asarray(pi_link, float)).toMatrix()
 
 
 def _pseudo_inertia_basis() -> np.ndarray:
@@ -75,6 +78,7 @@ class Consistent:
         distance: ‖S⁻¹(π − π_p)‖, the scaled distance to the prior.
         moved: whether the nearest point π₀ had to be moved to become physical.
         base_residual: max |B π − β̂| (≈ rounding).
+        torque_residual: from :func:`consistent_fit`, the RMS torque residual of the fit [N·m].
     """
 
     pi: np.ndarray
@@ -82,6 +86,7 @@ class Consistent:
     distance: float
     moved: bool
     base_residual: float
+    torque_residual: float | None = None
 
 
 def link_scales(pi_prior: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -137,20 +142,21 @@ def consistent_parameters(B: np.ndarray, beta: np.ndarray, pi_prior: np.ndarray)
         pi = pi0 + N @ z
         value, grad_pi = _penalty(pi, S, D)
         d = (pi - pi_prior) / S
-        value += DISTANCE_WEIGHT * float(d @ d)
-        grad_pi += DISTANCE_WEIGHT * 2.0 * d / S
-        return value, N.T @ grad_pi
+        return float(d @ d) + PENALTY_WEIGHT * value, N.T @ (2.0 * d / S + PENALTY_WEIGHT * grad_pi)
 
     z0 = np.zeros(N.shape[1])
     moved = bool(np.min(scaled_eigenvalues(pi0, D)) < MARGIN or np.min(pi0[arm]) < 0)
     z = z0
     if moved and N.shape[1]:
-        res = scipy.optimize.minimize(objective, z0, jac=True, method="L-BFGS-B", options={"maxiter": 5000, "ftol": 1e-15, "gtol": 1e-12})
-        z = res.x
+        z = _newton(objective, lambda z: N.T @ (2.0 * N / (S**2)[:, None] + PENALTY_WEIGHT * _penalty_hessian(pi0 + N @ z, S, D) @ N), z0)
     pi = pi0 + N @ z
     lam = _accept(pi, D, n)
+    residual = float(np.max(np.abs(B @ pi - beta)))
+    if residual > BASE_TOLERANCE * max(float(np.abs(beta).max()), 1e-300):
+        raise ModelError(f"calibration: the consistent model's base parameters are {residual:.3g} from the estimate; "
+                         f"expected at most {BASE_TOLERANCE:g} of its largest entry")
     return Consistent(pi=pi, min_eigenvalues=lam, distance=float(np.linalg.norm((pi - pi_prior) / S)), moved=moved,
-                      base_residual=float(np.max(np.abs(B @ pi - beta))))
+                      base_residual=residual)
 
 
 def _penalty(pi: np.ndarray, S: np.ndarray, D: np.ndarray) -> tuple[float, np.ndarray]:
@@ -172,6 +178,68 @@ def _penalty(pi: np.ndarray, S: np.ndarray, D: np.ndarray) -> tuple[float, np.nd
     value += float(np.sum(neg**2))
     grad_pi[drives] += 2.0 * neg / S[drives]
     return value, grad_pi
+
+
+def _penalty_hessian(pi: np.ndarray, S: np.ndarray, D: np.ndarray) -> np.ndarray:
+    """The exact Hessian of :func:`_penalty` with respect to π, (12 n, 12 n).
+
+    Per link, with X = ε·1 − Ĵ = V diag(x) Vᵀ, the gradient is −2 Ê_p · Π₊(X) and its derivative
+    the Daleckiĭ–Kreĭn formula dΠ₊(X)[H] = V (Γ ∘ VᵀHV) Vᵀ, Γ_ij = (x_i⁺ − x_j⁺)/(x_i − x_j) (the
+    indicator of x_i > 0 where x_i = x_j): H_pq = 2 Σ_ij Γ_ij (VᵀÊ_pV)_ij (VᵀÊ_qV)_ij."""
+    n = D.shape[0]
+    H = np.zeros((pi.size, pi.size))
+    for j in range(n):
+        Dj = D[j]
+        Jh = Dj[:, None] * pseudo_inertia(pi[10 * j : 10 * j + 10]) * Dj[None, :]
+        lam, V = np.linalg.eigh(Jh)
+        x = MARGIN - lam
+        if not np.any(x > 0):
+            continue
+        xp = np.maximum(x, 0.0)
+        diff = x[:, None] - x[None, :]
+        same = np.abs(diff) <= 1e-14 * max(1.0, float(np.abs(x).max()))
+        gamma = np.where(same, (x[:, None] > 0).astype(float), (xp[:, None] - xp[None, :]) / np.where(same, 1.0, diff))
+        Ehat = Dj[None, :, None] * _E * Dj[None, None, :]
+        F = np.einsum("ai,pab,bj->pij", V, Ehat, V)  # VᵀÊ_pV
+        H[10 * j : 10 * j + 10, 10 * j : 10 * j + 10] = 2.0 * np.einsum("ij,pij,qij->pq", gamma, F, F)
+    drives = np.arange(10 * n, 12 * n)
+    neg = pi[drives] < 0
+    H[drives[neg], drives[neg]] = 2.0 / S[drives[neg]] ** 2
+    return H
+
+
+def _newton(objective, hessian, z: np.ndarray, *, iterations: int = 200) -> np.ndarray:
+    """The minimum of a strictly convex, piecewise-C² objective by damped Newton steps.
+
+    Each step solves with the exact Hessian and halves until the Armijo condition holds; near the
+    minimum full steps converge quadratically, to rounding, so the result does not depend on the
+    path (nor on the last bits of the BLAS). Once the decrease a step promises is below f's
+    rounding, f can no longer judge it: steps then backtrack on the norm of the gradient, and the
+    loop ends when that stops falling."""
+    value, g = objective(z)
+    for _ in range(iterations):
+        step = np.linalg.solve(hessian(z), g)
+        slope = float(g @ step)  # the decrease a full step promises, x2
+        t = 1.0
+        if slope > 1e-13 * max(1.0, abs(value)):
+            while t > 1e-10:
+                value_t, g_t = objective(z - t * step)
+                if value_t <= value - 1e-4 * t * slope:
+                    break
+                t *= 0.5
+            else:
+                break
+        else:
+            while t > 1e-3:
+                value_t, g_t = objective(z - t * step)
+                if np.linalg.norm(g_t) < np.linalg.norm(g):
+                    break
+                t *= 0.5
+            else:
+                break
+        z = z - t * step
+        value, g = value_t, g_t
+    return z
 
 
 def _accept(pi: np.ndarray, D: np.ndarray, n: int) -> np.ndarray:
@@ -203,13 +271,15 @@ def consistent_fit(W1: np.ndarray, tau: np.ndarray, B: np.ndarray, pi_prior: np.
     """Least squares with the physical-consistency constraint, for data whose plain estimate has no
     physical realization (noise, quantization).
 
-    Minimizes over π, in the prior's scaled coordinates π = π_p + S y,
+    Stage 1 minimizes over π, in the prior's scaled coordinates π = π_p + S y,
 
         ‖W₁ B π − τ‖² / ‖τ‖²  +  μ·(consistency penalty of the module docstring)  +  α ‖y‖²,
 
-    raising μ through :data:`FIT_PENALTIES` (L-BFGS-B, warm started) until every link is physical.
-    ``W1`` is the data's base regressor (rows: samples × joints) and ``tau`` the stacked torques
-    [N·m]. The returned ``base_residual`` is the RMS torque residual [N·m] of the fit.
+    raising μ through :data:`FIT_PENALTIES` (L-BFGS-B, warm started) until every link is physical;
+    its base parameters β_c = B π are what the data and the constraint decide. Stage 2 picks the
+    rest as :func:`consistent_parameters` does, nearest to the prior (the stage-1 π shows that set
+    has a physical point). ``W1`` is the data's base regressor (rows: samples × joints) and ``tau``
+    the stacked torques [N·m]; ``torque_residual`` is the fit's RMS torque residual [N·m].
 
     Raises:
         ModelError: still not physical at the largest penalty.
@@ -235,7 +305,7 @@ def consistent_fit(W1: np.ndarray, tau: np.ndarray, B: np.ndarray, pi_prior: np.
         pi = pi_prior + S * y
         if scaled_eigenvalues(pi, D)[:, 0].min() >= MIN_EIGENVALUE and pi[11 * n :].min() >= 0:
             break
-    lam = _accept(pi, D, n)
-    residual = float(np.sqrt(np.mean((W1 @ (B @ pi) - tau) ** 2)))
-    return Consistent(pi=pi, min_eigenvalues=lam, distance=float(np.linalg.norm((pi - pi_prior) / S)), moved=True,
-                      base_residual=residual)
+    _accept(pi, D, n)
+    found = consistent_parameters(B, B @ pi, pi_prior)
+    residual = float(np.sqrt(np.mean((W1 @ (B @ found.pi) - tau) ** 2)))
+    return replace(found, moved=True, torque_residual=residual)
