@@ -12,7 +12,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from jointlab.cli.flags import output_dir
+from jointlab.cli.flags import output_dir, precheck_toml
 
 
 def register(subparsers: Any) -> None:
@@ -42,6 +42,7 @@ def check_output_urdf(urdf: Path | None, args: argparse.Namespace) -> None:
 
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
+    precheck_toml(args.file, "calibration")  # a missing or malformed file fails before the heavy imports
     from jointlab.errors import ConfigError
     from jointlab.io.outputs import atomic_write_text, write_csv, write_json
     from jointlab.studies.calibration import (

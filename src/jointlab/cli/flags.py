@@ -121,6 +121,21 @@ def writable_file(path: Path, *, flag: str) -> Path:
     return path
 
 
+def precheck_toml(path: Path, kind: str) -> None:
+    """Read ``path`` as a ``kind`` file ("experiment", "sweep", ...) before the command imports its
+    heavy modules (MuJoCo, Pinocchio, matplotlib): a missing, unreadable or malformed file is the
+    same one-line ConfigError the full reader gives, at the cost of a light start-up."""
+    from jointlab.io.validate import read_toml
+
+    read_toml(Path(path), kind)
+
+
+def precheck_folder(path: Path) -> None:
+    """ConfigError, before the heavy imports, unless ``path`` is a folder (an experiment's outputs)."""
+    if not Path(path).is_dir():
+        raise ConfigError(f"{path}: not a directory; expected an experiment output folder")
+
+
 def hold_lock(args: argparse.Namespace, folder: Path, *, flag: str = "--out") -> None:
     """Lock ``folder`` for this command (ConfigError if another command writes into it) until
     :func:`release_locks`; a folder this command already holds is not locked twice."""

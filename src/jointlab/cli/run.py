@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from jointlab.cli.flags import add_output_flags, controllers_list, hold_lock, output_dir
+from jointlab.cli.flags import add_output_flags, controllers_list, hold_lock, output_dir, precheck_toml
 from jointlab.cli.media import write_media
 from jointlab.errors import printable
 
@@ -21,9 +21,12 @@ def register(sub) -> None:
 
 def cmd_run(args: argparse.Namespace) -> int:
     from jointlab.experiments import experiment_file
+
+    source = experiment_file(args.file)
+    precheck_toml(source, "experiment")  # a missing or malformed file fails before MuJoCo and Pinocchio load
     from jointlab.experiments.files import load_experiment
 
-    exp = load_experiment(experiment_file(args.file))
+    exp = load_experiment(source)
     if args.controllers:
         exp = exp.select(args.controllers)
     from jointlab.experiments.runner import estimate_output_bytes, format_summary, prepare, run_and_write

@@ -7,7 +7,7 @@ import datetime as _dt
 import os
 from pathlib import Path
 
-from jointlab.cli.flags import PLOT_FORMATS, whole_number
+from jointlab.cli.flags import PLOT_FORMATS, precheck_toml, whole_number
 
 
 def register(subparsers) -> None:
@@ -26,6 +26,7 @@ def register(subparsers) -> None:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
+    precheck_toml(args.file, "sweep")  # a missing or malformed file fails before the heavy imports
     from jointlab.errors import ConfigError
     from jointlab.studies.sweep import load_sweep, run_sweep
     from jointlab.viz.sweep_plots import plot_sweep

@@ -7,7 +7,7 @@ import argparse
 import os
 from pathlib import Path
 
-from jointlab.cli.flags import check_no_links, controllers_list, hold_lock, size, whole_number
+from jointlab.cli.flags import check_no_links, controllers_list, hold_lock, precheck_folder, size, whole_number
 
 
 def register(sub) -> None:
@@ -22,11 +22,11 @@ def register(sub) -> None:
 
 
 def cmd_video(args: argparse.Namespace) -> int:
+    precheck_folder(args.folder)  # before MuJoCo and the encoder load
     from jointlab.viz.video import render_directory
 
-    if args.folder.is_dir():  # (a missing folder is render_directory's one-line error)
-        hold_lock(args, args.folder, flag="FOLDER")
-        check_no_links(args.folder / "videos", flag="FOLDER")
+    hold_lock(args, args.folder, flag="FOLDER")
+    check_no_links(args.folder / "videos", flag="FOLDER")
     paths = render_directory(
         args.folder, controllers=args.controllers, fps=args.fps, size=args.size, gif=args.gif, jobs=args.jobs
     )
