@@ -25,8 +25,13 @@ reproduce: $(VENV)/.installed
 test: $(VENV)/.installed-test
 	MPLBACKEND=Agg $(BIN)/python -m pytest
 
-# The benchmark suite; writes BENCHMARKS.md and benchmarks.json.
-bench: $(VENV)/.installed
+# The benchmark suite, with its peers (the `peer` extra: roboticstoolbox-python, drake); writes
+# BENCHMARKS.md and benchmarks.json.
+$(VENV)/.installed-peer: pyproject.toml | $(BIN)/python
+	$(BIN)/python -m pip install --quiet -e '.[peer]'
+	touch $@ $(VENV)/.installed
+
+bench: $(VENV)/.installed-peer
 	MPLBACKEND=Agg $(BIN)/jointlab bench --markdown BENCHMARKS.md --json benchmarks.json
 
 clean:
