@@ -38,13 +38,14 @@ The Drake plant (:func:`drake_plant`) is parsed from the URDF jointlab writes fo
 
 The controllers of jointlab run every 1 ms and hold their torque over the period. So does the
 Drake side: the law's output goes through a ``ZeroOrderHold`` of 1 ms (sampled at t_k = k ms,
-t_0 = 0 included) into the plant, and the simulator integrates between the samples with
-Runge-Kutta 3 (Drake's default error-controlled integrator) at target accuracy
-:data:`DRAKE_ACCURACY`. The only difference between the MuJoCo and Drake trajectories is then the
-integration (MuJoCo: RK4 in 2 substeps per period, converged to ~1e-6 rad on the shipped
-experiments): the largest |Δq| over the run, sampled at the control rows, must stay within
-:data:`AGREEMENT_BOUND`, which makes Drake a second, independent witness of the physics besides a
-speed peer. rtb runs its torque function continuously (at every RK45 stage, SciPy's default
+t_0 = 0 included) into the plant, and the simulator integrates between the samples with an
+error-controlled integrator at target accuracy :data:`DRAKE_ACCURACY`: Runge-Kutta 3 (Drake's
+default) and Runge-Kutta 5, each timed; the peer's time is the faster one's (RK3 on pd_g, RK5 on
+fbl, where RK3 at this accuracy takes ~15 steps per control period). The only difference between
+the MuJoCo and Drake trajectories is then the integration (MuJoCo: RK4 in 2 substeps per period,
+converged to ~1e-6 rad on the shipped experiments): the largest |Δq| over the run, sampled at the
+control rows, must stay within :data:`AGREEMENT_BOUND` for every Drake integrator, which makes
+Drake a second, independent witness of the physics besides a speed peer (measured: ~3e-10 rad). rtb runs its torque function continuously (at every RK45 stage, SciPy's default
 tolerances), so its |Δq| is reported for information only; its arm carries the same rotor inertia
 (``Jm``, ``G``) and friction (``B`` = F_v/K_r², which rtb scales by G²) as the plant.
 
@@ -85,8 +86,11 @@ DURATION = 2.0
 FBL_KP, FBL_KD = FblGains().kp, FblGains().kd
 #: The control period of every side that samples its law [s].
 CONTROL_PERIOD = 1e-3
-#: Drake's integrator and its target accuracy.
-DRAKE_INTEGRATOR = "runge_kutta3"
+#: Drake's error-controlled integrators the peer is timed with (its default, RK3, and RK5, the
+#: faster on fbl: at this accuracy RK3 needs ~15 steps per control period there, RK5 about one),
+#: and their target accuracy. The peer's time is the faster one's.
+DRAKE_INTEGRATORS = ("runge_kutta3", "runge_kutta5")
+DRAKE_INTEGRATOR = DRAKE_INTEGRATORS[0]
 DRAKE_ACCURACY = 1e-8
 #: The largest |Δq| [rad] MuJoCo's and Drake's trajectories may differ by over a run for the Drake
 #: rows to count (MuJoCo's default integration is converged to ~1e-6 rad; Drake's to far better).
@@ -387,51 +391,61 @@ def time_alternately(runs: dict[str, Callable[[], Any]], repeats: int) -> tuple[
 
 
 def compare_task(task: str, *, repeats: int, with_rtb: bool = False, with_drake: bool = True) -> dict[str, Any]:
-    """Run ``task`` on jointlab and the installed peers, alternately; times [s] and |Δq| [rad]."""
+    """Run ``task`` on jointlab and the installed peers, taking turns; times [s] and |Δq| [rad].
+
+    Drake runs once per integrator of :data:`DRAKE_INTEGRATORS`; ``drake_s`` is the fastest of
+    them (``drake_integrator``), ``drake_max_abs_dq_rad`` the largest |Δq| of any of them, and
+    ``drake_runs`` has each one's time, ratio, |Δq| and integrator work.
+    """
     runs: dict[str, Callable[[], Any]] = {"jointlab": jointlab_runner(task)}
-    drake_task = None
     if with_drake:
-        drake_task = DrakeTask(task)
-        runs["drake"] = drake_task.run
+        for integrator in DRAKE_INTEGRATORS:
+            runs[f"drake:{integrator}"] = DrakeTask(task, integrator=integrator).run
     if with_rtb:
         runs["rtb"] = rtb_runner()
     times, results = time_alternately(runs, repeats)
     ours = results["jointlab"]
-    out: dict[str, Any] = {"task": task, "repeats": repeats, "jointlab_s": times["jointlab"],
-                           "jointlab_complete": bool(ours.complete)}
-    for name in ("drake", "rtb"):
-        if name not in results:
-            continue
-        r = results[name]
-        out[f"{name}_s"] = times[name]
-        out[f"{name}_ratio"] = times[name] / times["jointlab"]
-        out[f"{name}_max_abs_dq_rad"] = max_abs_dq(r.t, r.q, ours.t, ours.q)
-        out[f"{name}_final_q"] = np.asarray(r.q[-1]).tolist()
-    if "rtb" in results:
-        out["rtb_evaluations"] = results["rtb"].evaluations
-    if "drake" in results:
-        out["drake_steps"] = results["drake"].steps
-        out["drake_derivative_evaluations"] = results["drake"].derivative_evaluations
-    out["jointlab_final_q"] = ours.q[-1].tolist()
+    base = times["jointlab"]
+    out: dict[str, Any] = {"task": task, "repeats": repeats, "jointlab_s": base,
+                           "jointlab_complete": bool(ours.complete), "jointlab_final_q": ours.q[-1].tolist()}
+    if with_rtb:
+        r = results["rtb"]
+        out.update(rtb_s=times["rtb"], rtb_ratio=times["rtb"] / base, rtb_max_abs_dq_rad=max_abs_dq(r.t, r.q, ours.t, ours.q),
+                   rtb_final_q=r.q[-1].tolist(), rtb_evaluations=r.evaluations)
+    if with_drake:
+        each = {}
+        for integrator in DRAKE_INTEGRATORS:
+            name = f"drake:{integrator}"
+            r = results[name]
+            each[integrator] = {"s": times[name], "ratio": times[name] / base,
+                                "max_abs_dq_rad": max_abs_dq(r.t, r.q, ours.t, ours.q), "steps": r.steps,
+                                "derivative_evaluations": r.derivative_evaluations, "final_q": r.q[-1].tolist()}
+        fastest = min(each, key=lambda k: each[k]["s"])
+        dqs = [e["max_abs_dq_rad"] for e in each.values()]
+        out.update(drake_s=each[fastest]["s"], drake_ratio=each[fastest]["ratio"], drake_integrator=fastest,
+                   drake_max_abs_dq_rad=math.nan if any(not math.isfinite(d) for d in dqs) else max(dqs),
+                   drake_steps=each[fastest]["steps"],
+                   drake_derivative_evaluations=each[fastest]["derivative_evaluations"], drake_runs=each)
     return out
 
 
 _GOALS = {
     "peer.rtb.pd_g": "jointlab pd_g 2 s ≤ 1.0× roboticstoolbox-python fdyn (same task, same arm)",
-    "peer.drake.pd_g": f"jointlab pd_g 2 s ≤ 1.0× Drake MultibodyPlant (RK3 at {DRAKE_ACCURACY:g}), "
+    "peer.drake.pd_g": f"jointlab pd_g 2 s ≤ 1.0× Drake MultibodyPlant (error control at {DRAKE_ACCURACY:g}), "
                        f"trajectories within {AGREEMENT_BOUND:g} rad",
     "peer.drake.fbl": f"jointlab fbl 2 s ≤ 1.0× Drake InverseDynamicsController on MultibodyPlant "
-                      f"(RK3 at {DRAKE_ACCURACY:g}), trajectories within {AGREEMENT_BOUND:g} rad",
+                      f"(error control at {DRAKE_ACCURACY:g}), trajectories within {AGREEMENT_BOUND:g} rad",
 }
 
 
 def _row(id: str, task: dict[str, Any] | None, peer: str, *, judged: bool) -> Target:
     """The target row of ``peer`` on a compared ``task`` (None: the peer is not installed).
 
-    value = peer time / jointlab time, met when >= 1.0. For a ``judged`` row (Drake) the engines
-    must also agree: when |Δq| exceeds :data:`AGREEMENT_BOUND` (or is not finite) the time
-    comparison is void -- the peer integrated a different system -- and value is NaN (missed), the
-    ratio kept in ``measured``.
+    value = peer time / jointlab time, met when >= 1.0; for Drake the peer's time is its fastest
+    integrator's. For a ``judged`` row (Drake) the engines must also agree: when |Δq| (the largest
+    over Drake's integrators) exceeds :data:`AGREEMENT_BOUND` or is not finite, the time comparison
+    is void -- the peer integrated a different system -- and value is NaN (missed), the ratio kept
+    in ``measured`` as ``time_ratio``. So ``met`` means faster *and* agreeing.
     """
     if task is None:
         return target(id, _GOALS[id], math.nan, 1.0, sense=">=", profile=NOT_INSTALLED, note=NOT_INSTALLED)
@@ -439,8 +453,11 @@ def _row(id: str, task: dict[str, Any] | None, peer: str, *, judged: bool) -> Ta
     measured = {f"{peer}_s": task[f"{peer}_s"], "time_ratio": ratio, "max_abs_dq_rad": dq,
                 "dq_bound_rad": AGREEMENT_BOUND, "dq_in_verdict": judged, "repeats": task["repeats"]}
     if peer == "drake":
-        measured.update(integrator=DRAKE_INTEGRATOR, accuracy=DRAKE_ACCURACY, steps=task["drake_steps"],
+        measured.update(integrator=task.get("drake_integrator"), accuracy=DRAKE_ACCURACY, steps=task["drake_steps"],
                         derivative_evaluations=task["drake_derivative_evaluations"])
+        for integrator, e in task.get("drake_runs", {}).items():
+            measured[f"{integrator}_s"] = e["s"]
+            measured[f"{integrator}_max_abs_dq_rad"] = e["max_abs_dq_rad"]
     else:
         measured.update(integrator="SciPy RK45, default tolerances", evaluations=task["rtb_evaluations"])
     baseline = {"jointlab_s": task["jointlab_s"], "integrator": "MuJoCo RK4 × 2 substeps per 1 ms"}
@@ -455,8 +472,8 @@ def _row(id: str, task: dict[str, Any] | None, peer: str, *, judged: bool) -> Ta
                    f"{task['rtb_evaluations']} times over the smooth regulation, jointlab's RK4 × 2 "
                    f"{JOINTLAB_EVALUATIONS} times (every 1 ms period) -- at the price of |Δq| = {dq:.2g} rad")
     else:
-        profile = (f"Drake takes {task['drake_s'] * 1e3:.1f} ms against jointlab's {task['jointlab_s'] * 1e3:.1f} ms "
-                   f"(median of {task['repeats']}): {task['drake_steps']} RK3 steps, "
+        profile = (f"Drake ({task.get('drake_integrator')}) takes {task['drake_s'] * 1e3:.1f} ms against jointlab's "
+                   f"{task['jointlab_s'] * 1e3:.1f} ms (median of {task['repeats']}): {task['drake_steps']} steps, "
                    f"{task['drake_derivative_evaluations']} derivative evaluations, against jointlab's "
                    f"{JOINTLAB_EVALUATIONS}")
     note = "" if judged else ("|Δq| for information: rtb runs the law continuously (every RK45 stage) at SciPy's "
@@ -479,7 +496,7 @@ def peer_targets(*, quick: bool) -> tuple[list[Target], dict]:
         "versions": {"drake": _version("drake"), "roboticstoolbox-python": _version("roboticstoolbox-python"),
                      "mujoco": _version("mujoco"), "pin": _version("pin")},
         "agreement_bound_rad": AGREEMENT_BOUND,
-        "drake": {"integrator": DRAKE_INTEGRATOR, "accuracy": DRAKE_ACCURACY, "control": "ZeroOrderHold 1 ms"},
+        "drake": {"integrators": list(DRAKE_INTEGRATORS), "accuracy": DRAKE_ACCURACY, "control": "ZeroOrderHold 1 ms"},
         "tasks": {},
     }
     if not have_drake:
