@@ -31,9 +31,8 @@ Example: a PD on the joint error with its reference term precomputed::
         def setup(self, ref):
             kp, kd = self.gains.kp / self.gear, self.gains.kd / self.gear
             G = np.hstack([np.diag(kp), np.diag(kd)])
-            return {"G": G, "ff": ref.q * kp + ref.dq * kd, "tmp": np.zeros(self.n)}
+            return affine_setup(G, ref.q * kp + ref.dq * kd)
 
-        @staticmethod
         @staticmethod
         def law(p, k, x, out):
             affine(p, k, x, out)          # out = ff[k] − G x
@@ -48,6 +47,7 @@ from typing import Any, Callable, ClassVar, Mapping, Sequence
 
 import numpy as np
 
+from jointlab.control import kernels
 from jointlab.errors import ConfigError
 from jointlab.model.pinocchio_model import ControllerModel
 
@@ -117,8 +117,8 @@ class LawParams:
         internals: the logged internals by name, (B, n) arrays the law overwrites each period.
         x, u: the law's input (B, 2n) and output (B, n): the same arrays every period, so
             ``prepare`` may make views of them; q and dq are the (B, n) views of x.
-        saturated: (B, n) bool, where the drive limited the previous period's torque (None on a
-            plant without torque limits); saturating: whether any did (a cheap test for laws with
+        saturated: (B, n) bool, where the drive limited the previous period's torque (all False on
+            a plant without torque limits); saturating: whether any did (a cheap test for laws with
             an integrator, which hold it there: no wind-up).
         live: (B,) bool, which simulations still run (model loops skip the others).
         errors: simulation index -> message, for model calls that raised (filled by :func:`each_model`).
@@ -134,7 +134,8 @@ class LawParams:
         self.active: list[int] = list(range(size))
         self.errors: dict[int, str] = {}
         self.internals: dict[str, np.ndarray] = {}
-        self.saturated: np.ndarray | None = None
+        #: where the drive limited the previous period's torque (all False on a plant without limits)
+        self.saturated: np.ndarray = np.zeros((size, n), dtype=bool)
         self.saturating = False
 
     def rows(self, arr: np.ndarray) -> list[np.ndarray]:
@@ -228,11 +229,14 @@ class Controller(ABC):
 
 
 def stack_setups(controllers: Sequence[Controller], refs: Sequence[Any], *, rows: int,
-                 x: np.ndarray | None = None, u: np.ndarray | None = None) -> LawParams:
+                 x: np.ndarray | None = None, u: np.ndarray | None = None,
+                 internals: Mapping[str, np.ndarray] | None = None) -> LawParams:
     """One :class:`LawParams` for controllers of one class, each with its reference samples.
 
     ``refs`` is one reference for all or one per controller (each with ``rows`` rows); ``x`` (B, 2n)
-    and ``u`` (B, n) are the buffers the loop will pass to the law (new ones when None).
+    and ``u`` (B, n) are the buffers the loop will pass to the law, ``internals`` the (B, n)
+    buffers of its internals by name (new ones when None: the loop passes views of its row buffer,
+    so what the law writes there is logged with the row).
     """
     cls = type(controllers[0])
     size, n = len(controllers), controllers[0].n
@@ -251,7 +255,9 @@ def stack_setups(controllers: Sequence[Controller], refs: Sequence[Any], *, rows
     for name, attr in (("qd", "q"), ("dqd", "dq"), ("ddqd", "ddq")):
         arr = np.stack([getattr(r, attr) for r in refs], axis=1)  # (rows, 1 or B, n)
         setattr(p, name, np.broadcast_to(arr, (rows, size, n)))
-    p.internals = {name: np.zeros((size, n)) for name in cls.internal_names}
+    p.internals = {name: np.zeros((size, n)) if internals is None else internals[name] for name in cls.internal_names}
+    for arr in p.internals.values():
+        arr[...] = 0.0
     p.x = np.zeros((size, 2 * n)) if x is None else x
     p.u = np.zeros((size, n)) if u is None else u
     p.q, p.dq = p.x[:, :n], p.x[:, n:]
@@ -263,17 +269,15 @@ def stack_setups(controllers: Sequence[Controller], refs: Sequence[Any], *, rows
 # --- building blocks of the built-in laws ------------------------------------------------------
 def affine_setup(G: np.ndarray, ff: np.ndarray) -> dict[str, np.ndarray]:
     """Setup arrays of tau_m = ff[k] − G·x: ``G`` (m, 2n) on x = (q, q̇), ``ff`` (rows, m)."""
-    G = np.asarray(G, dtype=float)
-    return {"G": G, "ff": np.asarray(ff, dtype=float), "Gx": np.zeros(G.shape[0])}
+    return {"G": np.asarray(G, dtype=float), "ff": np.asarray(ff, dtype=float)}
 
 
 def affine(p: LawParams, k: int, x: np.ndarray, out: np.ndarray) -> None:
-    """out = ff[k] − G·x for every simulation (``np.matvec``: one matrix-vector product each).
+    """out = ff[k] − G·x for every simulation (one compiled call, :func:`kernels.affine`).
 
     Needs the keys of :func:`affine_setup` (``ff`` listed in ``per_row``); ``out`` is (B, m).
     """
-    np.matvec(p.G, x, out=p.Gx)
-    np.subtract(p.ff[k], p.Gx, out=out)
+    kernels.affine(k, x, out, p.G, p.ff)
 
 
 def each_model(p: LawParams, fn: Callable[..., np.ndarray], out: np.ndarray, *arrays: np.ndarray) -> None:
@@ -286,6 +290,10 @@ def each_model(p: LawParams, fn: Callable[..., np.ndarray], out: np.ndarray, *ar
     """
     pairs = p.pairs
     try:
+        if p.size == 1 and len(arrays) == 3 and p.active:  # a single run: no loop
+            model, data = pairs[0]
+            out[0] = fn(model, data, arrays[0][0], arrays[1][0], arrays[2][0])
+            return
         count = len(arrays)
         if count == 3:
             a, b, c = arrays

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from jointlab.control import kernels
 from jointlab.control.base import Controller, Gains, each_model, per_joint
 
 
@@ -40,7 +41,7 @@ class FeedbackLinearization(Controller):
             "y_ref": ref.ddq + self.kd * ref.dq + self.kp * ref.q,  # the reference part of y [rad/s²]
             "fv": np.asarray(self.model.drives.viscous_friction, dtype=float),
             "inv_gear": 1.0 / self.gear,
-            "y": np.zeros(n), "tmp": np.zeros(n), "tau": np.zeros(n),
+            "y": np.zeros(n), "tau": np.zeros(n),
         }
 
     @staticmethod
@@ -49,12 +50,6 @@ class FeedbackLinearization(Controller):
 
     @staticmethod
     def law(p, k, x, out):
-        y, tmp, tau, dq = p.y, p.tmp, p.tau, p.dq
-        np.multiply(p.kp, p.q, out=y)
-        np.multiply(p.kd, dq, out=tmp)
-        y += tmp
-        np.subtract(p.y_ref[k], y, out=y)  # y = q̈_d + K_d ė + K_p e
-        each_model(p, pin.rnea, tau, p.q_rows, p.dq_rows, p.y_rows)
-        np.multiply(p.fv, dq, out=tmp)
-        tmp += tau
-        np.multiply(tmp, p.inv_gear, out=out)
+        kernels.outer_loop(k, x, p.y, p.kp, p.kd, p.y_ref)  # y = q̈_d + K_d ė + K_p e
+        each_model(p, pin.rnea, p.tau, p.q_rows, p.dq_rows, p.y_rows)  # M(q) y + C q̇ + g
+        kernels.joint_to_motor(x, p.tau, p.fv, p.inv_gear, out)  # K_r⁻¹(tau + F_v q̇)

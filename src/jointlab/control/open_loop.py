@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from jointlab.control import kernels
 from jointlab.control.base import Controller, Gains, each_model
 
 
@@ -34,12 +35,9 @@ class ModelCompensation(Controller):
 
     def setup(self, ref):
         return {"fv": np.asarray(self.model.drives.viscous_friction, dtype=float), "inv_gear": 1.0 / self.gear,
-                "tmp": np.zeros(self.n), "nle": np.zeros(self.n)}
+                "nle": np.zeros(self.n)}
 
     @staticmethod
     def law(p, k, x, out):
-        tmp = p.tmp
-        np.multiply(p.fv, p.dq, out=tmp)
         each_model(p, pin.nonLinearEffects, p.nle, p.q_rows, p.dq_rows)
-        tmp += p.nle
-        np.multiply(tmp, p.inv_gear, out=out)
+        kernels.joint_to_motor(x, p.nle, p.fv, p.inv_gear, out)

@@ -6,7 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from jointlab.control.base import Controller, Gains, affine, affine_setup, per_joint
+from jointlab.control import kernels
+from jointlab.control.base import Controller, Gains, affine_setup, per_joint
 
 
 @dataclass(frozen=True)
@@ -35,4 +36,4 @@ class PD(Controller):
 
     @staticmethod
     def law(p, k, x, out):
-        affine(p, k, x, out)
+        kernels.affine(k, x, out, p.G, p.ff)  # ff[k] − G x

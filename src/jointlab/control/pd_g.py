@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from jointlab.control import kernels
 from jointlab.control.base import affine, each_model
 from jointlab.control.pd import PD, PdGains
 
@@ -14,11 +15,10 @@ class PDGravity(PD):
     gains_type = PdGains
 
     def setup(self, ref):
-        return {**super().setup(ref), "inv_gear": 1.0 / self.gear, "g": np.zeros(self.n)}
+        return {**super().setup(ref), "inv_gear": 1.0 / self.gear, "g": np.zeros(self.n), "zero": np.zeros(self.n)}
 
     @staticmethod
     def law(p, k, x, out):
         affine(p, k, x, out)
         each_model(p, pin.computeGeneralizedGravity, p.g, p.q_rows)
-        p.g *= p.inv_gear
-        out += p.g
+        kernels.add_scaled(out, p.g, p.inv_gear, p.zero)  # out += K_r⁻¹ g(q)

@@ -12,7 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from jointlab.control.base import Controller, Gains, affine, affine_setup, per_joint
+from jointlab.control import kernels
+from jointlab.control.base import Controller, Gains, affine_setup, per_joint
 
 
 @dataclass(frozen=True)
@@ -44,24 +45,10 @@ class PID(Controller):
             "ki": self.ki / self.gear,
             "dt_qd": ref.q * self.dt,
             "limit": self.limit,
-            "neg_limit": -self.limit,
             "integral": np.zeros(self.n),  # ∫e dt [rad·s], the law's state
-            "tmp": np.zeros(self.n),
         }
 
     @staticmethod
     def law(p, k, x, out):
-        affine(p, k, x, out)
-        integral, tmp = p.integral, p.tmp
-        np.multiply(p.ki, integral, out=tmp)
-        out += tmp
-        np.multiply(p.q, p.dt, out=tmp)
-        if p.saturating:  # anti-wind-up: no integration where the drive is limited and e pushes further
-            inc = p.dt_qd[k] - tmp  # e·dt
-            inc[p.saturated & (inc * out > 0)] = 0.0
-            integral += inc
-        else:
-            integral += p.dt_qd[k]
-            integral -= tmp
-        np.minimum(integral, p.limit, out=integral)  # the clamp, without np.clip's overhead
-        np.maximum(integral, p.neg_limit, out=integral)
+        kernels.affine(k, x, out, p.G, p.ff)
+        kernels.integrate_clamped(k, x, out, p.ki, p.integral, p.dt_qd, p.dt, p.limit, p.saturated, p.saturating)

@@ -17,7 +17,8 @@ from typing import Any
 import numpy as np
 
 from jointlab.control import design
-from jointlab.control.base import Controller, Gains, affine, affine_setup
+from jointlab.control import kernels
+from jointlab.control.base import Controller, Gains, affine_setup
 from jointlab.errors import ConfigError
 
 DESIGNS = ("continuous", "discrete")
@@ -114,7 +115,7 @@ class PolePlacement(Controller):
 
     @staticmethod
     def law(p, k, x, out):
-        affine(p, k, x, out)
+        kernels.affine(k, x, out, p.G, p.ff)  # ff[k] − G x
 
     def describe(self):
         out = super().describe()

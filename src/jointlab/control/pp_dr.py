@@ -34,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from jointlab.control import kernels
 from jointlab.control.base import affine, each_model
 from jointlab.control.pp import PolePlacement, PpGains, check_choice
 from jointlab.errors import ConfigError
@@ -96,7 +97,7 @@ class PolePlacementDR(PolePlacement):
     @staticmethod
     def law(p, k, x, out):
         affine(p, k, x, out)
-        out += disturbance(p, k, x)
+        add_disturbance(p, k, x, out)
 
     def describe(self):
         out = super().describe()
@@ -109,6 +110,7 @@ def prepare_disturbance(p) -> None:
     row views of the acceleration buffer that Pinocchio reads."""
     p.measured_all, p.measured_any = bool(p.measured.all()), bool(p.measured.any())
     p.acc_rows = p.rows(p.acc_used)
+    p.reject_mask = np.ones(p.size, dtype=bool)  # where d̂ is added (all, unless a ``reject`` flag says)
 
 
 def measured_acceleration(p, k: int) -> np.ndarray:
@@ -125,14 +127,13 @@ def measured_acceleration(p, k: int) -> np.ndarray:
     return acc
 
 
-def disturbance(p, k: int, x: np.ndarray) -> np.ndarray:
-    """d̂ of row k into ``p.internals["d"]`` (B, n) [N·m, motor side], and returned."""
-    d = p.internals["d"]
+def add_disturbance(p, k: int, x: np.ndarray, out: np.ndarray) -> None:
+    """d̂ of row k into ``p.internals["d"]`` (B, n) [N·m, motor side], added to ``out`` where
+    ``p.reject_mask`` is set (d̂ is zero elsewhere)."""
     if not p.measured_any:  # q̈_d everywhere: the precomputed rows
         each_model(p, pin.rnea, p.tau, p.q_rows, p.dq_rows, p.ddqd[k])
-        np.multiply(p.tau, p.inv_gear, out=d)
-        d -= p.inertial[k]
-        return d
+        kernels.disturbance_term(out, p.internals["d"], p.tau, p.inv_gear, p.inertial[k], p.reject_mask)
+        return
     a, m_a = p.acc_used, p.diff  # the acceleration fed to d̂ and K_r⁻¹ M̄ a
     a[:] = measured_acceleration(p, k)
     np.multiply(a, p.m_bar_gear, out=m_a)
@@ -141,23 +142,18 @@ def disturbance(p, k: int, x: np.ndarray) -> np.ndarray:
         a[reference] = p.ddqd[k][reference]
         m_a[reference] = p.inertial[k][reference]
     each_model(p, pin.rnea, p.tau, p.q_rows, p.dq_rows, p.acc_rows)
-    np.multiply(p.tau, p.inv_gear, out=d)
-    d -= m_a
-    return d
+    kernels.disturbance_term(out, p.internals["d"], p.tau, p.inv_gear, m_a, p.reject_mask)
 
 
 def add_disturbance_where_rejected(p, k: int, x: np.ndarray, out: np.ndarray) -> None:
     """out += d̂ for the simulations whose ``reject`` flag is set (d̂ stays zero for the others)."""
-    if p.reject_all:
-        out += disturbance(p, k, x)
-    elif p.reject_any:
-        d = disturbance(p, k, x)
-        d[~p.reject] = 0.0
-        out += d
+    if p.reject_any:
+        add_disturbance(p, k, x, out)
 
 
 def prepare_rejection(p) -> None:
-    """``reject_all`` / ``reject_any``: the batch's ``reject`` flags as Python bools (cheap to test),
-    and what :func:`prepare_disturbance` makes."""
+    """``reject_any``: whether any simulation of the batch adds d̂ (its model is not called
+    otherwise), and what :func:`prepare_disturbance` makes, with the ``reject`` flags as its mask."""
     prepare_disturbance(p)
-    p.reject_all, p.reject_any = bool(p.reject.all()), bool(p.reject.any())
+    p.reject_mask = np.ascontiguousarray(p.reject, dtype=bool).reshape(p.size)
+    p.reject_any = bool(p.reject_mask.any())

@@ -12,7 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from jointlab.control.base import affine, check_flag, per_joint
+from jointlab.control import kernels
+from jointlab.control.base import check_flag, per_joint
 from jointlab.control.pp_dr import PolePlacementDR, PpDrGains, add_disturbance_where_rejected, prepare_rejection
 
 
@@ -47,26 +48,16 @@ class PolePlacementSM(PolePlacementDR):
         s_gain = np.hstack([np.diag(self.gamma), np.eye(n)])
         out["G"] = np.vstack([out["G"], s_gain])
         out["ff"] = np.hstack([out["ff"], self.gamma * ref.q + ref.dq])
-        out["Gx"] = np.zeros(2 * n)
-        out.update(both=np.zeros(2 * n), ks=self.ks, neg_ks=-self.ks, ks_phi=self.ks / self.phi,
-                   robust=np.zeros(n), reject=np.array(self.reject))
+        out.update(both=np.zeros(2 * n), ks=self.ks, ks_phi=self.ks / self.phi, reject=np.array(self.reject))
         return out
 
     @staticmethod
     def prepare(p):
         prepare_rejection(p)
-        n = p.n
-        p.lin = p.both[:, :n]
-        p.internals["s"] = p.both[:, n:]  # S is logged straight from the product's rows
 
     @staticmethod
     def law(p, k, x, out):
-        robust = p.robust
-        affine(p, k, x, p.both)
-        # ks·sat(S/φ) = clip(S·ks/φ, −ks, ks) for ks >= 0; minimum/maximum are much cheaper than clip
-        np.multiply(p.internals["s"], p.ks_phi, out=robust)
-        np.minimum(robust, p.ks, out=robust)
-        np.maximum(robust, p.neg_ks, out=robust)
-        np.add(p.lin, robust, out=out)
+        # K(x_d − x) + ks·sat(S/φ) = K(x_d − x) + clip(S·ks/φ, −ks, ks) for ks >= 0
+        kernels.sliding_mode(k, x, out, p.G, p.ff, p.both, p.ks_phi, p.ks, p.internals["s"])
         add_disturbance_where_rejected(p, k, x, out)
 

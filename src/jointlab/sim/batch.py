@@ -177,15 +177,14 @@ class BatchDriver:
 class SummaryRecorder:
     """Keeps one block of rows at a time and folds it into per-simulation running sums."""
 
-    def __init__(self, rows: int, size: int, layout: Layout, names: Sequence[str], qd: np.ndarray, gear: np.ndarray,
+    def __init__(self, rows: int, size: int, layout: Layout, width: int, qd: np.ndarray, gear: np.ndarray,
                  band: float):
         m, n = min(CHECK_EVERY, rows), layout.n
-        self.XU = np.empty((m, size, layout.width))
+        self.XU = np.empty((m, size, width))
         self.X, self.U = self.XU[:, :, : 2 * n], self.XU[:, :, layout.segment("u")]
         sat = layout.segment("saturated")
         self.S = self.XU[:, :, sat] if sat is not None else None
         self.saturated_rows = np.zeros((size, n)) if sat is not None else None
-        self.extras = {name: np.full((m, size, n), np.nan) for name in names}
         self.n, self.qd, self.gear, self.band = n, qd, gear, band
         self.sum_e2 = np.zeros((size, n))
         self.max_e = np.zeros(size)
@@ -195,8 +194,8 @@ class SummaryRecorder:
         self.peak_u = np.zeros(size)
         self.peak_speed = np.zeros(size)
 
-    def block(self, start: int, length: int):
-        return self.XU[:length], {k: v[:length] for k, v in self.extras.items()}
+    def block(self, start: int, length: int) -> np.ndarray:
+        return self.XU[:length]
 
     def fold(self, start: int, stop: int, kept: np.ndarray) -> None:
         """Add rows [start, stop) of each simulation, up to the row it stopped at."""
@@ -336,13 +335,12 @@ def _run(setup: _Setup, *, max_speed: float, record: bool, band: float):
     s = setup
     nsim, n, rows, t = s.nsim, s.n, s.rows, s.t
     layout = s.chain.layout if s.chain is not None else Layout(n)
-    groups, xu = make_groups(s.controllers, s.samples, rows, layout)
-    names = sorted({name for c in s.controllers for name in c.internal_names})
+    groups, xu, columns = make_groups(s.controllers, s.samples, rows, layout)
     dt = s.dt
     if record:
-        recorder = FullRecorder(rows, nsim, layout.width, n, names)
+        recorder = FullRecorder(rows, nsim, xu.shape[1], n, columns)
     else:
-        recorder = SummaryRecorder(rows, nsim, layout, names, s.qd, s.gear, band)
+        recorder = SummaryRecorder(rows, nsim, layout, xu.shape[1], s.qd, s.gear, band)
     res = run_closed_loop(BatchDriver(s.batch, s.substeps), groups, xu, recorder, size=nsim, n=n, rows=rows, dt=dt,
                           max_speed=max_speed, chain=s.chain)
     kept, failures, kinds = res.kept, res.failures, res.failure_kinds

@@ -23,7 +23,7 @@ import contextlib
 import functools
 import math
 from dataclasses import dataclass, field
-from typing import Any, Iterator, Sequence
+from typing import Any, Iterator, Mapping, Sequence
 
 import mujoco
 import numpy as np
@@ -174,19 +174,23 @@ class SingleDriver:
 
 
 # --- the rows kept ----------------------------------------------------------------------------
+def internal_columns(width: int, n: int, names: Sequence[str]) -> dict[str, slice]:
+    """Columns of each logged internal in the loop's row buffer: n each, after the plant's ``width``."""
+    return {name: slice(width + i * n, width + (i + 1) * n) for i, name in enumerate(names)}
+
+
 class FullRecorder:
     """Every row of every simulation: XU (rows, B, width), the loop's row buffer each period (state,
-    torque and what a realistic plant adds, see :class:`~jointlab.plant.chain.Layout`), and the
-    internals (rows, B, n) by name."""
+    torque and what a realistic plant adds, see :class:`~jointlab.plant.chain.Layout`, then the
+    controllers' internals), and ``extras``, the internals (rows, B, n) by name (views of XU)."""
 
-    def __init__(self, rows: int, size: int, width: int, n: int, names: Sequence[str]):
+    def __init__(self, rows: int, size: int, width: int, n: int, columns: Mapping[str, slice]):
         self.XU = np.empty((rows, size, width))  # one copy a period logs the whole row
-        self.extras = {name: np.full((rows, size, n), np.nan) for name in names}
+        self.extras = {name: self.XU[:, :, cols] for name, cols in columns.items()}
 
-    def block(self, start: int, length: int):
-        """Buffers for rows start..start+length−1: views into the logs."""
-        sl = slice(start, start + length)
-        return self.XU[sl], {k: v[sl] for k, v in self.extras.items()}
+    def block(self, start: int, length: int) -> np.ndarray:
+        """The buffer for rows start..start+length−1: a view into the log."""
+        return self.XU[start:start + length]
 
     def fold(self, start: int, stop: int, kept: np.ndarray) -> None:
         """Rows [start, stop) are final (nothing to do: they are already in the logs)."""
@@ -218,6 +222,9 @@ class _Group:
     index: Any  # a slice (views) or an index array into the batch
     ids: np.ndarray
     names: list[str]
+    #: (columns in the row buffer, the law's (B, n) array) of each internal it logs, when the law's
+    #: arrays are not already views of the row buffer (a group of scattered simulations)
+    scatter: list[tuple[slice, np.ndarray]] = field(default_factory=list)
 
     @property
     def contiguous(self) -> bool:
@@ -241,17 +248,21 @@ def _index(ids: list[int]) -> Any:
 
 
 def make_groups(controllers: Sequence[Controller], refs: Sequence[Any], rows: int,
-                layout: Layout | None = None) -> tuple[list[_Group], np.ndarray]:
+                layout: Layout | None = None) -> tuple[list[_Group], np.ndarray, dict[str, slice]]:
     """Group the controllers by class and stack each group's setups (refs: one, or one per controller).
 
-    Returns the groups and the batch's row buffer ``xu`` (B, layout.width): the true state, the
-    torque received and, with a realistic plant, the measured state, the command and the rotors
-    (:class:`~jointlab.plant.chain.Layout`). The loop fills it every period; the laws read
-    ``layout.law_x`` and write ``layout.law_u`` (views for a group of consecutive simulations).
+    Returns the groups, the batch's row buffer ``xu`` (B, width) and the columns of the internals
+    in it. A row holds the true state, the torque received and, with a realistic plant, the
+    measured state, the command and the rotors (:class:`~jointlab.plant.chain.Layout`), then every
+    internal the controllers log (NaN for a simulation whose controller has no such internal). The
+    loop fills it every period and logs it in one copy; the laws read ``layout.law_x`` and write
+    ``layout.law_u`` and their internals (views for a group of consecutive simulations).
     """
     size, n = len(controllers), controllers[0].n
     layout = layout or Layout(n)
-    xu = np.zeros((size, layout.width))
+    names = sorted({name for c in controllers for name in c.internal_names})
+    columns = internal_columns(layout.width, n, names)
+    xu = np.zeros((size, layout.width + n * len(names)))
     x, u = xu[:, layout.law_x], xu[:, layout.law_u]
     by_class: dict[type, list[int]] = {}
     for i, c in enumerate(controllers):
@@ -261,10 +272,16 @@ def make_groups(controllers: Sequence[Controller], refs: Sequence[Any], rows: in
         members = [controllers[i] for i in ids]
         group_refs = refs if len(refs) == 1 else [refs[i] for i in ids]
         index = _index(ids)
+        for name in names:
+            if name not in cls.internal_names:
+                xu[index, columns[name]] = np.nan
         views = isinstance(index, slice)
-        params = stack_setups(members, group_refs, rows=rows, x=x[index] if views else None, u=u[index] if views else None)
-        groups.append(_Group(cls, params, index, np.asarray(ids), [c.name for c in members]))
-    return groups, xu
+        internals = {name: xu[index, columns[name]] for name in cls.internal_names} if views else None
+        params = stack_setups(members, group_refs, rows=rows, x=x[index] if views else None, u=u[index] if views else None,
+                              internals=internals)
+        scatter = [] if views else [(columns[name], params.internals[name]) for name in cls.internal_names]
+        groups.append(_Group(cls, params, index, np.asarray(ids), [c.name for c in members], scatter))
+    return groups, xu, columns
 
 
 def run_closed_loop(driver: Any, groups: list[_Group], xu: np.ndarray, recorder: Any, *, size: int,
@@ -278,6 +295,10 @@ def run_closed_loop(driver: Any, groups: list[_Group], xu: np.ndarray, recorder:
     Never raises on a failed simulation: it is stopped at its first bad row (state not finite or
     faster than ``max_speed`` [rad/s], torque not finite, controller raised, MuJoCo interfered),
     frozen, and reported in the result, while the others go on.
+
+    The rows run in blocks of :data:`CHECK_EVERY`; each block is checked at its end. One ideal
+    plant under one law (a single run) takes a shorter path through each row, the same steps in
+    the same order: read the state, the law, log, actuate, step.
     """
     steps = rows - 1
     qpos, qvel, ctrl = driver.qpos, driver.qvel, driver.ctrl
@@ -309,13 +330,9 @@ def run_closed_loop(driver: Any, groups: list[_Group], xu: np.ndarray, recorder:
     if chain is not None:
         for g in groups:
             g.params.saturated = chain.saturated[g.index]
-    start = 0
-    XUb, Eb = recorder.block(0, min(CHECK_EVERY, rows))
-    logs = [[(Eb[name], g.index, g.params.internals[name]) for name in g.cls.internal_names] for g in groups]
-    laws = [(g.cls.law, g.params, g.index, g.contiguous, logs[j], g) for j, g in enumerate(groups)]
+    laws = [(g.cls.law, g.params, g.index, g.contiguous, g.scatter, g) for g in groups]
     step_all, step_some, concatenate = driver.step_all, driver.step, np.concatenate
-    block_end = CHECK_EVERY - 1
-    law0, p0, _, _, logs0, g0 = laws[0]
+    law0, p0, _, _, _, g0 = laws[0]
 
     def raised(g: _Group, p: LawParams, k: int, exc: Exception) -> None:
         for i in g.ids[p.live]:
@@ -336,74 +353,108 @@ def run_closed_loop(driver: Any, groups: list[_Group], xu: np.ndarray, recorder:
         x_flat = x_true.reshape(-1)  # the one simulation's (q, q̇), a view of the row
         if chain is not None:
             mj = None  # the chain reads qpos/qvel itself
-    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
-        for k in range(rows):
-            j = k - start
-            # measure: the exact state, or what the sensors of a realistic plant give
-            if chain is not None:
-                chain.measure(qpos, qvel, xu)
-            elif mj is not None:
-                get_state(mj_model, mj_data, x_flat, state_spec)  # (qpos, qvel) in one call
-            else:
-                concatenate((qpos, qvel), axis=1, out=x_true)
-            if single:  # one law for the whole batch: no gathering or scattering of rows
-                try:
-                    law0(p0, k, x, u)
-                except CONTROLLER_ERRORS as exc:
-                    raised(g0, p0, k, exc)
-                if p0.errors:
-                    model_errors(g0, p0, k)
-                for arr, where, value in logs0:
-                    arr[j, where] = value
-            else:
-                for law, p, index, views, group_logs, g in laws:
-                    if not views:
-                        np.take(x, index, axis=0, out=p.x)
-                    try:
-                        law(p, k, p.x, p.u)
-                    except CONTROLLER_ERRORS as exc:
-                        raised(g, p, k, exc)
-                    if p.errors:
-                        model_errors(g, p, k)
-                    if not views:
-                        u[index] = p.u
-                    for arr, where, value in group_logs:
-                        arr[j, where] = value
-            # actuate: the torque as commanded, or as a realistic drive delivers it
-            if chain is not None:
-                saturating = chain.actuate(xu)
-                for g in groups:
-                    g.params.saturating = saturating
-            XUb[j] = xu
-            ctrl[...] = u_applied
-            if ids is not None:
-                ctrl[~live] = 0.0
-            if j == block_end or k == steps or pending:
-                if _check_block(XUb[: j + 1, :, checked_x], XUb[: j + 1, :, checked_u], start, live, pending, stop, n, max_speed, groups, driver, dt):
-                    refreeze()
-                done = not live.any()
-                if j == block_end or k == steps or done:
-                    recorder.fold(start, k + 1, kept)
-                if done:
-                    break
-                if j == block_end and k < steps:
-                    start = k + 1
-                    XUb, Eb = recorder.block(start, min(CHECK_EVERY, rows - start))
-                    for j2, g in enumerate(groups):
-                        logs[j2][:] = [(Eb[name], g.index, g.params.internals[name]) for name in g.cls.internal_names]
+    fast = mj is not None and single  # a single run on the ideal plant
+    if fast:
+        ctrl_flat, u_flat, errors = ctrl.reshape(-1), u_applied.reshape(-1), p0.errors
+
+    def fast_rows(XUb: np.ndarray, start: int, stop_row: int) -> int:
+        """Rows [start, stop_row) of a single run on the ideal plant; returns the rows done (fewer
+        when the law raised or its model failed: the block then ends at that row)."""
+        for k in range(start, stop_row):
+            get_state(mj_model, mj_data, x_flat, state_spec)
+            try:
+                law0(p0, k, x, u)
+            except CONTROLLER_ERRORS as exc:
+                raised(g0, p0, k, exc)
+                XUb[k - start] = xu
+                return k + 1 - start
+            XUb[k - start] = xu
+            if errors:
+                model_errors(g0, p0, k)
+                return k + 1 - start
+            ctrl_flat[:] = u_flat
             if k < steps:
-                try:
-                    if mj is not None:
-                        mj_step(mj_model, mj_data, substeps)
-                    elif ids is None:
-                        step_all()
+                mj_step(mj_model, mj_data, substeps)
+        return stop_row - start
+
+    start = 0
+    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+        while start < rows:
+            length = min(CHECK_EVERY, rows - start)
+            XUb = recorder.block(start, length)
+            if fast:
+                done_rows = fast_rows(XUb, start, start + length)
+                k = start + done_rows - 1
+                j = done_rows - 1
+            else:
+                for k in range(start, start + length):
+                    j = k - start
+                    # measure: the exact state, or what the sensors of a realistic plant give
+                    if chain is not None:
+                        chain.measure(qpos, qvel, xu)
+                    elif mj is not None:
+                        get_state(mj_model, mj_data, x_flat, state_spec)  # (qpos, qvel) in one call
                     else:
-                        step_some(ids)
-                except driver.StepError as exc:
-                    for i, msg in driver.errors_of(exc).items():
-                        if live[i]:
-                            stop(i, k + 1, "diverged", f"MuJoCo raised: {msg}")
-                    refreeze()
+                        concatenate((qpos, qvel), axis=1, out=x_true)
+                    if single:  # one law for the whole batch: no gathering or scattering of rows
+                        try:
+                            law0(p0, k, x, u)
+                        except CONTROLLER_ERRORS as exc:
+                            raised(g0, p0, k, exc)
+                        if p0.errors:
+                            model_errors(g0, p0, k)
+                    else:
+                        for law, p, index, views, scatter, g in laws:
+                            if not views:
+                                np.take(x, index, axis=0, out=p.x)
+                            try:
+                                law(p, k, p.x, p.u)
+                            except CONTROLLER_ERRORS as exc:
+                                raised(g, p, k, exc)
+                            if p.errors:
+                                model_errors(g, p, k)
+                            if not views:
+                                u[index] = p.u
+                                for cols, value in scatter:
+                                    xu[index, cols] = value
+                    # actuate: the torque as commanded, or as a realistic drive delivers it
+                    if chain is not None:
+                        saturating = chain.actuate(xu)
+                        for g in groups:
+                            g.params.saturating = saturating
+                    XUb[j] = xu
+                    ctrl[...] = u_applied
+                    if ids is not None:
+                        ctrl[~live] = 0.0
+                    if pending:
+                        break
+                    if k < steps:
+                        try:
+                            if mj is not None:
+                                mj_step(mj_model, mj_data, substeps)
+                            elif ids is None:
+                                step_all()
+                            else:
+                                step_some(ids)
+                        except driver.StepError as exc:
+                            for i, msg in driver.errors_of(exc).items():
+                                if live[i]:
+                                    stop(i, k + 1, "diverged", f"MuJoCo raised: {msg}")
+                            refreeze()
+            # the block's end (or the row where a controller failed): check it, freeze what stopped
+            if _check_block(XUb[: j + 1, :, checked_x], XUb[: j + 1, :, checked_u], start, live, pending, stop, n, max_speed, groups, driver, dt):
+                refreeze()
+            recorder.fold(start, k + 1, kept)
+            if not live.any():
+                break
+            if k + 1 < start + length and k < steps:  # a controller failed mid-block: step past its row
+                if fast:
+                    mj_step(mj_model, mj_data, substeps)
+                elif ids is None:
+                    step_all()
+                else:
+                    step_some(ids)
+            start = k + 1
     return LoopResult(kept, failures, kinds)
 
 
@@ -499,9 +550,9 @@ def simulate(
     t = np.arange(rows) * dt
     ref = reference.sample(t)
     chain = plant_chain(plant, 1)
-    groups, xu = make_groups([controller], [ref], rows, chain.layout if chain is not None else None)
+    groups, xu, columns = make_groups([controller], [ref], rows, chain.layout if chain is not None else None)
     driver = SingleDriver(plant, q0, dq0)
-    recorder = FullRecorder(rows, 1, xu.shape[1], n, controller.internal_names)
+    recorder = FullRecorder(rows, 1, xu.shape[1], n, columns)
     with mujoco_warnings_to_the_run():
         res = run_closed_loop(driver, groups, xu, recorder, size=1, n=n, rows=rows, dt=dt, max_speed=max_speed, chain=chain)
     last = int(res.kept[0])
@@ -517,7 +568,7 @@ def simulate(
         dqd=ref.dq[sl].copy(),
         u=U,
         tau=U * gear,
-        extras={k: v[sl, 0] for k, v in recorder.extras.items()},
+        extras={k: v[sl, 0].copy() for k, v in recorder.extras.items()},
         complete=res.failures[0] is None,
         failure=res.failures[0],
         failure_kind=res.failure_kinds[0],
