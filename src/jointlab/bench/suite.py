@@ -27,7 +27,7 @@ from jointlab.model.pinocchio_model import ControllerModel
 from jointlab.arm.params import ArmParams
 from jointlab.plant.mujoco_plant import Plant
 from jointlab.sim.references import Sinusoid, report_eq27
-from jointlab.sim.loop import simulate
+from jointlab.sim.loop import CHECK_EVERY, simulate
 
 REPO = Path(__file__).resolve().parents[3]
 from jointlab.paths import EXPERIMENTS_DIR  # noqa: E402  (the shipped experiments/, also in a wheel)
@@ -68,6 +68,7 @@ class Report:
     batch: list[dict] = field(default_factory=list)
     jobs: list[dict] = field(default_factory=list)
     peer: dict | None = None
+    targets: list[dict] = field(default_factory=list)
     profiles: dict = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
 
@@ -194,6 +195,99 @@ def bench_single(report: Report, *, quick: bool) -> None:
         report.notes.append(f"{label}: the timed run stopped early (diverged); its µs/step is over the rows it ran")
 
 
+def _euler_plant(exp) -> Plant:
+    """``exp``'s plant integrated by one Euler ``mj_step`` per control period (the unit of the
+    loop-overhead targets: the cheapest period MuJoCo can take)."""
+    import dataclasses
+
+    from jointlab.experiments.models import plant as plant_of_experiment
+
+    options = dataclasses.replace(exp.plant, integrator="Euler", substeps=1)
+    return plant_of_experiment(dataclasses.replace(exp, plant=options))
+
+
+def _cpu_per_row(fn: Callable[[], int]) -> float:
+    """CPU seconds per row of ``fn`` (which returns the rows it ran): ``time.process_time``, which
+    another process on the other core does not inflate."""
+    t0 = time.process_time()
+    rows = fn()
+    return (time.process_time() - t0) / max(rows, 1)
+
+
+def _profile_text(plant: Plant, ctrl, ref, q0: np.ndarray, rows: int) -> str:
+    """Where one period's time goes: the six largest own times of a cProfile run, µs per row
+    (profiler overhead included)."""
+    import cProfile
+    import pstats
+
+    profiler = cProfile.Profile()
+    profiler.enable()
+    simulate(plant, ctrl, ref, duration=rows * plant.control_period, q0=q0)
+    profiler.disable()
+    stats = sorted(pstats.Stats(profiler).stats.items(), key=lambda kv: kv[1][2], reverse=True)[:6]
+    return "; ".join(f"{Path(fn).name}:{line}({func}) {tt / rows * 1e6:.2f} µs" for (fn, line, func), (_, _, tt, _, _) in stats)
+
+
+def bench_loop_targets(report: Report, *, quick: bool) -> None:
+    """Per-period overhead of the closed loop in raw Euler steps, on the 2R and the 7R.
+
+    Overhead = (CPU time of a ``simulate`` row − CPU time of a raw ``mj_step`` row) / the raw row,
+    on the experiment's plant integrated by one Euler step per period (then the raw row is the unit
+    itself, and the overhead, which the integrator does not change, is not buried under RK4's
+    cost). The raw loop replays the run's own torques from the same start (``ctrl[:] = u_k``, then
+    ``mj_step``): MuJoCo's cost depends on the state (the 7R's contacts), so the baseline steps the
+    same trajectory. Repeats alternate the two sides; the median of the per-repeat figures is
+    reported.
+    """
+    from jointlab.bench import targets as tg
+    from jointlab.experiments.files import load_experiment
+    from jointlab.experiments.runner import controller_model_of
+
+    steps = 2000 if quick else 10000
+    repeats = 3 if quick else 9
+    for arm, name in (("2R", "tracking.toml"), ("7R", "iiwa14_tracking.toml")):
+        exp = load_experiment(EXPERIMENTS_DIR / name)
+        plant = _euler_plant(exp)
+        model, _ = controller_model_of(exp)
+        q0 = np.array(exp.q0)
+        file_gains: dict[str, dict] = {}
+        for spec in exp.controllers:
+            file_gains.setdefault(spec.type, dict(spec.gains))
+        m, d = plant.model, plant.data
+
+        for case in tg.LOOP_LIGHT + tg.LOOP_HEAVY:
+            ctype, extra = next((c, g) for n, c, g in SINGLE_RUN_CASES if n == case)
+            ctrl = make_controller(ctype, {**file_gains.get(ctype, {}), **(extra or {})} or None, model, dt=plant.control_period)
+            U = simulate(plant, ctrl, exp.reference, duration=steps * plant.control_period, q0=q0).u  # also compiles
+
+            def run() -> int:
+                return simulate(plant, ctrl, exp.reference, duration=steps * plant.control_period, q0=q0).t.size
+
+            def raw() -> int:
+                plant.reset(q0)
+                step, ctrl_in = mujoco.mj_step, d.ctrl
+                for u_k in U[:-1]:
+                    ctrl_in[:] = u_k
+                    step(m, d, 1)
+                return len(U) - 1
+
+            loop_t, raw_t, overheads = [], [], []
+            for _ in range(repeats):
+                r = _cpu_per_row(raw)
+                s = _cpu_per_row(run)
+                loop_t.append(s)
+                raw_t.append(r)
+                overheads.append((s - r) / r)
+            limit = 1.0 if case in tg.LOOP_LIGHT else 2.0
+            value = statistics.median(overheads)
+            profile = None if value <= limit else _profile_text(plant, ctrl, exp.reference, q0, steps)
+            report.targets.append(tg.target(
+                f"loop.{arm}.{case}", f"{arm} {case}: loop overhead per period ≤ {limit:g} raw Euler mj_step", value, limit,
+                measured={"us_per_period": statistics.median(loop_t) * 1e6, "overhead_spread": [min(overheads), max(overheads)]},
+                baseline={"raw_euler_us_per_period": statistics.median(raw_t) * 1e6},
+                profile=profile, note=f"{exp.name}: {steps} rows, Euler x1 plant, CPU time").to_dict())
+
+
 def bench_integration(report: Report, *, quick: bool) -> None:
     """One control period of the default plant integration (``DEFAULT_INTEGRATOR`` in
     ``DEFAULT_SUBSTEPS`` steps) against one Euler ``mj_step`` of the whole period, same model, zero
@@ -242,13 +336,7 @@ def bench_scaling(report: Report, *, quick: bool) -> None:
         report.notes.append(f"{label}: the timed run stopped early (diverged)")
 
 
-BATCH_CASES: tuple[tuple[str, str, dict | None], ...] = (
-    ("pd", "pd", None),
-    ("pp", "pp", None),
-    ("lqr", "lqr", None),
-    ("pp_sm (no d)", "pp_sm", {"disturbance_rejection": False}),
-    ("fbl", "fbl", None),
-)
+BATCH_CASES: tuple[tuple[str, str, dict | None], ...] = SINGLE_RUN_CASES
 
 
 def _raw_batch_rate(plant: Plant, nsim: int, steps: int) -> float:
@@ -269,6 +357,7 @@ def _raw_batch_rate(plant: Plant, nsim: int, steps: int) -> float:
 def bench_batch(report: Report, *, quick: bool) -> None:
     """Batched throughput (simulation-steps per second) on ``mujoco.batch.Batch`` against raw
     batched stepping of the same model, and the same cases as a loop of single runs."""
+    from jointlab.bench import targets as tg
     from jointlab.sim.batch import simulate_batch_summary
 
     params = ArmParams()
@@ -288,6 +377,14 @@ def bench_batch(report: Report, *, quick: bool) -> None:
             base = _raw_batch_rate(plant, nsim, steps)
             report.batch.append({"case": label, "nsim": nsim, "steps_per_s": rate, "baseline_steps_per_s": base,
                                  "ratio": base / rate})
+            if nsim == tg.BATCH_NSIM:
+                limit = 0.8 if label in tg.BATCH_LIGHT else 0.4
+                report.targets.append(tg.target(
+                    f"batch.{label}", f"{label}: batched throughput at nsim = {nsim} ≥ {limit:g}× raw mujoco.batch", rate / base,
+                    limit, sense=">=", measured={"sim_steps_per_s": rate}, baseline={"raw_batch_sim_steps_per_s": base},
+                    profile="per period: the law on (B, n) (a compiled kernel for the linear laws; one Pinocchio call per "
+                            "simulation for the model-based ones), the row copy, and the block check every "
+                            f"{CHECK_EVERY} rows").to_dict())
         # the same work as a loop of single runs, for comparison
         nsim = 16
         ctrl = make_controller(ctype, gains, model, dt=1e-3)
@@ -321,78 +418,75 @@ def _job(label: str, args: list[str]) -> dict:
 
 
 def bench_jobs(report: Report, *, quick: bool) -> None:
-    with tempfile.TemporaryDirectory() as tmp:
-        report.jobs.append(_job("reproduce --no-video", ["reproduce", "--no-video", "--out", f"{tmp}/a"]))
-        if not quick:
-            job = _job("reproduce (with videos)", ["reproduce", "--out", f"{tmp}/b"])
-            frames = 0
-            for video in Path(f"{tmp}/b").rglob("*.mp4"):
-                import imageio_ffmpeg
-
-                gen = imageio_ffmpeg.read_frames(str(video))
-                next(gen)
-                frames += sum(1 for _ in gen)
-            job["video_frames"] = frames
-            report.jobs.append(job)
-            sweeps = EXPERIMENTS_DIR / "bench"
-            for runs in (100, 1000, 10000):
-                report.jobs.append(_job(f"{runs}-run sweep", ["sweep", str(sweeps / f"sweep_{runs}.toml"), "--out", f"{tmp}/s{runs}", "--yes"]))
-            small, large = (next(j for j in report.jobs if j["job"] == f"{r}-run sweep") for r in (100, 10000))
-            report.notes.append(f"peak memory of a 10,000-run sweep / a 100-run sweep: {large['peak_rss_mb'] / small['peak_rss_mb']:.2f} "
-                                "(peak RSS is that of the job's largest process, from wait4; workers stream chunk summaries to disk)")
-
-
-def bench_peer(report: Report, *, quick: bool) -> None:
-    """The same 2 s PD + gravity-compensation task with roboticstoolbox-python's fdyn, if installed."""
-    try:
-        import roboticstoolbox as rtb  # noqa: F401
-    except ImportError:
-        report.peer = {"skipped": "roboticstoolbox-python is not installed (pip install 'jointlab[peer]')"}
+    """Sweeps of 100, 1,000 and 10,000 runs as processes (not in quick mode): wall, CPU, peak memory."""
+    if quick:
         return
-    from jointlab.bench.peer import rtb_pd_gravity_time
+    with tempfile.TemporaryDirectory() as tmp:
+        sweeps = EXPERIMENTS_DIR / "bench"
+        for runs in (100, 1000, 10000):
+            report.jobs.append(_job(f"{runs}-run sweep", ["sweep", str(sweeps / f"sweep_{runs}.toml"), "--out", f"{tmp}/s{runs}", "--yes"]))
+        small, large = (next(j for j in report.jobs if j["job"] == f"{r}-run sweep") for r in (100, 10000))
+        report.notes.append(f"peak memory of a 10,000-run sweep / a 100-run sweep: {large['peak_rss_mb'] / small['peak_rss_mb']:.2f} "
+                            "(peak RSS is that of the job's largest process, from wait4; workers stream chunk summaries to disk)")
 
-    report.peer = rtb_pd_gravity_time(repeats=1 if quick else 3)
 
+def bench_external_targets(report: Report, *, quick: bool) -> None:
+    """The whole-job and command-line targets (:mod:`jointlab.bench.jobs`) and the peers
+    (:mod:`jointlab.bench.peer`), each row measured beside its baseline there."""
+    from jointlab.bench import jobs, peer
 
-#: The issue's targets: ratio to raw mj_step per single-run step.
-SINGLE_TARGETS = {"pd": 2.5, "pid": 2.5, "pp": 2.5, "pp_sm": 2.5, "pp_sm (no d)": 2.5, "lqr": 2.5, "fbl": 4.0, "pd_g": 4.0, "pp_dr": 4.0}
-
-
-def bench_profile(report: Report, *, quick: bool) -> None:
-    """Where the time of a single run goes, for the cases that miss their target (cProfile, tottime)."""
-    import cProfile
-    import pstats
-
-    (label, plant, model, ref, q0, file_gains), *_ = _experiment_cases()
-    missing = [m for m in report.single if m.name.startswith(f"{label} ")
-               and m.ratio > SINGLE_TARGETS.get(m.name[len(label) + 1:], float("inf"))]
-    for m in missing:
-        case = m.name[len(label) + 1:]
-        ctype, extra = next((c, g) for n, c, g in SINGLE_RUN_CASES if n == case)
-        ctrl = make_controller(ctype, {**file_gains.get(ctype, {}), **(extra or {})}, model, dt=1e-3)
-        profiler = cProfile.Profile()
-        profiler.enable()
-        simulate(plant, ctrl, ref, duration=2.0 if quick else 10.0, q0=q0)
-        profiler.disable()
-        stats = pstats.Stats(profiler)
-        rows = sorted(stats.stats.items(), key=lambda kv: kv[1][2], reverse=True)[:6]
-        calls = rows[0][1][1] if rows else 1
-        report.profiles[m.name] = [
-            {"function": f"{Path(fn).name}:{line}({func})", "calls": nc, "tottime_us_per_step": tt / max(calls, 1) * 1e6}
-            for (fn, line, func), (cc, nc, tt, ct, callers) in rows
-        ]
+    rows, job_table = jobs.job_targets(quick=quick)
+    report.targets += [r.to_dict() for r in rows]
+    report.jobs += job_table
+    rows, details = peer.peer_targets(quick=quick)
+    report.targets += [r.to_dict() for r in rows]
+    report.peer = details
 
 
 def run(*, quick: bool) -> Report:
     report = Report(machine=machine())
+    bench_loop_targets(report, quick=quick)
     bench_single(report, quick=quick)
     bench_integration(report, quick=quick)
-    bench_profile(report, quick=quick)
     bench_scaling(report, quick=quick)
     bench_batch(report, quick=quick)
     bench_jobs(report, quick=quick)
-    bench_peer(report, quick=quick)
+    bench_external_targets(report, quick=quick)
+    from jointlab.bench.targets import TARGET_IDS
+
+    order = {t: i for i, t in enumerate(TARGET_IDS)}
+    report.targets.sort(key=lambda r: order.get(r["id"], len(order)))
     return report
+
+
+def _fmt(v) -> str:
+    if isinstance(v, float):
+        return f"{v:.3g}"
+    if isinstance(v, list):
+        return "–".join(_fmt(x) for x in v)
+    return str(v)
+
+
+def _targets_markdown(report: Report) -> list[str]:
+    """The targets table (ratios first), then the profile of each missed one."""
+    if not report.targets:
+        return []
+    met = sum(1 for r in report.targets if r["met"])
+    lines = ["## Targets", "", f"{met} of {len(report.targets)} met. value = the ratio the goal bounds.", "",
+             "| target | goal | value | bound | verdict | measured | baseline |", "|---|---|---|---|---|---|---|"]
+    for r in report.targets:
+        value = "n/a" if r["value"] is None else f"{r['value']:.2f}"
+        verdict = "met" if r["met"] else "**missed**"
+        measured = ", ".join(f"{k} {_fmt(v)}" for k, v in r["measured"].items())
+        baseline = ", ".join(f"{k} {_fmt(v)}" for k, v in r["baseline"].items())
+        lines.append(f"| {r['id']} | {r['goal']} | {value} | {r['sense']} {r['limit']:g} | {verdict} | {measured} | {baseline} |")
+    missed = [r for r in report.targets if not r["met"]]
+    if missed:
+        lines += ["", "### Missed: where the time goes", ""]
+        for r in missed:
+            note = f" ({r['note']})" if r.get("note") else ""
+            lines.append(f"- **{r['id']}**{note}: {r['profile']}")
+    return lines
 
 
 def to_markdown(report: Report, *, command: str) -> str:
@@ -403,7 +497,9 @@ def to_markdown(report: Report, *, command: str) -> str:
         f"Command: `{command}`. Machine: {m['cpu']}, {m['cores']} cores; Python {m['python']}, MuJoCo {m['mujoco']}, "
         f"Pinocchio {m['pinocchio']}, python-control {m['control']}, NumPy {m['numpy']}.",
         "Each figure is measured beside its baseline in the same process, alternately; medians, with the",
-        "min-max of the per-repeat ratios.",
+        "min-max of the per-repeat ratios. Read the ratios: absolute times move by 4× between machines and weeks.",
+        "",
+    ] + _targets_markdown(report) + [
         "",
         "## Closed-loop step against a raw `mj_step` loop",
         "",
@@ -421,22 +517,6 @@ def to_markdown(report: Report, *, command: str) -> str:
                   "| case | µs/period | Euler x1 µs/period | ratio | ratio spread |", "|---|---|---|---|---|"]
         for s in report.integration:
             lines.append(f"| {s.name} | {s.value:.2f} | {s.baseline:.2f} | {s.ratio:.2f} | {s.spread[0]:.2f}-{s.spread[1]:.2f} |")
-    lines += ["", "Targets (ratio to raw `mj_step`, 2R): "
-              + "; ".join(f"{case} ≤ {t:g}× {'met' if m.ratio <= t else '**missed**'} ({m.ratio:.2f})"
-                          for case, t in SINGLE_TARGETS.items() for m in report.single if m.name == f"2R {case}") + "."]
-    if report.profiles:
-        lines += ["", "### Where the time goes in the cases that miss (cProfile, own time per step, profiler overhead included)", ""]
-        for name, rows in report.profiles.items():
-            lines.append(f"- {name}: " + "; ".join(f"`{r['function']}` {r['tottime_us_per_step']:.2f} µs" for r in rows[:5]))
-        batched = [b for b in report.batch if b["case"] == "pp" and not math.isnan(b["ratio"])]
-        amortized = f" (pp: {batched[-1]['ratio']:.2f}× raw batched stepping at nsim = {batched[-1]['nsim']})" if batched else ""
-        lines += ["", "Each NumPy call on an n-vector costs a few tenths of a µs, a good fraction of MuJoCo's whole step for "
-                  "this arm: the laws' arithmetic is negligible, their dispatch is not. pid adds an integrator with "
-                  "anti-windup to pd's one matrix product (six more calls); pp_sm adds the sliding surface and its "
-                  "saturation (four) and, by default (eq. 23), the disturbance estimate (Pinocchio's rnea and two more). "
-                  "What would reach the target: fusing each law into one compiled call (a small C extension or numba "
-                  "kernel that reads x and writes ctrl), or running a per-joint PD inside MuJoCo (a `general` actuator's "
-                  f"gain and bias terms); batched runs already amortize the dispatch{amortized}."]
     lines += ["", "## Scaling with the number of joints (planar chains)", ""]
     for sc in report.scaling:
         cells = ", ".join(f"n={r['joints']}: {r['step_us']:.2f} µs (raw {r['raw_us']:.2f})" for r in sc["rows"])

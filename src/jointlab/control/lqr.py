@@ -13,8 +13,8 @@ from typing import Any
 
 import numpy as np
 
-from jointlab.control import design
-from jointlab.control.base import Gains, affine
+from jointlab.control import design, kernels
+from jointlab.control.base import Gains
 from jointlab.control.pp_dr import PolePlacementDR, add_disturbance_where_rejected, prepare_rejection
 from jointlab.errors import ConfigError
 
@@ -71,8 +71,12 @@ class LQR(PolePlacementDR):
 
     @staticmethod
     def law(p, k, x, out):
-        affine(p, k, x, out)
+        kernels.affine(k, x, out, p.G, p.ff)
         add_disturbance_where_rejected(p, k, x, out)
+
+    @staticmethod
+    def compiled(p):  # without d̂ (no model call) the law is the kernel alone
+        return None if p.reject_any else (kernels.affine, (p.G, p.ff))
 
     def describe(self):
         out = super().describe()

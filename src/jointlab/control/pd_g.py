@@ -22,3 +22,5 @@ class PDGravity(PD):
         affine(p, k, x, out)
         each_model(p, pin.computeGeneralizedGravity, p.g, p.q_rows)
         kernels.add_scaled(out, p.g, p.inv_gear, p.zero)  # out += K_r⁻¹ g(q)
+
+    compiled = staticmethod(lambda p: None)  # the model's gravity: not a kernel alone

@@ -50,5 +50,8 @@ class PID(Controller):
 
     @staticmethod
     def law(p, k, x, out):
-        kernels.affine(k, x, out, p.G, p.ff)
-        kernels.integrate_clamped(k, x, out, p.ki, p.integral, p.dt_qd, p.dt, p.limit, p.saturated, p.saturating)
+        kernels.pid(k, x, out, p.G, p.ff, p.ki, p.integral, p.dt_qd, p.dt, p.limit, p.saturated, p.saturating)
+
+    @staticmethod
+    def compiled(p):  # the ideal plant never saturates: the flag stays False
+        return kernels.pid, (p.G, p.ff, p.ki, p.integral, p.dt_qd, p.dt, p.limit, p.saturated, False)

@@ -99,6 +99,8 @@ class PolePlacementDR(PolePlacement):
         affine(p, k, x, out)
         add_disturbance(p, k, x, out)
 
+    compiled = staticmethod(lambda p: None)  # d̂ calls the model: not a kernel alone
+
     def describe(self):
         out = super().describe()
         out.update(acceleration=self.acceleration, acceleration_cutoff_hz=self.cutoff_hz)

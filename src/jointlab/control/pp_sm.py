@@ -61,3 +61,7 @@ class PolePlacementSM(PolePlacementDR):
         kernels.sliding_mode(k, x, out, p.G, p.ff, p.both, p.ks_phi, p.ks, p.internals["s"])
         add_disturbance_where_rejected(p, k, x, out)
 
+    @staticmethod
+    def compiled(p):  # without d̂ (no model call) the law is the kernel alone
+        return None if p.reject_any else (kernels.sliding_mode, (p.G, p.ff, p.both, p.ks_phi, p.ks, p.internals["s"]))
+

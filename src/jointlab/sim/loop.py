@@ -356,6 +356,9 @@ def run_closed_loop(driver: Any, groups: list[_Group], xu: np.ndarray, recorder:
     fast = mj is not None and single  # a single run on the ideal plant
     if fast:
         ctrl_flat, u_flat, errors = ctrl.reshape(-1), u_applied.reshape(-1), p0.errors
+        compiled_rows = _compiled_rows(g0, mj_model, mj_data, driver, xu, x, u, steps, substeps, max_speed)
+    else:
+        compiled_rows = None
 
     def fast_rows(XUb: np.ndarray, start: int, stop_row: int) -> int:
         """Rows [start, stop_row) of a single run on the ideal plant; returns the rows done (fewer
@@ -381,12 +384,21 @@ def run_closed_loop(driver: Any, groups: list[_Group], xu: np.ndarray, recorder:
     with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
         while start < rows:
             length = min(CHECK_EVERY, rows - start)
-            XUb = recorder.block(start, length)
-            if fast:
+            if compiled_rows is not None:  # every remaining row in one call; it stops after a bad block
+                done_rows = compiled_rows(recorder.block(start, rows - start), start, rows)
+                first = (done_rows - 1) // CHECK_EVERY * CHECK_EVERY  # the last block it ran, checked below
+                start += first
+                length = min(CHECK_EVERY, rows - start)
+                XUb = recorder.block(start, length)
+                j = done_rows - first - 1
+                k = start + j
+            elif fast:
+                XUb = recorder.block(start, length)
                 done_rows = fast_rows(XUb, start, start + length)
                 k = start + done_rows - 1
                 j = done_rows - 1
             else:
+                XUb = recorder.block(start, length)
                 for k in range(start, start + length):
                     j = k - start
                     # measure: the exact state, or what the sensors of a realistic plant give
@@ -458,6 +470,30 @@ def run_closed_loop(driver: Any, groups: list[_Group], xu: np.ndarray, recorder:
     return LoopResult(kept, failures, kinds)
 
 
+def _compiled_rows(group: _Group, mj_model, mj_data, driver, xu, x, u, steps: int, substeps: int, max_speed: float):
+    """The compiled form of ``fast_rows`` (:func:`jointlab.sim.compiled.run_rows`) when the group's
+    law is a kernel alone and MuJoCo's library is reachable; else None."""
+    spec = group.cls.compiled(group.params)
+    if spec is None or mj_data.qpos.shape[0] != driver.ctrl.shape[1]:
+        return None
+    from jointlab.sim import compiled
+
+    step = compiled.mj_step_function()
+    if step is None:  # pragma: no cover - another platform's library name
+        return None
+    kernel, args = spec
+    law = compiled.kernel_function(kernel, 0, x, u, args)
+    qpos, qvel, ctrl, warnings = mj_data.qpos, mj_data.qvel, mj_data.ctrl, mj_data.warning.number
+    m_ptr, d_ptr = mj_model._address, mj_data._address
+    run_rows = compiled.run_rows
+
+    def rows(XUb: np.ndarray, start: int, stop_row: int) -> int:
+        return run_rows(law, args, step, m_ptr, d_ptr, qpos, qvel, ctrl, warnings, xu, x, u, XUb, start, stop_row, steps,
+                        substeps, CHECK_EVERY, max_speed, MUJOCO_MAX_CONTROL)
+
+    return rows
+
+
 def _check_block(X, U, start, live, pending, stop, n, max_speed, groups, driver, dt) -> bool:
     """Stop the simulations with a bad row in this block at their first one; True if any stopped.
 
@@ -466,6 +502,11 @@ def _check_block(X, U, start, live, pending, stop, n, max_speed, groups, driver,
     accepts ("mujoco_badctrl": MuJoCo would have zeroed it), and any other MuJoCo warning the
     driver reports (at the block's first row: MuJoCo reset the state somewhere in the block).
     """
+    alarms = getattr(driver, "alarms", lambda: [])()
+    if not pending and not alarms:  # the common case, in a few calls: every row fine (NaN fails each test)
+        if (np.abs(X[:, :, n:]).max() <= max_speed and np.abs(U).max() <= MUJOCO_MAX_CONTROL
+                and math.isfinite(X.sum()) and math.isfinite(U.sum())):
+            return False
     bad_x = ~np.isfinite(X).all(axis=2) | (np.abs(X[:, :, n:]) > max_speed).any(axis=2)  # (m, B)
     finite_u = np.isfinite(U).all(axis=2)
     huge_u = finite_u & (np.abs(U) > MUJOCO_MAX_CONTROL).any(axis=2)
@@ -500,7 +541,6 @@ def _check_block(X, U, start, live, pending, stop, n, max_speed, groups, driver,
                    "which MuJoCo zeroes (mjWARN_BADCTRL)")
         stop(i, row, kind, why)
         stopped = True
-    alarms = getattr(driver, "alarms", lambda: [])()
     if stopped:  # a located bad control explains mjWARN_BADCTRL
         alarms = [a for a in alarms if a != "mjWARN_BADCTRL"]
     if alarms:
