@@ -96,8 +96,12 @@ class PolePlacementDR(PolePlacement):
 
     @staticmethod
     def law(p, k, x, out):
-        affine(p, k, x, out)
-        add_disturbance(p, k, x, out)
+        if p.measured_any:
+            affine(p, k, x, out)
+            add_disturbance(p, k, x, out)
+        else:  # q̈_d: the model call first, then the rest in one kernel
+            each_model(p, pin.rnea, p.tau, p.q_rows, p.dq_rows, p.ddqd[k])
+            kernels.affine_disturbance(k, x, out, p.G, p.ff, p.internals["d"], p.tau, p.inv_gear, p.inertial, p.reject_mask)
 
     compiled = staticmethod(lambda p: None)  # d̂ calls the model: not a kernel alone
 

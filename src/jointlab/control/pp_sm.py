@@ -11,9 +11,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 
 from jointlab.control import kernels
-from jointlab.control.base import check_flag, per_joint
+from jointlab.control.base import check_flag, each_model, per_joint
 from jointlab.control.pp_dr import PolePlacementDR, PpDrGains, add_disturbance_where_rejected, prepare_rejection
 
 
@@ -58,6 +59,11 @@ class PolePlacementSM(PolePlacementDR):
     @staticmethod
     def law(p, k, x, out):
         # K(x_d − x) + ks·sat(S/φ) = K(x_d − x) + clip(S·ks/φ, −ks, ks) for ks >= 0
+        if p.reject_any and not p.measured_any:  # eq. 23 on q̈_d: the model call, then one kernel
+            each_model(p, pin.rnea, p.tau, p.q_rows, p.dq_rows, p.ddqd[k])
+            kernels.sliding_disturbance(k, x, out, p.G, p.ff, p.both, p.ks_phi, p.ks, p.internals["s"], p.internals["d"],
+                                        p.tau, p.inv_gear, p.inertial, p.reject_mask)
+            return
         kernels.sliding_mode(k, x, out, p.G, p.ff, p.both, p.ks_phi, p.ks, p.internals["s"])
         add_disturbance_where_rejected(p, k, x, out)
 
