@@ -68,13 +68,17 @@ class LQR(PolePlacementDR):
     def setup(self, ref):
         return {**super().setup(ref), "reject": np.array(self.reject)}
 
-    prepare = staticmethod(prepare_rejection)
+    @staticmethod
+    def prepare(p):
+        prepare_rejection(p)
+        p.affine_disturbance = kernels.bind(kernels.affine_disturbance, 0, p.x, p.u, p.G, p.ff, p.internals["d"], p.tau,
+                                            p.inv_gear, p.inertial, p.reject_mask)
 
     @staticmethod
     def law(p, k, x, out):
         if p.reject_any and not p.measured_any:  # d̂ on q̈_d: the model call, then one kernel
             each_model(p, pin.rnea, p.tau, p.q_rows, p.dq_rows, p.ddqd[k])
-            kernels.affine_disturbance(k, x, out, p.G, p.ff, p.internals["d"], p.tau, p.inv_gear, p.inertial, p.reject_mask)
+            p.affine_disturbance(k, x, out, p.G, p.ff, p.internals["d"], p.tau, p.inv_gear, p.inertial, p.reject_mask)
             return
         kernels.affine(k, x, out, p.G, p.ff)
         add_disturbance_where_rejected(p, k, x, out)

@@ -93,6 +93,8 @@ class PolePlacementDR(PolePlacement):
     @staticmethod
     def prepare(p):
         prepare_disturbance(p)
+        p.affine_disturbance = kernels.bind(kernels.affine_disturbance, 0, p.x, p.u, p.G, p.ff, p.internals["d"], p.tau,
+                                            p.inv_gear, p.inertial, p.reject_mask)
 
     @staticmethod
     def law(p, k, x, out):
@@ -101,7 +103,7 @@ class PolePlacementDR(PolePlacement):
             add_disturbance(p, k, x, out)
         else:  # q̈_d: the model call first, then the rest in one kernel
             each_model(p, pin.rnea, p.tau, p.q_rows, p.dq_rows, p.ddqd[k])
-            kernels.affine_disturbance(k, x, out, p.G, p.ff, p.internals["d"], p.tau, p.inv_gear, p.inertial, p.reject_mask)
+            p.affine_disturbance(k, x, out, p.G, p.ff, p.internals["d"], p.tau, p.inv_gear, p.inertial, p.reject_mask)
 
     compiled = staticmethod(lambda p: None)  # d̂ calls the model: not a kernel alone
 
