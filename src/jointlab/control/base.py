@@ -299,11 +299,16 @@ def each_model(p: LawParams, fn: Callable[..., np.ndarray], out: np.ndarray, *ar
     """
     pairs = p.pairs
     try:
-        if p.size == 1 and len(arrays) == 3 and p.active:  # a single run: no loop
-            model, data = pairs[0]
-            out[0] = fn(model, data, arrays[0][0], arrays[1][0], arrays[2][0])
-            return
         count = len(arrays)
+        if p.size == 1 and p.active:  # a single run: no loop
+            model, data = pairs[0]
+            if count == 3:
+                out[0] = fn(model, data, arrays[0][0], arrays[1][0], arrays[2][0])
+            elif count == 1:
+                out[0] = fn(model, data, arrays[0][0])
+            else:
+                out[0] = fn(model, data, *(arr[0] for arr in arrays))
+            return
         if count == 3:
             a, b, c = arrays
             for i in p.active:
