@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 
 from jointlab.cli.flags import add_output_flags, hold_lock, output_dir
-from jointlab.cli.media import write_media
+from jointlab.cli.media import plot_pool, write_media
 from jointlab.experiments import EXPERIMENTS_DIR, REPORT_EXPERIMENTS
 
 
@@ -23,17 +23,21 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     from jointlab.experiments.runner import estimate_output_bytes, format_summary, prepare, run_and_write
 
     exps = [load_experiment(EXPERIMENTS_DIR / f"{name}.toml") for name in REPORT_EXPERIMENTS]
-    prepared = [prepare(exp) for exp in exps]  # every check before the first output
-    out = output_dir(args, needs_bytes=estimate_output_bytes(exps, video=not args.no_video))
-    for exp in exps:
-        hold_lock(args, out / exp.name)
-    results = {}
-    for exp, ready in zip(exps, prepared):
-        results[exp.name] = run_and_write(exp, out, prepared=ready)
-        print(f"\n{exp.name}: {exp.description}")
-        print(format_summary(results[exp.name]))
-    path = write_reproduction(results, out)
-    write_media([out / e.name for e in exps], args)
+    with plot_pool(args) as plots:
+        plots.warm()  # the workers import matplotlib while the plants and controllers are built
+        prepared = [prepare(exp) for exp in exps]  # every check before the first output
+        out = output_dir(args, needs_bytes=estimate_output_bytes(exps, video=not args.no_video))
+        plots.cleanup += [out / e.name / "plots" for e in exps]
+        for exp in exps:
+            hold_lock(args, out / exp.name)
+        results = {}
+        for exp, ready in zip(exps, prepared):
+            results[exp.name] = run_and_write(exp, out, prepared=ready)
+            plots.submit(out / exp.name)  # drawn while the next experiment simulates
+            print(f"\n{exp.name}: {exp.description}")
+            print(format_summary(results[exp.name]))
+        path = write_reproduction(results, out)  # the claims' extra runs, while the last figures draw
+        write_media([out / e.name for e in exps], args)
     print(f"\nreproduction table: {path}")
     if not args.no_report:  # last: the page links what is written above
         from jointlab.viz.report import write_report

@@ -4,7 +4,6 @@ renamed over the final name only once complete (``os.replace`` is atomic on one 
 from __future__ import annotations
 
 import contextlib
-import io
 import json
 import os
 import tempfile
@@ -141,14 +140,26 @@ def _jsonable(value: Any) -> Any:
     raise TypeError(f"not JSON serializable: {type(value).__name__}")
 
 
+#: Rows formatted by one ``%`` operation in :func:`csv_text` (bounds the temporary list of floats).
+_CSV_CHUNK_ROWS = 1024
+
+
 def csv_text(columns: Mapping[str, np.ndarray]) -> str:
-    """CSV text of equal-length columns, with a header line; floats in ``%.{CSV_DIGITS}g``."""
+    """CSV text of equal-length columns, with a header line; floats in ``%.{CSV_DIGITS}g``.
+
+    The text is what ``np.savetxt(fmt="%.15g", delimiter=",")`` writes, byte for byte, formatted a
+    block of rows per ``%`` operation on Python floats instead of one row at a time.
+    """
     names = list(columns)
     data = np.column_stack([np.asarray(columns[k], dtype=float) for k in names]) if names else np.empty((0, 0))
-    buf = io.StringIO()
-    buf.write(",".join(names) + "\n")
-    np.savetxt(buf, data, fmt=f"%.{CSV_DIGITS}g", delimiter=",")
-    return buf.getvalue()
+    parts = [",".join(names) + "\n"]
+    if data.size:
+        rows, ncol = data.shape
+        line = ",".join([f"%.{CSV_DIGITS}g"] * ncol) + "\n"
+        for start in range(0, rows, _CSV_CHUNK_ROWS):
+            block = data[start:start + _CSV_CHUNK_ROWS]
+            parts.append((line * block.shape[0]) % tuple(block.ravel().tolist()))
+    return "".join(parts)
 
 
 def write_csv(path: str | Path, columns: Mapping[str, np.ndarray]) -> Path:

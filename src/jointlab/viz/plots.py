@@ -16,7 +16,7 @@ import re
 import sys
 import zlib
 from pathlib import Path
-from typing import TYPE_CHECKING, Iterable, Mapping, Sequence
+from typing import TYPE_CHECKING, Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 
@@ -48,6 +48,10 @@ CONTROLLER_COLOURS: dict[str, str] = {
 STANDARD_FIGURES = ("positions", "errors", "torques", "sliding", "disturbance")
 
 TARGET_STYLE = dict(color="black", linestyle="--", linewidth=1.0)
+
+#: zlib level 3 instead of Pillow's 6 for PNG: the same pixels, files about a tenth larger, a
+#: third less time encoding (a third of a figure's cost at 6).
+_SAVE_OPTIONS = {"png": {"pil_kwargs": {"compress_level": 3}}}
 
 _SAFE_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+-]*$")
 _DPI = 150
@@ -86,6 +90,43 @@ def _label(run: RunData) -> str:
     return run.name if run.complete else f"{run.name} (incomplete)"
 
 
+#: Figures kept for reuse by :func:`plot_experiment`, one per layout (size, rows, columns): a figure
+#: drawn again keeps its axes and their tick objects, which are most of the cost of a new one.
+_CANVASES: dict[tuple, tuple["Figure", np.ndarray]] = {}
+
+
+def _clear_axes(ax) -> None:
+    """Take the data out of ``ax`` (lines, legend, y label, title, a symlog scale) so that drawing
+    into it again gives what a new axes would."""
+    for line in list(ax.lines):
+        line.remove()
+    legend = ax.get_legend()
+    if legend is not None:
+        legend.remove()
+    if ax.get_yscale() != "linear":
+        ax.set_yscale("linear")
+    ax.set_ylabel("")
+    if ax.get_title():
+        ax.set_title("")
+    ax.relim()  # no artists left: the data limits start again from nothing
+
+
+def _canvas(figsize: tuple[float, float], n: int, columns: int, *, reuse: bool) -> tuple[Figure, np.ndarray]:
+    """A figure of ``figsize`` with (n, columns) joint axes: new, or with ``reuse`` the one kept for
+    that layout, emptied (:func:`_clear_axes`)."""
+    key = (tuple(figsize), n, columns)
+    if reuse and key in _CANVASES:
+        fig, axes = _CANVASES[key]
+        for ax in axes.flat:
+            _clear_axes(ax)
+        return fig, axes
+    fig = new_figure(figsize=figsize)
+    axes = _joint_axes(fig, n, columns)
+    if reuse:
+        _CANVASES[key] = (fig, axes)
+    return fig, axes
+
+
 def _joint_axes(fig: Figure, n: int, columns: int = 1) -> np.ndarray:
     """(n, columns) axes sharing the time axis, xlabel on the bottom row."""
     axes = np.atleast_2d(fig.subplots(n, columns, sharex=True, squeeze=False))
@@ -96,20 +137,51 @@ def _joint_axes(fig: Figure, n: int, columns: int = 1) -> np.ndarray:
     return axes
 
 
+#: A line longer than this many points is drawn through :func:`screen_points` (min and max of
+#: each of half as many time bins): a 1 kHz run is drawn in full up to 4 s; beyond that, a bin
+#: is shorter than half a pixel column of the widest figure (14 in at 150 dpi: 2100 columns).
+MAX_LINE_POINTS = 8000
+
+
+def screen_points(t: np.ndarray, y: np.ndarray, max_points: int = MAX_LINE_POINTS) -> tuple[np.ndarray, np.ndarray]:
+    """(t, y) thinned to at most about ``max_points`` of its own points, peaks kept.
+
+    The samples are cut into ``max_points // 2`` bins of consecutive rows; each bin keeps its
+    smallest and its largest value (in time order), the first and last rows are always kept, so
+    the drawn envelope (every peak and trough, the ends) is the data's. Short or non-finite
+    series are returned unchanged.
+    """
+    n = len(y)
+    bins = max(1, max_points // 2)
+    if n <= max_points or not np.isfinite(y).all():
+        return t, y
+    size = -(-n // bins)
+    full = (n // size) * size
+    body = y[:full].reshape(-1, size)
+    offsets = np.arange(body.shape[0]) * size
+    keep = [np.array([0, n - 1]), offsets + body.argmin(axis=1), offsets + body.argmax(axis=1)]
+    if full < n:
+        tail = y[full:]
+        keep += [np.array([full + int(np.argmin(tail)), full + int(np.argmax(tail))])]
+    rows = np.unique(np.concatenate(keep))
+    return t[rows], y[rows]
+
+
 def _plot_series(ax, runs: Sequence[RunData], key: str, j: int) -> None:
     for run in runs:
         values = getattr(run, key) if key in ("q", "e", "u", "tau") else run.extras[key]
-        ax.plot(run.t, values[:, j], color=colour_for(run.name), linewidth=1.2, label=_label(run), gid=run.name)
+        ax.plot(*screen_points(run.t, values[:, j]), color=colour_for(run.name), linewidth=1.2, label=_label(run),
+                gid=run.name)
 
 
 def _plot_targets(ax, runs: Sequence[RunData], j: int) -> None:
     """q_d of the first run, dashed black; a run whose q_d differs gets its own dashed line."""
     first = runs[0]
-    ax.plot(first.t, first.qd[:, j], label="target $q_d$", gid="target", **TARGET_STYLE)
+    ax.plot(*screen_points(first.t, first.qd[:, j]), label="target $q_d$", gid="target", **TARGET_STYLE)
     for run in runs[1:]:
         same = run.t.shape == first.t.shape and np.allclose(run.t, first.t) and np.allclose(run.qd[:, j], first.qd[:, j])
         if not same:
-            ax.plot(run.t, run.qd[:, j], color=colour_for(run.name), linestyle="--", linewidth=0.8,
+            ax.plot(*screen_points(run.t, run.qd[:, j]), color=colour_for(run.name), linestyle="--", linewidth=0.8,
                     label=f"target ({run.name})", gid="target")
 
 
@@ -153,10 +225,9 @@ def _fixed_layout(fig: Figure, *, left: float, wspace: float = 0.0) -> None:
                         wspace=wspace)
 
 
-def _series_figure(runs: Sequence[RunData], key: str, title: str, *, targets: bool = False) -> Figure:
+def _series_figure(runs: Sequence[RunData], key: str, title: str, *, targets: bool = False, reuse: bool = False) -> Figure:
     n = runs[0].n
-    fig = new_figure(figsize=(8, 2.4 * n + 0.8))
-    axes = _joint_axes(fig, n)
+    fig, axes = _canvas((8, 2.4 * n + 0.8), n, 1, reuse=reuse)
     for j in range(n):
         ax = axes[j, 0]
         _plot_series(ax, runs, key, j)
@@ -170,11 +241,10 @@ def _series_figure(runs: Sequence[RunData], key: str, title: str, *, targets: bo
     return fig
 
 
-def _comparison_figure(runs: Sequence[RunData], title: str) -> Figure:
+def _comparison_figure(runs: Sequence[RunData], title: str, *, reuse: bool = False) -> Figure:
     """Positions (with target), errors and motor torques of a subset, side by side."""
     n = runs[0].n
-    fig = new_figure(figsize=(14, 2.4 * n + 0.8))
-    axes = _joint_axes(fig, n, columns=3)
+    fig, axes = _canvas((14, 2.4 * n + 0.8), n, 3, reuse=reuse)
     for j in range(n):
         for c, key in enumerate(("q", "e", "u")):
             _plot_series(axes[j, c], runs, key, j)
@@ -182,7 +252,9 @@ def _comparison_figure(runs: Sequence[RunData], title: str) -> Figure:
             _tame_spikes(axes[j, c], runs, key, j)
         _plot_targets(axes[j, 0], runs, j)
     for c, heading in enumerate(("joint positions", "tracking errors", "motor torques")):
-        axes[0, c].set_title(heading, fontsize="medium")
+        # y given: the title is not re-placed above the tick labels at each draw (they are below;
+        # the automatic placement gives the same pixels at a quarter of the figure's draw time)
+        axes[0, c].set_title(heading, fontsize="medium", y=1.0)
     axes[0, 0].legend(loc="best", fontsize="small")
     fig.suptitle(title)
     _fixed_layout(fig, left=0.85, wspace=0.28)
@@ -210,6 +282,40 @@ def _check_comparisons(comparisons: Iterable | None) -> list[tuple[str, list[str
     return out
 
 
+def figure_plan(
+    runs: Mapping[str, RunData],
+    *,
+    title: str,
+    comparisons: Sequence[tuple[str, Sequence[str]]] | None = None,
+    reuse: bool = False,
+) -> dict[str, Callable[[], Figure]]:
+    """The experiment's figures by file stem, each as a function that draws it (see
+    :func:`build_figures`), in the order they are saved; nothing is drawn yet. With ``reuse`` each
+    draws into the figure kept for its layout (:func:`_canvas`): save it before drawing the next."""
+    if not runs:
+        raise ConfigError("runs: expected at least one run, got none")
+    groups = _check_comparisons(comparisons)
+    ordered = list(runs.values())
+    ns = {r.n for r in ordered}
+    if len(ns) != 1:
+        raise ConfigError(f"runs: expected the same number of joints in every run, got {sorted(ns)}")
+    plan: dict[str, Callable[[], Figure]] = {
+        "positions": lambda: _series_figure(ordered, "q", f"{title}: joint positions", targets=True, reuse=reuse),
+        "errors": lambda: _series_figure(ordered, "e", f"{title}: tracking errors", reuse=reuse),
+        "torques": lambda: _series_figure(ordered, "u", f"{title}: motor torques", reuse=reuse),
+    }
+    for name, members in groups:
+        subset = [runs[m] for m in members if m in runs]
+        if subset:
+            plan[name] = lambda subset=subset: _comparison_figure(subset, f"{title}: {' vs '.join(r.name for r in subset)}",
+                                                                  reuse=reuse)
+    for key, stem, what in (("s", "sliding", "sliding surfaces"), ("d", "disturbance", "disturbance estimates")):
+        having = [r for r in ordered if key in r.extras]
+        if having:
+            plan[stem] = lambda having=having, key=key, what=what: _series_figure(having, key, f"{title}: {what}", reuse=reuse)
+    return plan
+
+
 def build_figures(
     runs: Mapping[str, RunData],
     *,
@@ -221,35 +327,16 @@ def build_figures(
     ``positions`` (q_i of every run and the target q_d dashed black), ``errors`` (e_i),
     ``torques`` (motor torque u_i), one figure per comparison group whose controllers are present
     (missing names are skipped, a group with none present is left out), and ``sliding`` /
-    ``disturbance`` when some run has ``s`` / ``d`` columns (only those runs are drawn).
+    ``disturbance`` when some run has ``s`` / ``d`` columns (only those runs are drawn). A line
+    of more than :data:`MAX_LINE_POINTS` points is drawn through :func:`screen_points`.
     """
-    if not runs:
-        raise ConfigError("runs: expected at least one run, got none")
-    groups = _check_comparisons(comparisons)
-    ordered = list(runs.values())
-    ns = {r.n for r in ordered}
-    if len(ns) != 1:
-        raise ConfigError(f"runs: expected the same number of joints in every run, got {sorted(ns)}")
-    figures = {
-        "positions": _series_figure(ordered, "q", f"{title}: joint positions", targets=True),
-        "errors": _series_figure(ordered, "e", f"{title}: tracking errors"),
-        "torques": _series_figure(ordered, "u", f"{title}: motor torques"),
-    }
-    for name, members in groups:
-        subset = [runs[m] for m in members if m in runs]
-        if subset:
-            figures[name] = _comparison_figure(subset, f"{title}: {' vs '.join(r.name for r in subset)}")
-    for key, stem, what in (("s", "sliding", "sliding surfaces"), ("d", "disturbance", "disturbance estimates")):
-        having = [r for r in ordered if key in r.extras]
-        if having:
-            figures[stem] = _series_figure(having, key, f"{title}: {what}")
-    return figures
+    return {stem: draw() for stem, draw in figure_plan(runs, title=title, comparisons=comparisons).items()}
 
 
 def save_figure(fig: Figure, path: Path, fmt: str) -> Path:
     """Save ``fig`` to ``path`` atomically: a temp file in the same folder, then os.replace."""
     with atomic_target(path) as tmp:
-        fig.savefig(tmp, format=fmt, dpi=_DPI)
+        fig.savefig(tmp, format=fmt, dpi=_DPI, **_SAVE_OPTIONS.get(fmt, {}))
     return path
 
 
@@ -260,17 +347,24 @@ def plot_experiment(
     title: str,
     fmt: str = "png",
     comparisons: Sequence[tuple[str, Sequence[str]]] | None = None,
+    part: tuple[int, int] | None = None,
 ) -> list[Path]:
     """Write the figures of :func:`build_figures` to ``out_dir/<stem>.<fmt>``; return their paths.
 
     ``fmt`` is one of ``png``, ``svg``, ``pdf``. Each file is written atomically, so a file under
-    its final name is always complete.
+    its final name is always complete. Each figure is drawn into the figure kept for its layout and
+    saved before the next is drawn (the same pixels as :func:`build_figures`' new figures, at
+    about two thirds of the time). ``part = (i, k)`` writes only every k-th figure from the i-th on (k processes
+    share one experiment's figures).
     """
     if fmt not in FORMATS:
         raise ConfigError(f"fmt: expected one of {', '.join(FORMATS)}, got {fmt!r}")
-    figures = build_figures(runs, title=title, comparisons=comparisons)
+    plan = list(figure_plan(runs, title=title, comparisons=comparisons, reuse=True).items())
+    if part is not None:
+        index, parts = part
+        plan = plan[index::parts]
     out_dir = Path(out_dir)
-    return [save_figure(fig, out_dir / f"{stem}.{fmt}", fmt) for stem, fig in figures.items()]
+    return [save_figure(draw(), out_dir / f"{stem}.{fmt}", fmt) for stem, draw in plan]
 
 
 def read_plot_config(exp_dir: str | Path) -> tuple[str, list[tuple[str, list[str]]]]:
@@ -302,35 +396,147 @@ def report_skipped(skipped: Sequence[tuple[str, str]], what: str) -> None:
         print(f"jointlab: {what}: left out {name}: {reason}", file=sys.stderr)
 
 
-def plot_directory(exp_dir: str | Path, *, fmt: str = "png") -> list[Path]:
+def plot_directory(exp_dir: str | Path, *, fmt: str = "png", part: tuple[int, int] | None = None) -> list[Path]:
     """Redraw an experiment folder from its CSVs into ``exp_dir/plots/``; return the files.
 
     Title and comparison groups come from ``exp_dir/plots.json`` when present:
     ``{"title": "...", "comparisons": [["pp_vs_pp_dr", ["pp", "pp_dr"]], ...]}``. Runs that cannot
     be drawn (no rows: a run stopped at step 0; a binary or malformed file) are left out, one line
-    each on stderr; the others are drawn. ConfigError if none can be.
+    each on stderr; the others are drawn. ConfigError if none can be. ``part``: see
+    :func:`plot_experiment` (only part 0 reports the runs left out).
     """
+    files, skipped = _draw_directory(exp_dir, fmt=fmt, part=part)
+    report_skipped(skipped, "plots")
+    return files
+
+
+def _draw_directory(exp_dir: str | Path, *, fmt: str = "png",
+                    part: tuple[int, int] | None = None) -> tuple[list[Path], list[tuple[str, str]]]:
+    """:func:`plot_directory` without the stderr lines: (files, the runs left out and why; only
+    for part 0), so that a worker process hands them to the command to print."""
     if fmt not in FORMATS:
         raise ConfigError(f"fmt: expected one of {', '.join(FORMATS)}, got {fmt!r}")
     exp_dir = Path(exp_dir)
     runs, skipped = load_runs(exp_dir)
-    report_skipped(skipped, "plots")
     title, comparisons = read_plot_config(exp_dir)
-    return plot_experiment(runs, exp_dir / "plots", title=title, fmt=fmt, comparisons=comparisons)
+    files = plot_experiment(runs, exp_dir / "plots", title=title, fmt=fmt, comparisons=comparisons, part=part)
+    return files, (skipped if part is None or part[0] == 0 else [])
+
+
+def _warm() -> None:
+    """Worker task, before the first folder arrives: import matplotlib and draw a small figure
+    with what the real ones hold (tick labels, a legend with mathtext, a title), so that the
+    fonts, the mathtext parser and Agg are loaded."""
+    import io
+
+    fig = new_figure(figsize=(2, 1.5))
+    ax = fig.subplots()
+    ax.plot([0.0, 1.0], [0.0, 1.0], label="target $q_d$", **TARGET_STYLE)
+    ax.set_ylabel("q1 [rad]")
+    ax.set_title("warm", fontsize="medium")
+    ax.legend(loc="best", fontsize="small")
+    fig.suptitle("warm")
+    fig.savefig(io.BytesIO(), format="png", dpi=_DPI, **_SAVE_OPTIONS["png"])
+
+
+class PlotPool:
+    """Experiment folders drawn (:func:`plot_directory`) in ``jobs`` spawned worker processes while
+    the caller goes on, e.g. simulating the next experiment.
+
+    Use as a context manager: :meth:`warm` starts the workers (they import matplotlib) at once,
+    :meth:`submit` queues a folder (split over ``parts`` workers), :meth:`wait` returns every
+    file drawn so far, raising a worker's error. Leaving the block on an exception (an interrupt,
+    a failed figure) stops the workers at once and removes this command's temporary files under
+    ``cleanup`` (:func:`jointlab.viz.workers.worker_pool`; folders may be added to the list while
+    the pool runs); leaving it normally waits for them.
+    With ``jobs <= 1`` nothing is spawned: folders are drawn in :meth:`wait`, in this process.
+    ``nice``: the workers' lower priority (see :func:`~jointlab.viz.workers.worker_pool`).
+    """
+
+    def __init__(self, jobs: int, *, fmt: str = "png", cleanup: Sequence[str | Path] = (), nice: int = 0):
+        if fmt not in FORMATS:
+            raise ConfigError(f"fmt: expected one of {', '.join(FORMATS)}, got {fmt!r}")
+        self.jobs, self.fmt, self.nice = max(1, int(jobs)), fmt, nice
+        self.cleanup: list[str | Path] = list(cleanup)  # the worker pool reads this list on an error
+        self.submitted: list[Path] = []
+        self._futures: list = []
+        self._pending: list[Path] = []
+        self._stack = None
+        self._pool = None
+
+    def __enter__(self) -> "PlotPool":
+        import contextlib
+
+        self._stack = contextlib.ExitStack()
+        if self.jobs > 1:
+            from jointlab.viz.workers import worker_pool
+
+            self._pool = self._stack.enter_context(worker_pool(self.jobs, cleanup=self.cleanup, nice=self.nice))
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        if exc_type is None:
+            try:
+                self.wait()
+            except BaseException:
+                return self._stack.__exit__(*sys.exc_info())
+        return self._stack.__exit__(exc_type, exc, tb)
+
+    def close(self) -> list[Path]:
+        """:meth:`wait`, then end the workers (the pool takes no more folders); returns the files."""
+        files = self.wait()
+        if self._stack is not None:
+            self._stack.close()
+            self._pool = None
+        return files
+
+    def warm(self) -> None:
+        """Start every worker now (each imports matplotlib), so the first folder is drawn at once."""
+        if self._pool is not None:
+            self._futures += [self._pool.submit(_warm) for _ in range(self.jobs)]
+
+    def submit(self, exp_dir: str | Path, *, parts: int = 1) -> None:
+        """Queue ``exp_dir`` to be drawn, its figures shared among ``parts`` workers."""
+        exp_dir = Path(exp_dir)
+        self.submitted.append(exp_dir)
+        if self._pool is None:
+            if self._stack is not None and self.jobs > 1 and self._stack_closed():
+                raise RuntimeError("PlotPool: submit after close")
+            self._pending.append(exp_dir)
+            return
+        import functools
+
+        parts = max(1, min(int(parts), self.jobs))
+        for i in range(parts):
+            part = None if parts == 1 else (i, parts)
+            self._futures.append(self._pool.submit(functools.partial(_draw_directory, fmt=self.fmt, part=part), exp_dir))
+
+    def _stack_closed(self) -> bool:
+        return not self._stack._exit_callbacks
+
+    def wait(self) -> list[Path]:
+        """Every figure file drawn for the folders submitted so far (waits for the workers)."""
+        files: list[Path] = []
+        while self._pending:
+            files += plot_directory(self._pending.pop(0), fmt=self.fmt)
+        while self._futures:
+            result = self._futures.pop(0).result()
+            if result is not None:  # None: a warm-up task
+                drawn, skipped = result
+                report_skipped(skipped, "plots")  # printed here: a worker's stderr is not the command's
+                files += drawn
+        return files
 
 
 def plot_directories(exp_dirs: Sequence[str | Path], *, fmt: str = "png", jobs: int = 1) -> list[Path]:
     """:func:`plot_directory` for several experiment folders, in ``jobs`` processes (spawned, so
-    no BLAS or GL state is inherited)."""
+    no BLAS or GL state is inherited); a single folder's figures are shared among the workers."""
     exp_dirs = [Path(d) for d in exp_dirs]
-    if jobs <= 1 or len(exp_dirs) <= 1:
+    if jobs <= 1:
         return [p for d in exp_dirs for p in plot_directory(d, fmt=fmt)]
-    import functools
-
-    from jointlab.viz.workers import worker_pool
-
     # An interrupt or a failed folder stops the pool at once (queued folders cancelled, workers
     # terminated, their temporary files removed): no waiting for every queued figure.
-    with worker_pool(min(jobs, len(exp_dirs)), cleanup=[d / "plots" for d in exp_dirs]) as pool:
-        results = list(pool.map(functools.partial(plot_directory, fmt=fmt), exp_dirs))
-    return [p for paths in results for p in paths]
+    with PlotPool(min(jobs, max(len(exp_dirs), jobs)), fmt=fmt, cleanup=[d / "plots" for d in exp_dirs]) as pool:
+        for d in exp_dirs:
+            pool.submit(d, parts=max(1, jobs // len(exp_dirs)))
+        return pool.wait()

@@ -13,6 +13,7 @@ from __future__ import annotations
 import concurrent.futures
 import contextlib
 import multiprocessing
+import os
 import signal
 from pathlib import Path
 from typing import Iterator, Sequence
@@ -23,17 +24,25 @@ from jointlab.io.outputs import remove_own_temporaries
 STOP_TIMEOUT = 2.0
 
 
-def _ignore_sigint() -> None:
-    """Worker initializer: Ctrl-C is the command's to handle (it then stops the pool)."""
+def _ignore_sigint(nice: int = 0) -> None:
+    """Worker initializer: Ctrl-C is the command's to handle (it then stops the pool); ``nice``
+    lowers the worker's scheduling priority by that much."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if nice:
+        try:
+            os.nice(nice)
+        except OSError:  # not permitted here: run at the command's priority
+            pass
 
 
 @contextlib.contextmanager
-def worker_pool(jobs: int, *, cleanup: Sequence[str | Path] = ()) -> Iterator[concurrent.futures.ProcessPoolExecutor]:
+def worker_pool(jobs: int, *, cleanup: Sequence[str | Path] = (), nice: int = 0) -> Iterator[concurrent.futures.ProcessPoolExecutor]:
     """A pool of ``jobs`` spawned workers; on an exception in the block it is stopped at once
-    (:func:`stop_pool`) and this command's temporary files under ``cleanup`` are removed."""
+    (:func:`stop_pool`) and this command's temporary files under ``cleanup`` are removed.
+    ``nice`` > 0 runs the workers at a lower priority than the command (work that should use
+    the cores the command leaves idle, e.g. figures drawn while it simulates)."""
     pool = concurrent.futures.ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn"),
-                                                  initializer=_ignore_sigint)
+                                                  initializer=_ignore_sigint, initargs=(nice,))
     try:
         yield pool
     except BaseException:

@@ -1,0 +1,491 @@
+"""What a user waits for, each beside its baseline in the same benchmark run, as target rows.
+
+:func:`job_targets` times the command line's answers (``jointlab --help``, a missing file, a
+malformed file) against ``python -c "import mujoco"``; ``jointlab reproduce --no-video`` against
+its closed-loop simulations alone (the same ``simulate()`` calls in this process, no output, no
+drawing); the frames per second of the videos against ``mujoco.Renderer`` plus the same encoder
+in as many processes; and one more control period of ``jointlab run`` against a raw Euler
+``mj_step`` of the 2R model. The two sides of each row are timed alternately, several times,
+and the row's ratio is the median of the per-repeat ratios: a machine shared with other work
+moves both sides, their ratio holds. Nothing here asserts a time.
+
+``quick=True`` keeps every row but measures smaller jobs (one experiment instead of the report's
+eight, one folder's videos instead of reproduce's), with fewer repeats; each row's note says which.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Iterator
+
+from jointlab.bench.targets import Target, target
+from jointlab.paths import EXPERIMENTS_DIR, MODELS_DIR
+
+#: The control period of the timed runs [s] and the two durations of the run.period rows [s].
+PERIOD = 1e-3
+RUN_FILES = (("run_20_5s.toml", 20.5), ("run_0_5s.toml", 0.5))
+#: Video settings of ``jointlab reproduce`` (viz.video's defaults).
+VIDEO_SIZE = (640, 480)
+VIDEO_FPS = 30
+#: The malformed experiment file of cli.malformed_file (an unclosed array-of-tables header).
+MALFORMED_TOML = 'name = "malformed"\nduration = 1.0\n[[controllers]\ntype = "pd"\n'
+
+
+# --- processes ------------------------------------------------------------------------------------
+def _jointlab_command() -> list[str]:
+    """How a user starts jointlab: the ``jointlab`` script beside this Python, else ``-m``."""
+    script = Path(sys.executable).with_name("jointlab")
+    if script.is_file() and os.access(script, os.X_OK):
+        return [str(script)]
+    return [sys.executable, "-m", "jointlab.cli.main"]
+
+
+def _short(arg: str, tmp: str) -> str:
+    for root, name in ((tmp, "TMP"), (str(EXPERIMENTS_DIR), "experiments")):
+        if arg.startswith(root + "/"):
+            return f"{name}/{arg[len(root) + 1:]}"
+    return arg
+
+
+def _process(label: str, argv: list[str], *, tmp: str = "/nonexistent", cwd: str | None = None,
+             env: dict | None = None) -> dict:
+    """Wall time, CPU time (its own and its children's, from wait4) and peak memory of one process."""
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, cwd=cwd, env=env)
+    stderr = proc.stderr.read().decode(errors="replace") if proc.stderr else ""
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - t0
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    if proc.stderr:
+        proc.stderr.close()
+    shown = argv[len(_jointlab_command()):] if argv[:len(_jointlab_command())] == _jointlab_command() else None
+    command = ("jointlab " + " ".join(_short(a, tmp) for a in shown)) if shown is not None else " ".join(
+        _short(a, tmp) for a in ([Path(argv[0]).name] + argv[1:]))
+    out = {"job": label, "command": command, "wall_s": wall, "cpu_s": usage.ru_utime + usage.ru_stime,
+           "peak_rss_mb": usage.ru_maxrss / 1024, "exit": proc.returncode}
+    if proc.returncode != 0:
+        out["error"] = stderr.strip().splitlines()[-1] if stderr.strip() else ""
+    return out
+
+
+def _median_job(runs: list[dict], **extra) -> dict:
+    """The repeat of median wall time, with how many repeats there were and their wall range."""
+    ordered = sorted(runs, key=lambda r: r["wall_s"])
+    job = dict(ordered[(len(ordered) - 1) // 2])
+    job.update(repeats=len(runs), wall_min_s=ordered[0]["wall_s"], wall_max_s=ordered[-1]["wall_s"], **extra)
+    return job
+
+
+def _spread(ratios: list[float]) -> list[float]:
+    finite = [r for r in ratios if math.isfinite(r)]
+    return [min(finite), max(finite)] if finite else [math.nan, math.nan]
+
+
+def _machine() -> str:
+    try:
+        load = ", load average %.2f" % os.getloadavg()[0]
+    except OSError:
+        load = ""
+    return f"machine: {os.cpu_count()} cores{load} at the start of the row"
+
+
+def _top_imports(argv: list[str], cwd: str, count: int = 4) -> str:
+    """The ``count`` heaviest imports (cumulative) of a process, from ``python -X importtime``."""
+    base = [sys.executable, "-X", "importtime", "-m", "jointlab.cli.main", *argv[len(_jointlab_command()):]]
+    proc = subprocess.run(base, capture_output=True, text=True, cwd=cwd)
+    rows = []
+    for line in proc.stderr.splitlines():
+        if line.startswith("import time:") and "|" in line:
+            _, cumulative, name = (s.strip() for s in line[len("import time:"):].split("|"))
+            if cumulative.isdigit() and name.count(".") == 0:  # top-level packages only
+                rows.append((int(cumulative), name))
+    rows.sort(reverse=True)
+    return "heaviest imports: " + ", ".join(f"{name} {us / 1e3:.0f} ms" for us, name in rows[:count])
+
+
+# --- command line ---------------------------------------------------------------------------------
+def _cli_targets(tmp: str, *, repeats: int, jobs: list[dict]) -> list[Target]:
+    jl = _jointlab_command()
+    bad = Path(tmp) / "malformed.toml"
+    bad.write_text(MALFORMED_TOML)
+    cases = (
+        ("cli.help", "jointlab --help", [*jl, "--help"], 0),
+        ("cli.missing_file", "jointlab run nowhere.toml (no such file)", [*jl, "run", "nowhere.toml"], 2),
+        ("cli.malformed_file", "jointlab run malformed.toml (not valid TOML)", [*jl, "run", str(bad)], 2),
+    )
+    base_argv = [sys.executable, "-c", "import mujoco"]
+    note = _machine()
+    runs: dict[str, list[dict]] = {c[0]: [] for c in cases}
+    bases: dict[str, list[dict]] = {c[0]: [] for c in cases}
+    for _ in range(repeats):
+        for key, _, argv, _ in cases:  # baseline, then the case: alternately
+            bases[key].append(_process("python -c 'import mujoco'", base_argv, tmp=tmp, cwd=tmp))
+            runs[key].append(_process(key, argv, tmp=tmp, cwd=tmp))
+    rows = []
+    for key, what, argv, code in cases:
+        ratios = [r["wall_s"] / b["wall_s"] for r, b in zip(runs[key], bases[key])]
+        exits = sorted({r["exit"] for r in runs[key]})
+        value = statistics.median(ratios) if exits == [code] else math.nan
+        wrong = "" if exits == [code] else f"; exit codes {exits}, expected {code} (row marked missed)"
+        job = _median_job(runs[key])
+        jobs.append(job)
+        profile = None
+        if not (math.isfinite(value) and value <= 1.5):
+            profile = _top_imports(argv, tmp)
+        rows.append(target(
+            key, f"{what} answers within 1.5x the time of python -c 'import mujoco'", value, 1.5,
+            measured={"command": job["command"], "wall_s": statistics.median(r["wall_s"] for r in runs[key]),
+                      "exit": exits, "ratio_spread": _spread(ratios)},
+            baseline={"command": "python -c 'import mujoco'",
+                      "wall_s": statistics.median(b["wall_s"] for b in bases[key])},
+            profile=profile,
+            note=f"{note}; median of {repeats} alternated pairs of processes (wall, start to exit){wrong}"))
+    return rows
+
+
+# --- simulations alone ----------------------------------------------------------------------------
+@contextlib.contextmanager
+def _simulate_timer() -> Iterator[list[float]]:
+    """Sum the time spent in ``simulate()`` by the runner and the reproduction's claims."""
+    from jointlab.experiments import reproduction, runner
+
+    total = [0.0]
+    original = runner.simulate
+
+    def timed(*args, **kwargs):
+        t0 = time.perf_counter()
+        try:
+            return original(*args, **kwargs)
+        finally:
+            total[0] += time.perf_counter() - t0
+
+    saved = (runner.simulate, reproduction.simulate)
+    runner.simulate = reproduction.simulate = timed
+    try:
+        yield total
+    finally:
+        runner.simulate, reproduction.simulate = saved
+
+
+def simulations_alone(names: tuple[str, ...], *, claims: bool) -> float:
+    """Seconds the closed-loop simulations of the shipped experiments ``names`` take in this process:
+    every controller of each (as ``jointlab run``/``reproduce`` runs them) and, with ``claims``,
+    the extra runs the reproduction's claims make; only the ``simulate()`` calls are timed (no
+    output is written, nothing is drawn; building plants and controllers is not counted)."""
+    from jointlab.experiments import reproduction, runner
+    from jointlab.experiments.files import load_experiment
+
+    exps = [load_experiment(EXPERIMENTS_DIR / f"{name}.toml") for name in names]
+    prepared = [runner.prepare(exp) for exp in exps]
+    with _simulate_timer() as total:
+        results = {exp.name: runner.run_experiment(exp, prepared=ready) for exp, ready in zip(exps, prepared)}
+        if claims:
+            reproduction.evaluate(results)
+    return total[0]
+
+
+def _reproduce_target(tmp: str, *, quick: bool, repeats: int, jobs: list[dict]) -> tuple[Target, dict]:
+    from jointlab.experiments import REPORT_EXPERIMENTS
+
+    jl = _jointlab_command()
+    note = _machine()
+    if quick:
+        names, claims = ("tracking",), False
+        label = "run tracking --no-video (quick)"
+        argv = lambda k: [*jl, "run", "tracking", "--no-video", "--out", f"{tmp}/job{k}"]  # noqa: E731
+        scope = ("quick: `jointlab run tracking --no-video` (one experiment, 11 controllers) against its 11 "
+                 "simulate() calls; the full bench times `jointlab reproduce --no-video`")
+    else:
+        names, claims = REPORT_EXPERIMENTS, True
+        label = "reproduce --no-video"
+        argv = lambda k: [*jl, "reproduce", "--no-video", "--out", f"{tmp}/job{k}"]  # noqa: E731
+        scope = (f"`jointlab reproduce --no-video` (its {len(REPORT_EXPERIMENTS)} experiments, the reproduction "
+                 "table and the page) against the same simulate() calls in the bench's process: every controller "
+                 "of each experiment and the extra runs of the reproduction's claims")
+    runs, bases = [], []
+    for k in range(repeats):
+        bases.append(simulations_alone(names, claims=claims))
+        runs.append(_process(label, argv(k), tmp=tmp))
+    ratios = [r["wall_s"] / b for r, b in zip(runs, bases)]
+    exits = sorted({r["exit"] for r in runs})
+    value = statistics.median(ratios) if exits == [0] else math.nan
+    job = _median_job(runs, simulations_alone_s=statistics.median(bases))
+    jobs.append(job)
+    wall = statistics.median(r["wall_s"] for r in runs)
+    sims = statistics.median(bases)
+    profile = (f"simulations {sims:.1f} s of {wall:.1f} s wall ({job['cpu_s']:.1f} s CPU over the job's processes); "
+               "the rest is start-up, building and checking plants and controllers, CSV/JSON, the claims' own work "
+               "and drawing the figures (in worker processes, overlapped with the simulations)")
+    row = target("job.reproduce_no_video",
+                 "jointlab reproduce --no-video within 2x the time its closed-loop simulations take alone",
+                 value, 2.0,
+                 measured={"command": job["command"], "wall_s": wall, "cpu_s": job["cpu_s"], "exit": exits,
+                           "ratio_spread": _spread(ratios)},
+                 baseline={"what": "the same simulate() calls in one process, no output", "seconds": sims},
+                 profile=profile,
+                 note=f"{note}; {scope}; median of {repeats} alternated pairs"
+                      + ("" if exits == [0] else f"; exit codes {exits} (row marked missed)"))
+    return row, {"walls": [r["wall_s"] for r in runs], "out": f"{tmp}/job0", "quick": quick}
+
+
+# --- videos ---------------------------------------------------------------------------------------
+_RENDER_SCRIPT = r"""
+import sys
+import numpy as np, mujoco, mediapy, imageio_ffmpeg
+frames, width, height, xml, out, fps = int(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3]), sys.argv[4], sys.argv[5], float(sys.argv[6])
+flags_off = [f for f in sys.argv[7].split(",") if f]
+mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
+model = mujoco.MjModel.from_xml_path(xml)
+data = mujoco.MjData(model)
+camera = "front" if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, "front") >= 0 else -1
+phase = np.arange(model.nq)
+with mujoco.Renderer(model, height, width) as renderer, mediapy.VideoWriter(out, (height, width), codec="h264", fps=fps) as video:
+    for k in range(frames):
+        data.qpos[:] = 0.8 * np.sin(0.05 * k + phase)
+        mujoco.mj_forward(model, data)
+        renderer.update_scene(data, camera=camera)
+        for name in flags_off:
+            renderer.scene.flags[getattr(mujoco.mjtRndFlag, name)] = 0
+        video.add_image(renderer.render())
+"""
+
+
+def _render_baseline(frames: int, processes: int, tmp: str, *, size=VIDEO_SIZE, fps=VIDEO_FPS) -> dict:
+    """Wall time of ``processes`` fresh Python processes that together render ``frames`` frames of
+    the 2R arm jointlab's videos show (the same MJCF, camera and scene flags) with a bare
+    ``mujoco.Renderer`` at ``size``, encoded with the encoder jointlab uses (mediapy's H.264 writer
+    on imageio-ffmpeg's ffmpeg, the same fps), one video per process, start-up included."""
+    from jointlab.arm.mjcf import arm_mjcf
+    from jointlab.arm.params import ArmParams
+    from jointlab.viz.frames import FAST_FLAGS_OFF
+
+    env = dict(os.environ)
+    env.setdefault("MUJOCO_GL", "egl")  # jointlab's headless default when MUJOCO_GL is unset
+    xml = Path(tmp) / "baseline_arm.xml"
+    xml.write_text(arm_mjcf(ArmParams()))
+    shares = [frames // processes + (1 if i < frames % processes else 0) for i in range(processes)]
+    t0 = time.perf_counter()
+    procs = [subprocess.Popen([sys.executable, "-c", _RENDER_SCRIPT, str(n), str(size[0]), str(size[1]), str(xml),
+                               f"{tmp}/baseline{i}.mp4", str(fps), ",".join(FAST_FLAGS_OFF)], env=env,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE) for i, n in enumerate(shares) if n > 0]
+    errors = []
+    for p in procs:
+        _, err = p.communicate()
+        if p.returncode != 0:
+            errors.append((err.decode(errors="replace").strip().splitlines() or ["?"])[-1])
+    wall = time.perf_counter() - t0
+    return {"wall_s": wall, "frames": frames, "processes": len(procs), "errors": errors}
+
+
+def count_frames(folder: str | Path) -> tuple[int, int]:
+    """(frames, files) of the MP4 videos under ``folder`` (counted by decoding them with ffmpeg)."""
+    import imageio_ffmpeg
+
+    frames = files = 0
+    for video in sorted(Path(folder).rglob("*.mp4")):
+        frames += imageio_ffmpeg.count_frames_and_secs(str(video))[0]
+        files += 1
+    return frames, files
+
+
+def _video_target(tmp: str, *, quick: bool, no_video: dict, jobs: list[dict]) -> Target:
+    jl = _jointlab_command()
+    processes = os.cpu_count() or 1  # reproduce and video render with os.cpu_count() workers
+    note = _machine()
+    if quick:
+        folder = Path(no_video["out"]) / "tracking"
+        argv = [*jl, "video", str(folder), "--controllers", "pp", "--jobs", str(processes)]
+        job = _process("video tracking --controllers pp (quick)", argv, tmp=tmp)
+        frames, files = count_frames(folder / "videos") if job["exit"] == 0 else (0, 0)
+        seconds = job["wall_s"]
+        definition = ("quick: frames written by `jointlab video` on one run (pp of the tracking folder) / that "
+                      "process's wall time, start-up included; the full bench times `jointlab reproduce`")
+    else:
+        out = f"{tmp}/videos"
+        job = _process("reproduce (with videos)", [*jl, "reproduce", "--out", out], tmp=tmp)
+        frames, files = count_frames(out) if job["exit"] == 0 else (0, 0)
+        seconds = job["wall_s"] - statistics.median(no_video["walls"])
+        definition = ("frames written by `jointlab reproduce` (every MP4, grids included) / the video part's wall "
+                      "time = wall(reproduce) - median wall(reproduce --no-video) of the same bench run")
+    processes = min(processes, max(files, 1))
+    job.update(video_frames=frames, video_files=files)
+    jobs.append(job)
+    base = _render_baseline(max(frames, 1), processes, tmp)
+    fps = frames / seconds if seconds > 0 and frames else math.nan
+    base_fps = base["frames"] / base["wall_s"] if not base["errors"] else math.nan
+    value = fps / base_fps if math.isfinite(fps) and math.isfinite(base_fps) else math.nan
+    jobs.append({"job": "baseline: mujoco.Renderer + encoder", "command": f"{base['processes']} x python -c <render+encode>",
+                 "wall_s": base["wall_s"], "cpu_s": math.nan, "peak_rss_mb": math.nan, "exit": 0 if not base["errors"] else 1,
+                 "video_frames": base["frames"]})
+    return target(
+        "job.video_fps",
+        "frames per second of reproduce's videos >= 0.8x mujoco.Renderer plus the encoder, same size and processes",
+        value, 0.8, sense=">=",
+        measured={"command": job["command"], "frames": frames, "files": files, "seconds": seconds, "frames_per_s": fps,
+                  "exit": job["exit"]},
+        baseline={"what": f"{base['processes']} processes rendering jointlab's 2R scene (its MJCF, camera, scene flags) "
+                          f"with a bare mujoco.Renderer at {VIDEO_SIZE[0]}x{VIDEO_SIZE[1]} and encoding with mediapy's "
+                          f"H.264 writer ({VIDEO_FPS} fps), one video each, start-up included",
+                  "frames": base["frames"], "seconds": base["wall_s"], "frames_per_s": base_fps,
+                  **({"errors": base["errors"]} if base["errors"] else {})},
+        profile=(f"{frames} frames in {files} files in {seconds:.1f} s; jointlab draws a ghost at q_d, the tip trail "
+                 "and a caption on each frame, starts ffmpeg once per file, and its grid frames are several "
+                 "smaller renders each") if files else "no video was written",
+        note=f"{note}; {definition}; grid videos are {VIDEO_SIZE[0]}x{VIDEO_SIZE[1]} or larger composites of "
+             "smaller cells, counted as one frame each")
+
+
+# --- one more control period of jointlab run ------------------------------------------------------
+def raw_euler_step_us(steps: int) -> float:
+    """µs of one ``mj_step`` of the 2R model (``Plant.from_params(ArmParams())``) with the Euler
+    integrator and the whole control period in one step, zero control."""
+    import mujoco
+
+    from jointlab.arm.params import ArmParams
+    from jointlab.plant.mujoco_plant import Plant
+
+    plant = Plant.from_params(ArmParams())
+    model, data = plant.model, plant.data
+    model.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
+    model.opt.timestep = PERIOD
+    mujoco.mj_resetData(model, data)
+    step = mujoco.mj_step
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        step(model, data)
+    return (time.perf_counter() - t0) / steps * 1e6
+
+
+def _period_profile(controller: str, long_dir: Path, short_dir: Path, raw_us: float) -> str:
+    """Where one more period goes: the loop, the CSV text and the figures, each timed in this process
+    on the long run against the short one (per extra period, in raw Euler steps)."""
+    from jointlab.experiments import runner
+    from jointlab.experiments.files import load_experiment
+    from jointlab.io.outputs import csv_text
+    from jointlab.viz.plots import plot_directory
+
+    periods = (RUN_FILES[0][1] - RUN_FILES[1][1]) / PERIOD
+    cost: dict[str, list[float]] = {"loop": [], "CSV": [], "figures": []}
+    for name, _ in RUN_FILES:
+        exp = load_experiment(EXPERIMENTS_DIR / "bench" / name).select([controller])
+        ready = runner.prepare(exp)
+        t0 = time.perf_counter()
+        result = runner.run_experiment(exp, prepared=ready)
+        t1 = time.perf_counter()
+        csv_text(result.runs[0].trajectory.columns())
+        t2 = time.perf_counter()
+        cost["loop"].append(t1 - t0)
+        cost["CSV"].append(t2 - t1)
+    for folder in (long_dir, short_dir):
+        if (folder / f"{controller}.csv").is_file():
+            with tempfile.TemporaryDirectory() as scratch:
+                import shutil
+
+                copy = Path(scratch) / folder.name
+                shutil.copytree(folder, copy, ignore=shutil.ignore_patterns("plots"))
+                t0 = time.perf_counter()
+                plot_directory(copy)
+                cost["figures"].append(time.perf_counter() - t0)
+    parts = []
+    for what, (long, short) in ((k, v) for k, v in cost.items() if len(v) == 2):
+        per = (long - short) / periods * 1e6
+        parts.append(f"{what} {per:.2f} µs ({per / raw_us:.1f} raw steps)")
+    return f"per extra period: {'; '.join(parts)}; raw Euler step {raw_us:.2f} µs"
+
+
+def _period_targets(tmp: str, *, repeats: int, jobs: list[dict], profile: bool) -> list[Target]:
+    jl = _jointlab_command()
+    periods = (RUN_FILES[0][1] - RUN_FILES[1][1]) / PERIOD
+    rows = []
+    for controller, limit in (("pp", 3.0), ("fbl", 4.0)):
+        note = _machine()
+        raws, walls = [], {name: [] for name, _ in RUN_FILES}
+        cpus = {name: [] for name, _ in RUN_FILES}
+        ratios, per_period = [], []
+        exits = set()
+        last: dict[str, dict] = {}
+        for k in range(repeats):
+            raws.append(raw_euler_step_us(20000))
+            for name, _ in RUN_FILES:
+                argv = [*jl, "run", str(EXPERIMENTS_DIR / "bench" / name), "--controllers", controller, "--no-video",
+                        "--out", f"{tmp}/{controller}{k}{Path(name).stem}"]
+                job = _process(f"run {Path(name).stem} --controllers {controller}", argv, tmp=tmp)
+                walls[name].append(job["wall_s"])
+                cpus[name].append(job["cpu_s"])
+                exits.add(job["exit"])
+                last.setdefault(name, job)
+            extra_us = (walls[RUN_FILES[0][0]][-1] - walls[RUN_FILES[1][0]][-1]) / periods * 1e6
+            per_period.append(extra_us)
+            ratios.append(extra_us / raws[-1])
+        for name, _ in RUN_FILES:
+            jobs.append(_median_job([{**last[name], "wall_s": w, "cpu_s": c} for w, c in zip(walls[name], cpus[name])]))
+        ok = exits == {0}
+        value = statistics.median(ratios) if ok else math.nan
+        raw = statistics.median(raws)
+        cpu_us = (statistics.median(cpus[RUN_FILES[0][0]]) - statistics.median(cpus[RUN_FILES[1][0]])) / periods * 1e6
+        where = None
+        if profile and not (ok and value <= limit):
+            long_dir = Path(f"{tmp}/{controller}0{Path(RUN_FILES[0][0]).stem}") / Path(RUN_FILES[0][0]).stem
+            short_dir = Path(f"{tmp}/{controller}0{Path(RUN_FILES[1][0]).stem}") / Path(RUN_FILES[1][0]).stem
+            where = _period_profile(controller, long_dir, short_dir, raw)
+        elif not profile:
+            where = "quick bench: no profile taken (the full bench splits the period into loop, CSV and figures)"
+        rows.append(target(
+            f"run.period.{controller}",
+            f"one more control period of jointlab run ({controller}; loop, CSV and figures) costs <= {limit:g} raw Euler steps",
+            value, limit,
+            measured={"command": f"jointlab run experiments/bench/{{run_20_5s,run_0_5s}}.toml --controllers {controller} --no-video",
+                      "us_per_period": statistics.median(per_period), "cpu_us_per_period": cpu_us,
+                      "wall_20_5s_s": statistics.median(walls[RUN_FILES[0][0]]),
+                      "wall_0_5s_s": statistics.median(walls[RUN_FILES[1][0]]), "ratio_spread": _spread(ratios)},
+            baseline={"what": "one mj_step of the 2R, Euler, the whole 1 ms period in one step, in the bench's process",
+                      "us": raw},
+            profile=where,
+            note=f"{note}; (wall of the 20.5 s run - wall of the 0.5 s run) / 20,000 periods, against the raw step "
+                 f"timed just before; median of {repeats} repeats" + ("" if ok else f"; exit codes {sorted(exits)}")))
+    return rows
+
+
+# --- all of it ------------------------------------------------------------------------------------
+def job_targets(*, quick: bool) -> tuple[list[Target], list[dict]]:
+    """The target rows cli.help, cli.missing_file, cli.malformed_file, job.reproduce_no_video,
+    job.video_fps, run.period.pp and run.period.fbl, and a table of the jobs timed (one dict per
+    job: command, wall_s, cpu_s, peak_rss_mb, exit; the repeat of median wall)."""
+    rows: list[Target] = []
+    jobs: list[dict] = []
+    with tempfile.TemporaryDirectory(prefix="jointlab-bench-") as tmp:
+        rows += _cli_targets(tmp, repeats=3 if quick else 9, jobs=jobs)
+        row, no_video = _reproduce_target(tmp, quick=quick, repeats=1 if quick else 3, jobs=jobs)
+        rows.append(row)
+        rows.append(_video_target(tmp, quick=quick, no_video=no_video, jobs=jobs))
+        rows += _period_targets(tmp, repeats=1 if quick else 5, jobs=jobs, profile=not quick)
+    return rows, jobs
+
+
+def to_markdown(rows: list[Target], jobs: list[dict]) -> str:
+    """The rows and the jobs as Markdown tables (for a quick look; the suite has its own report)."""
+    lines = ["| target | ratio | bound | verdict | note |", "|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r.id} | {r.value:.3g} | {r.sense} {r.limit:g} | {r.verdict} | {r.note} |")
+    lines += ["", "| job | wall [s] | CPU [s] | peak RSS [MB] | exit |", "|---|---|---|---|---|"]
+    for j in jobs:
+        lines.append(f"| `{j['command']}` | {j['wall_s']:.2f} | {j['cpu_s']:.2f} | {j['peak_rss_mb']:.0f} | {j['exit']} |")
+    return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":  # pragma: no cover
+    import json
+
+    quick = "--quick" in sys.argv[1:]
+    targets, table = job_targets(quick=quick)
+    print(to_markdown(targets, table))
+    if "--json" in sys.argv[1:]:
+        print(json.dumps({"targets": [t.to_dict() for t in targets], "jobs": table}, indent=1, default=float))
