@@ -175,7 +175,11 @@ def _simulate_timer() -> Iterator[list[float]]:
         runner.simulate, reproduction.simulate = saved
 
 
-def simulations_alone(names: tuple[str, ...], *, claims: bool) -> float:
+#: The controllers of the quick bench's stand-in for reproduce (tracking, with two comparisons).
+QUICK_CONTROLLERS = ("fbl", "pd", "pp", "pp_sm")
+
+
+def simulations_alone(names: tuple[str, ...], *, claims: bool, controllers: tuple[str, ...] | None = None) -> float:
     """Seconds the closed-loop simulations of the shipped experiments ``names`` take in this process:
     every controller of each (as ``jointlab run``/``reproduce`` runs them) and, with ``claims``,
     the extra runs the reproduction's claims make; only the ``simulate()`` calls are timed (no
@@ -184,6 +188,8 @@ def simulations_alone(names: tuple[str, ...], *, claims: bool) -> float:
     from jointlab.experiments.files import load_experiment
 
     exps = [load_experiment(EXPERIMENTS_DIR / f"{name}.toml") for name in names]
+    if controllers is not None:
+        exps = [exp.select(list(controllers)) for exp in exps]
     prepared = [runner.prepare(exp) for exp in exps]
     with _simulate_timer() as total:
         results = {exp.name: runner.run_experiment(exp, prepared=ready) for exp, ready in zip(exps, prepared)}
@@ -199,10 +205,11 @@ def _reproduce_target(tmp: str, *, quick: bool, repeats: int, jobs: list[dict]) 
     note = _machine()
     if quick:
         names, claims = ("tracking",), False
-        label = "run tracking --no-video (quick)"
-        argv = lambda k: [*jl, "run", "tracking", "--no-video", "--out", f"{tmp}/job{k}"]  # noqa: E731
-        scope = ("quick: `jointlab run tracking --no-video` (one experiment, 11 controllers) against its 11 "
-                 "simulate() calls; the full bench times `jointlab reproduce --no-video`")
+        label = "run tracking (4 controllers) --no-video (quick)"
+        argv = lambda k: [*jl, "run", "tracking", "--controllers", ",".join(QUICK_CONTROLLERS), "--no-video",  # noqa: E731
+                          "--out", f"{tmp}/job{k}"]
+        scope = (f"quick: `jointlab run tracking --controllers {','.join(QUICK_CONTROLLERS)} --no-video` against those "
+                 "4 simulate() calls; the full bench times `jointlab reproduce --no-video`")
     else:
         names, claims = REPORT_EXPERIMENTS, True
         label = "reproduce --no-video"
@@ -212,7 +219,7 @@ def _reproduce_target(tmp: str, *, quick: bool, repeats: int, jobs: list[dict]) 
                  "of each experiment and the extra runs of the reproduction's claims")
     runs, bases = [], []
     for k in range(repeats):
-        bases.append(simulations_alone(names, claims=claims))
+        bases.append(simulations_alone(names, claims=claims, controllers=QUICK_CONTROLLERS if quick else None))
         runs.append(_process(label, argv(k), tmp=tmp))
     ratios = [r["wall_s"] / b for r, b in zip(runs, bases)]
     exits = sorted({r["exit"] for r in runs})
@@ -374,7 +381,7 @@ def _period_profile(controller: str, long_dir: Path, short_dir: Path, raw_us: fl
 
     periods = (RUN_FILES[0][1] - RUN_FILES[1][1]) / PERIOD
     cost: dict[str, list[float]] = {"loop": [], "CSV": [], "figures": []}
-    for name, _ in RUN_FILES:
+    for name, _ in (RUN_FILES[1], RUN_FILES[1], RUN_FILES[0]):  # the short one twice: the first warms up
         exp = load_experiment(EXPERIMENTS_DIR / "bench" / name).select([controller])
         ready = runner.prepare(exp)
         t0 = time.perf_counter()
@@ -384,7 +391,7 @@ def _period_profile(controller: str, long_dir: Path, short_dir: Path, raw_us: fl
         t2 = time.perf_counter()
         cost["loop"].append(t1 - t0)
         cost["CSV"].append(t2 - t1)
-    for folder in (long_dir, short_dir):
+    for folder in (short_dir, short_dir, long_dir):
         if (folder / f"{controller}.csv").is_file():
             with tempfile.TemporaryDirectory() as scratch:
                 import shutil
@@ -395,47 +402,51 @@ def _period_profile(controller: str, long_dir: Path, short_dir: Path, raw_us: fl
                 plot_directory(copy)
                 cost["figures"].append(time.perf_counter() - t0)
     parts = []
-    for what, (long, short) in ((k, v) for k, v in cost.items() if len(v) == 2):
+    for what, (_, short, long) in ((k, v) for k, v in cost.items() if len(v) == 3):
         per = (long - short) / periods * 1e6
         parts.append(f"{what} {per:.2f} µs ({per / raw_us:.1f} raw steps)")
-    return f"per extra period: {'; '.join(parts)}; raw Euler step {raw_us:.2f} µs"
+    return (f"per extra period, timed in the bench's process (in-process, no pool): {'; '.join(parts)}; raw Euler "
+            f"step {raw_us:.2f} µs")
 
 
 def _period_targets(tmp: str, *, repeats: int, jobs: list[dict], profile: bool) -> list[Target]:
+    """run.period.pp and run.period.fbl: ``jointlab run`` of the 20.5 s and the 0.5 s file per
+    controller, ``repeats`` times (the controllers and the two files alternated), each repeat
+    beside a raw Euler step timed in this process. One more period costs (the fastest 20.5 s
+    wall - the fastest 0.5 s wall) / 20,000: the minimum, as other work on the machine only adds."""
     jl = _jointlab_command()
     periods = (RUN_FILES[0][1] - RUN_FILES[1][1]) / PERIOD
-    rows = []
-    for controller, limit in (("pp", 3.0), ("fbl", 4.0)):
-        note = _machine()
-        raws, walls = [], {name: [] for name, _ in RUN_FILES}
-        cpus = {name: [] for name, _ in RUN_FILES}
-        ratios, per_period = [], []
-        exits = set()
-        last: dict[str, dict] = {}
-        for k in range(repeats):
-            raws.append(raw_euler_step_us(20000))
-            for name, _ in RUN_FILES:
+    cases = (("pp", 3.0), ("fbl", 4.0))
+    runs: dict[str, dict[str, list[dict]]] = {c: {name: [] for name, _ in RUN_FILES} for c, _ in cases}
+    raws: dict[str, list[float]] = {c: [] for c, _ in cases}
+    notes = {c: _machine() for c, _ in cases}
+    for k in range(repeats):
+        for controller, _ in cases:
+            raws[controller].append(raw_euler_step_us(20000))
+            order = RUN_FILES if k % 2 == 0 else RUN_FILES[::-1]
+            for name, _ in order:
+                stem = Path(name).stem
                 argv = [*jl, "run", str(EXPERIMENTS_DIR / "bench" / name), "--controllers", controller, "--no-video",
-                        "--out", f"{tmp}/{controller}{k}{Path(name).stem}"]
-                job = _process(f"run {Path(name).stem} --controllers {controller}", argv, tmp=tmp)
-                walls[name].append(job["wall_s"])
-                cpus[name].append(job["cpu_s"])
-                exits.add(job["exit"])
-                last.setdefault(name, job)
-            extra_us = (walls[RUN_FILES[0][0]][-1] - walls[RUN_FILES[1][0]][-1]) / periods * 1e6
-            per_period.append(extra_us)
-            ratios.append(extra_us / raws[-1])
-        for name, _ in RUN_FILES:
-            jobs.append(_median_job([{**last[name], "wall_s": w, "cpu_s": c} for w, c in zip(walls[name], cpus[name])]))
+                        "--out", f"{tmp}/{controller}{k}{stem}"]
+                runs[controller][name].append(_process(f"run {stem} --controllers {controller}", argv, tmp=tmp))
+    rows = []
+    long, short = (name for name, _ in RUN_FILES)
+    for controller, limit in cases:
+        walls = {name: [j["wall_s"] for j in runs[controller][name]] for name in (long, short)}
+        cpus = {name: [j["cpu_s"] for j in runs[controller][name]] for name in (long, short)}
+        exits = {j["exit"] for name in (long, short) for j in runs[controller][name]}
+        for name in (long, short):
+            jobs.append(_median_job(runs[controller][name]))
         ok = exits == {0}
-        value = statistics.median(ratios) if ok else math.nan
-        raw = statistics.median(raws)
-        cpu_us = (statistics.median(cpus[RUN_FILES[0][0]]) - statistics.median(cpus[RUN_FILES[1][0]])) / periods * 1e6
+        raw = statistics.median(raws[controller])
+        per_period = (min(walls[long]) - min(walls[short])) / periods * 1e6
+        per_period_median = (statistics.median(walls[long]) - statistics.median(walls[short])) / periods * 1e6
+        cpu_us = (min(cpus[long]) - min(cpus[short])) / periods * 1e6
+        value = per_period / raw if ok else math.nan
         where = None
         if profile and not (ok and value <= limit):
-            long_dir = Path(f"{tmp}/{controller}0{Path(RUN_FILES[0][0]).stem}") / Path(RUN_FILES[0][0]).stem
-            short_dir = Path(f"{tmp}/{controller}0{Path(RUN_FILES[1][0]).stem}") / Path(RUN_FILES[1][0]).stem
-            where = _period_profile(controller, long_dir, short_dir, raw)
+            where = _period_profile(controller, Path(f"{tmp}/{controller}0{Path(long).stem}") / Path(long).stem,
+                                    Path(f"{tmp}/{controller}0{Path(short).stem}") / Path(short).stem, raw)
         elif not profile:
             where = "quick bench: no profile taken (the full bench splits the period into loop, CSV and figures)"
         rows.append(target(
@@ -443,14 +454,14 @@ def _period_targets(tmp: str, *, repeats: int, jobs: list[dict], profile: bool) 
             f"one more control period of jointlab run ({controller}; loop, CSV and figures) costs <= {limit:g} raw Euler steps",
             value, limit,
             measured={"command": f"jointlab run experiments/bench/{{run_20_5s,run_0_5s}}.toml --controllers {controller} --no-video",
-                      "us_per_period": statistics.median(per_period), "cpu_us_per_period": cpu_us,
-                      "wall_20_5s_s": statistics.median(walls[RUN_FILES[0][0]]),
-                      "wall_0_5s_s": statistics.median(walls[RUN_FILES[1][0]]), "ratio_spread": _spread(ratios)},
+                      "us_per_period": per_period, "us_per_period_from_medians": per_period_median,
+                      "cpu_us_per_period": cpu_us, "wall_20_5s_s": min(walls[long]), "wall_0_5s_s": min(walls[short])},
             baseline={"what": "one mj_step of the 2R, Euler, the whole 1 ms period in one step, in the bench's process",
                       "us": raw},
             profile=where,
-            note=f"{note}; (wall of the 20.5 s run - wall of the 0.5 s run) / 20,000 periods, against the raw step "
-                 f"timed just before; median of {repeats} repeats" + ("" if ok else f"; exit codes {sorted(exits)}")))
+            note=f"{notes[controller]}; (fastest wall of the 20.5 s run - fastest wall of the 0.5 s run) / 20,000 periods, "
+                 f"over {repeats} alternated repeats, against the median raw step timed beside them"
+                 + ("" if ok else f"; exit codes {sorted(exits)}")))
     return rows
 
 
@@ -466,7 +477,7 @@ def job_targets(*, quick: bool) -> tuple[list[Target], list[dict]]:
         row, no_video = _reproduce_target(tmp, quick=quick, repeats=1 if quick else 3, jobs=jobs)
         rows.append(row)
         rows.append(_video_target(tmp, quick=quick, no_video=no_video, jobs=jobs))
-        rows += _period_targets(tmp, repeats=1 if quick else 5, jobs=jobs, profile=not quick)
+        rows += _period_targets(tmp, repeats=2 if quick else 5, jobs=jobs, profile=not quick)
     return rows, jobs
 
 
