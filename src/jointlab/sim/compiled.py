@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 import numba
+import numba.extending
 import numpy as np
 from numba import types
 from numba.core.types.function_type import CompileResultWAP, WrapperAddressProtocol
@@ -110,3 +111,57 @@ def run_rows(law, args, step, model_address, data_address, qpos, qvel, ctrl, war
             if bad:
                 return j + 1
     return stop - start
+
+
+@numba.extending.intrinsic
+def _call_address(typingctx, address, model_address, data_address):
+    """Call the C function ``void f(void*, void*)`` at ``address`` (an int) with two addresses."""
+    sig = types.void(types.int64, types.int64, types.int64)
+
+    def codegen(context, builder, signature, args):
+        from llvmlite import ir
+
+        fnty = ir.FunctionType(ir.VoidType(), [ir.IntType(64), ir.IntType(64)])
+        fn = builder.inttoptr(args[0], fnty.as_pointer())
+        builder.call(fn, [args[1], args[2]])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+@numba.njit(cache=True, boundscheck=False)
+def finish_row(xu, XUb, j, ctrl, qpos, qvel, ints, step):
+    """The end of a row of a single run on the ideal plant, after its law (run from Python): log
+    the row buffer ``xu`` into ``XUb[j]``, the torque (columns 2n..3n) into ``ctrl``, then, when
+    ``step``, the period's MuJoCo steps and the next row's (q, q̇) into ``xu``.
+
+    ``ints`` holds (n, substeps, address of mj_step, MjModel address, MjData address).
+    """
+    n, substeps = ints[0], ints[1]
+    width = xu.shape[1]
+    for c in range(width):
+        XUb[j, 0, c] = xu[0, c]
+    for i in range(n):
+        ctrl[i] = xu[0, 2 * n + i]
+    if step:
+        for _ in range(substeps):
+            _call_address(ints[2], ints[3], ints[4])
+        for i in range(n):
+            xu[0, i] = qpos[i]
+            xu[0, n + i] = qvel[i]
+
+
+def row_finisher(mj_model, mj_data, xu: np.ndarray, XUb: np.ndarray, substeps: int) -> Callable | None:
+    """:func:`finish_row` bound to this run's arrays' types (its entry point: no dispatch per
+    call) and the ``ints`` it reads, as ``(f, ints)``; None where MuJoCo's library is not found."""
+    step = mj_step_function()
+    if step is None:  # pragma: no cover
+        return None
+    n = mj_data.ctrl.shape[0]
+    ints = np.array([n, substeps, step.address, mj_model._address, mj_data._address], dtype=np.int64)
+    args = (xu, XUb, 0, mj_data.ctrl, mj_data.qpos, mj_data.qvel, ints, True)
+    sig = tuple(numba.typeof(a) for a in args)
+    sig = tuple(t.copy(layout="A") if isinstance(t, types.Array) else t for t in sig)
+    if sig not in finish_row.overloads:
+        finish_row.compile(sig)
+    return finish_row.overloads[sig].entry_point, ints

@@ -356,28 +356,53 @@ def run_closed_loop(driver: Any, groups: list[_Group], xu: np.ndarray, recorder:
     fast = mj is not None and single  # a single run on the ideal plant
     if fast:
         ctrl_flat, u_flat, errors = ctrl.reshape(-1), u_applied.reshape(-1), p0.errors
+        qpos_flat, qvel_flat = mj_data.qpos, mj_data.qvel
         compiled_rows = _compiled_rows(g0, mj_model, mj_data, driver, xu, x, u, steps, substeps, max_speed)
     else:
         compiled_rows = None
 
+    finisher: list = []  # compiled.finish_row's entry point and its ints, bound on the first block
+
     def fast_rows(XUb: np.ndarray, start: int, stop_row: int) -> int:
         """Rows [start, stop_row) of a single run on the ideal plant; returns the rows done (fewer
-        when the law raised or its model failed: the block then ends at that row)."""
+        when the law raised or its model failed: the block then ends at that row). The law runs
+        in Python; the rest of each row (log, torque, MuJoCo's steps, the next state) in one
+        compiled call (:func:`jointlab.sim.compiled.finish_row`)."""
+        if not finisher:
+            from jointlab.sim.compiled import row_finisher
+
+            finisher.append(row_finisher(mj_model, mj_data, xu, XUb, substeps))
+        get_state(mj_model, mj_data, x_flat, state_spec)  # the block's first state (after any step)
+        if finisher[0] is None:  # pragma: no cover - MuJoCo's library not found: all in Python
+            for k in range(start, stop_row):
+                try:
+                    law0(p0, k, x, u)
+                except CONTROLLER_ERRORS as exc:
+                    raised(g0, p0, k, exc)
+                    XUb[k - start] = xu
+                    return k + 1 - start
+                XUb[k - start] = xu
+                if errors:
+                    model_errors(g0, p0, k)
+                    return k + 1 - start
+                ctrl_flat[:] = u_flat
+                if k < steps:
+                    mj_step(mj_model, mj_data, substeps)
+                    get_state(mj_model, mj_data, x_flat, state_spec)
+            return stop_row - start
+        finish, ints = finisher[0]
         for k in range(start, stop_row):
-            get_state(mj_model, mj_data, x_flat, state_spec)
             try:
                 law0(p0, k, x, u)
             except CONTROLLER_ERRORS as exc:
                 raised(g0, p0, k, exc)
                 XUb[k - start] = xu
                 return k + 1 - start
-            XUb[k - start] = xu
             if errors:
+                XUb[k - start] = xu
                 model_errors(g0, p0, k)
                 return k + 1 - start
-            ctrl_flat[:] = u_flat
-            if k < steps:
-                mj_step(mj_model, mj_data, substeps)
+            finish(xu, XUb, k - start, ctrl_flat, qpos_flat, qvel_flat, ints, k < steps)
         return stop_row - start
 
     start = 0
