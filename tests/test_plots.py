@@ -247,3 +247,79 @@ def test_rundata_validates_shapes() -> None:
     z = np.zeros((3, 2))
     with pytest.raises(ConfigError, match="u: expected shape"):
         RunData("x", t, z, z, z, z, z, np.zeros((3, 1)), z)
+
+
+# --- drawing fast: thinned long lines, reused figures, worker processes ---------------------------
+def test_screen_points_keeps_every_peak_and_both_ends() -> None:
+    from jointlab.viz.plots import MAX_LINE_POINTS, screen_points
+
+    t = np.arange(200_001) * 1e-3
+    rng = np.random.default_rng(3)
+    y = np.sin(t) + 0.01 * rng.standard_normal(t.size)
+    y[12_345] = 7.0  # a one-sample spike
+    y[150_000] = -9.0
+    tt, yy = screen_points(t, y)
+    assert yy.size <= MAX_LINE_POINTS + 4
+    assert tt[0] == t[0] and tt[-1] == t[-1] and yy[0] == y[0] and yy[-1] == y[-1]
+    assert np.all(np.diff(tt) > 0)  # its own samples, in time order
+    assert yy.max() == 7.0 and yy.min() == -9.0
+    assert set(tt.tolist()) <= set(t.tolist())
+    # every bin's extremes are kept: the envelope over any stretch of 1000 rows is the data's
+    for start in range(0, t.size - 1000, 37_000):
+        inside = (tt >= t[start]) & (tt <= t[start + 999])
+        assert yy[inside].max() <= y[start:start + 1000].max()
+    short = np.arange(100.0)
+    assert screen_points(short, short)[1] is short  # short lines are drawn whole
+    bad = y.copy()
+    bad[5] = np.nan
+    assert screen_points(t, bad)[1] is bad  # a run that blew up is drawn whole
+
+
+def test_long_runs_are_drawn_thinned(tmp_path: Path) -> None:
+    from jointlab.viz.plots import MAX_LINE_POINTS
+
+    write_run(tmp_path / "e", "pp", duration=20.0)
+    figs = build_figures(load_experiment(tmp_path / "e"), title="x")
+    for line in figs["positions"].axes[0].get_lines():
+        assert 1000 < len(line.get_xdata()) <= MAX_LINE_POINTS + 4
+
+
+def test_saved_figures_have_the_pixels_of_new_ones(experiment: Path, tmp_path: Path) -> None:
+    """plot_experiment draws into one reused figure per layout: the same pixels as fresh figures,
+    also after a figure of another experiment (and another joint count) used the same layout."""
+    import io
+
+    write_run(tmp_path / "spiky", "pd", n=3)
+    path = write_run(tmp_path / "spiky", "fbl", n=3)
+    lines = path.read_text().splitlines()
+    cells = lines[1].split(",")
+    cells[1 + 5 * 3] = "1e5"  # u1 at t = 0: a one-step spike, so this torque axis is symlog
+    path.write_text("\n".join([lines[0], ",".join(cells)] + lines[2:]))
+    spiky = load_experiment(tmp_path / "spiky")
+    assert build_figures(spiky, title="x")["torques"].axes[0].get_yscale() == "symlog"
+    runs = load_experiment(experiment)
+    comparisons = [("pp_vs_pp_dr", ["pp", "pp_dr"])]
+    for name, data, groups in (("spiky", spiky, None), ("regulation", runs, comparisons), ("spiky2", spiky, None)):
+        files = plot_experiment(data, tmp_path / name, title="x", comparisons=groups)
+        fresh = build_figures(data, title="x", comparisons=groups)
+        for f in files:
+            buf = io.BytesIO()
+            fresh[f.stem].savefig(buf, format="png", dpi=150)
+            buf.seek(0)
+            np.testing.assert_array_equal(matplotlib.image.imread(f), matplotlib.image.imread(buf), err_msg=f"{name}/{f.name}")
+
+
+def test_plot_pool_draws_in_workers_and_reports_left_out_runs_here(experiment: Path, capsys) -> None:
+    from jointlab.viz.plots import PlotPool
+
+    (experiment / "empty.csv").write_text("t,q1,q2\n")
+    with PlotPool(2, cleanup=[experiment / "plots"]) as pool:
+        pool.warm()
+        pool.submit(experiment, parts=2)
+        files = pool.close()
+    assert sorted(f.name for f in files) == sorted(f"{s}.png" for s in ("positions", "errors", "torques", "sliding"))
+    assert sorted(p.name for p in (experiment / "plots").iterdir()) == sorted(f.name for f in files)
+    err = capsys.readouterr().err
+    assert err.count("jointlab: plots: left out empty: ") == 1  # from part 0 only, printed by this process
+    with pytest.raises(RuntimeError, match="after close"):
+        pool.submit(experiment)

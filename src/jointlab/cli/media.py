@@ -18,15 +18,16 @@ from pathlib import Path
 PLOT_NICE = 5
 
 
-def plot_pool(args: argparse.Namespace, exp_dirs: list[Path] = ()):
-    """A started :class:`~jointlab.viz.plots.PlotPool` of one worker per core for ``exp_dirs``,
+def plot_pool(args: argparse.Namespace, exp_dirs: list[Path] = (), *, workers: int | None = None):
+    """A :class:`~jointlab.viz.plots.PlotPool` of ``workers`` processes (default one per core) for ``exp_dirs``,
     kept on ``args`` so that :func:`write_media` waits for it instead of drawing again. Use it as
     a context manager around the runs and :func:`write_media`; folders whose plots/ an
     interruption should clean may be added to its ``cleanup`` list later."""
     from jointlab.viz.plots import PlotPool
 
     # nice: the simulations are the critical path; the figures take the cores they leave idle
-    pool = PlotPool(os.cpu_count() or 1, fmt=args.format, cleanup=[d / "plots" for d in exp_dirs], nice=PLOT_NICE)
+    workers = (os.cpu_count() or 1) if workers is None else workers
+    pool = PlotPool(workers, fmt=args.format, cleanup=[d / "plots" for d in exp_dirs], nice=PLOT_NICE)
     args.plot_pool = pool
     return pool
 
@@ -39,10 +40,9 @@ def write_media(exp_dirs: list[Path], args: argparse.Namespace) -> None:
 
     pool = getattr(args, "plot_pool", None)
     if pool is not None:
-        jobs = os.cpu_count() or 1
         missing = [d for d in exp_dirs if d not in pool.submitted]
         for d in missing:
-            pool.submit(d, parts=max(1, jobs // len(missing)))
+            pool.submit(d, parts=max(1, pool.workers // len(missing)))
         pool.close()  # every figure drawn, the workers ended before the videos start
     else:
         plot_directories(exp_dirs, fmt=args.format, jobs=os.cpu_count() or 1)

@@ -4,6 +4,7 @@ and write reproduction.md, plots, videos and the browsable page index.html (``--
 from __future__ import annotations
 
 import argparse
+import os
 
 from jointlab.cli.flags import add_output_flags, hold_lock, output_dir
 from jointlab.cli.media import plot_pool, write_media
@@ -23,7 +24,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     from jointlab.experiments.runner import estimate_output_bytes, format_summary, prepare, run_and_write
 
     exps = [load_experiment(EXPERIMENTS_DIR / f"{name}.toml") for name in REPORT_EXPERIMENTS]
-    with plot_pool(args) as plots:
+    # One core fewer than the machine has: this process simulates meanwhile (at least one worker).
+    with plot_pool(args, workers=max(1, (os.cpu_count() or 1) - 1)) as plots:
         plots.warm()  # the workers import matplotlib while the plants and controllers are built
         prepared = [prepare(exp) for exp in exps]  # every check before the first output
         out = output_dir(args, needs_bytes=estimate_output_bytes(exps, video=not args.no_video))

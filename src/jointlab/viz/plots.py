@@ -440,38 +440,39 @@ def _warm() -> None:
 
 
 class PlotPool:
-    """Experiment folders drawn (:func:`plot_directory`) in ``jobs`` spawned worker processes while
-    the caller goes on, e.g. simulating the next experiment.
+    """Experiment folders drawn (:func:`plot_directory`) in ``workers`` spawned processes while the
+    caller goes on, e.g. simulating the next experiment.
 
     Use as a context manager: :meth:`warm` starts the workers (they import matplotlib) at once,
     :meth:`submit` queues a folder (split over ``parts`` workers), :meth:`wait` returns every
-    file drawn so far, raising a worker's error. Leaving the block on an exception (an interrupt,
-    a failed figure) stops the workers at once and removes this command's temporary files under
-    ``cleanup`` (:func:`jointlab.viz.workers.worker_pool`; folders may be added to the list while
-    the pool runs); leaving it normally waits for them.
-    With ``jobs <= 1`` nothing is spawned: folders are drawn in :meth:`wait`, in this process.
+    file drawn so far, raising a worker's error, and :meth:`close` also ends the workers. Leaving
+    the block on an exception (an interrupt, a failed figure) stops the workers at once and
+    removes this command's temporary files under ``cleanup`` (:func:`jointlab.viz.workers.worker_pool`;
+    folders may be added to the list while the pool runs); leaving it normally waits for them.
+    With ``workers = 0`` nothing is spawned: folders are drawn in :meth:`wait`, in this process.
     ``nice``: the workers' lower priority (see :func:`~jointlab.viz.workers.worker_pool`).
     """
 
-    def __init__(self, jobs: int, *, fmt: str = "png", cleanup: Sequence[str | Path] = (), nice: int = 0):
+    def __init__(self, workers: int, *, fmt: str = "png", cleanup: Sequence[str | Path] = (), nice: int = 0):
         if fmt not in FORMATS:
             raise ConfigError(f"fmt: expected one of {', '.join(FORMATS)}, got {fmt!r}")
-        self.jobs, self.fmt, self.nice = max(1, int(jobs)), fmt, nice
+        self.workers, self.fmt, self.nice = max(0, int(workers)), fmt, nice
         self.cleanup: list[str | Path] = list(cleanup)  # the worker pool reads this list on an error
         self.submitted: list[Path] = []
         self._futures: list = []
         self._pending: list[Path] = []
         self._stack = None
         self._pool = None
+        self._closed = False
 
     def __enter__(self) -> "PlotPool":
         import contextlib
 
         self._stack = contextlib.ExitStack()
-        if self.jobs > 1:
+        if self.workers > 0:
             from jointlab.viz.workers import worker_pool
 
-            self._pool = self._stack.enter_context(worker_pool(self.jobs, cleanup=self.cleanup, nice=self.nice))
+            self._pool = self._stack.enter_context(worker_pool(self.workers, cleanup=self.cleanup, nice=self.nice))
         return self
 
     def __exit__(self, exc_type, exc, tb):
@@ -487,32 +488,30 @@ class PlotPool:
         files = self.wait()
         if self._stack is not None:
             self._stack.close()
-            self._pool = None
+        self._pool, self._closed = None, True
         return files
 
     def warm(self) -> None:
-        """Start every worker now (each imports matplotlib), so the first folder is drawn at once."""
+        """Start every worker now: each imports matplotlib and draws a small figure
+        (:func:`_warm`), so that the first folder is drawn at once."""
         if self._pool is not None:
-            self._futures += [self._pool.submit(_warm) for _ in range(self.jobs)]
+            self._futures += [self._pool.submit(_warm) for _ in range(self.workers)]
 
     def submit(self, exp_dir: str | Path, *, parts: int = 1) -> None:
         """Queue ``exp_dir`` to be drawn, its figures shared among ``parts`` workers."""
+        if self._closed:
+            raise RuntimeError("PlotPool.submit after close")
         exp_dir = Path(exp_dir)
         self.submitted.append(exp_dir)
         if self._pool is None:
-            if self._stack is not None and self.jobs > 1 and self._stack_closed():
-                raise RuntimeError("PlotPool: submit after close")
             self._pending.append(exp_dir)
             return
         import functools
 
-        parts = max(1, min(int(parts), self.jobs))
+        parts = max(1, min(int(parts), self.workers))
         for i in range(parts):
             part = None if parts == 1 else (i, parts)
             self._futures.append(self._pool.submit(functools.partial(_draw_directory, fmt=self.fmt, part=part), exp_dir))
-
-    def _stack_closed(self) -> bool:
-        return not self._stack._exit_callbacks
 
     def wait(self) -> list[Path]:
         """Every figure file drawn for the folders submitted so far (waits for the workers)."""
