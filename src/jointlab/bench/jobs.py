@@ -245,31 +245,34 @@ def _reproduce_target(tmp: str, *, quick: bool, repeats: int, jobs: list[dict]) 
 
 # --- videos ---------------------------------------------------------------------------------------
 _RENDER_SCRIPT = r"""
-import sys
+import json, sys
 import numpy as np, mujoco, mediapy, imageio_ffmpeg
-frames, width, height, xml, out, fps = int(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3]), sys.argv[4], sys.argv[5], float(sys.argv[6])
-flags_off = [f for f in sys.argv[7].split(",") if f]
+xml, fps, flags_off, videos = sys.argv[1], float(sys.argv[2]), [f for f in sys.argv[3].split(",") if f], json.loads(sys.argv[4])
 mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
 model = mujoco.MjModel.from_xml_path(xml)
 data = mujoco.MjData(model)
 camera = "front" if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, "front") >= 0 else -1
 phase = np.arange(model.nq)
-with mujoco.Renderer(model, height, width) as renderer, mediapy.VideoWriter(out, (height, width), codec="h264", fps=fps) as video:
-    for k in range(frames):
-        data.qpos[:] = 0.8 * np.sin(0.05 * k + phase)
-        mujoco.mj_forward(model, data)
-        renderer.update_scene(data, camera=camera)
-        for name in flags_off:
-            renderer.scene.flags[getattr(mujoco.mjtRndFlag, name)] = 0
-        video.add_image(renderer.render())
+for out, frames, width, height in videos:
+    with mujoco.Renderer(model, height, width) as renderer, mediapy.VideoWriter(out, (height, width), codec="h264", fps=fps) as video:
+        for k in range(frames):
+            data.qpos[:] = 0.8 * np.sin(0.05 * k + phase)
+            mujoco.mj_forward(model, data)
+            renderer.update_scene(data, camera=camera)
+            for name in flags_off:
+                renderer.scene.flags[getattr(mujoco.mjtRndFlag, name)] = 0
+            video.add_image(renderer.render())
 """
 
 
-def _render_baseline(frames: int, processes: int, tmp: str, *, size=VIDEO_SIZE, fps=VIDEO_FPS) -> dict:
-    """Wall time of ``processes`` fresh Python processes that together render ``frames`` frames of
-    the 2R arm jointlab's videos show (the same MJCF, camera and scene flags) with a bare
-    ``mujoco.Renderer`` at ``size``, encoded with the encoder jointlab uses (mediapy's H.264 writer
-    on imageio-ffmpeg's ffmpeg, the same fps), one video per process, start-up included."""
+def _render_baseline(videos: list[tuple[int, int, int]], processes: int, tmp: str, *, fps=VIDEO_FPS) -> dict:
+    """Wall time of ``processes`` fresh Python processes that write the same videos as jointlab
+    (``videos``: (frames, width, height) of each file), each frame one render of the 2R arm jointlab's
+    videos show (the same MJCF, camera and scene flags) by a bare ``mujoco.Renderer`` at the file's
+    size, encoded with the encoder jointlab uses (mediapy's H.264 writer on imageio-ffmpeg's ffmpeg,
+    the same fps), the files shared among the processes longest first, start-up included."""
+    import json
+
     from jointlab.arm.mjcf import arm_mjcf
     from jointlab.arm.params import ArmParams
     from jointlab.viz.frames import FAST_FLAGS_OFF
@@ -278,29 +281,37 @@ def _render_baseline(frames: int, processes: int, tmp: str, *, size=VIDEO_SIZE, 
     env.setdefault("MUJOCO_GL", "egl")  # jointlab's headless default when MUJOCO_GL is unset
     xml = Path(tmp) / "baseline_arm.xml"
     xml.write_text(arm_mjcf(ArmParams()))
-    shares = [frames // processes + (1 if i < frames % processes else 0) for i in range(processes)]
+    shares: list[list] = [[] for _ in range(max(1, processes))]
+    load = [0] * len(shares)
+    for i, (frames, width, height) in sorted(enumerate(videos), key=lambda v: -v[1][0] * v[1][1] * v[1][2]):
+        k = load.index(min(load))
+        shares[k].append([f"{tmp}/baseline{i}.mp4", frames, width, height])
+        load[k] += frames * width * height
     t0 = time.perf_counter()
-    procs = [subprocess.Popen([sys.executable, "-c", _RENDER_SCRIPT, str(n), str(size[0]), str(size[1]), str(xml),
-                               f"{tmp}/baseline{i}.mp4", str(fps), ",".join(FAST_FLAGS_OFF)], env=env,
-                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE) for i, n in enumerate(shares) if n > 0]
+    procs = [subprocess.Popen([sys.executable, "-c", _RENDER_SCRIPT, str(xml), str(fps), ",".join(FAST_FLAGS_OFF),
+                               json.dumps(share)], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+             for share in shares if share]
     errors = []
     for p in procs:
         _, err = p.communicate()
         if p.returncode != 0:
             errors.append((err.decode(errors="replace").strip().splitlines() or ["?"])[-1])
     wall = time.perf_counter() - t0
-    return {"wall_s": wall, "frames": frames, "processes": len(procs), "errors": errors}
+    return {"wall_s": wall, "frames": sum(v[0] for v in videos), "files": len(videos), "processes": len(procs),
+            "errors": errors}
 
 
-def count_frames(folder: str | Path) -> tuple[int, int]:
-    """(frames, files) of the MP4 videos under ``folder`` (counted by decoding them with ffmpeg)."""
+def video_files(folder: str | Path) -> list[tuple[int, int, int]]:
+    """(frames, width, height) of each MP4 video under ``folder`` (frames counted by decoding)."""
     import imageio_ffmpeg
 
-    frames = files = 0
+    out = []
     for video in sorted(Path(folder).rglob("*.mp4")):
-        frames += imageio_ffmpeg.count_frames_and_secs(str(video))[0]
-        files += 1
-    return frames, files
+        reader = imageio_ffmpeg.read_frames(str(video))
+        width, height = next(reader)["size"]
+        reader.close()
+        out.append((imageio_ffmpeg.count_frames_and_secs(str(video))[0], int(width), int(height)))
+    return out
 
 
 def _video_target(tmp: str, *, quick: bool, no_video: dict, jobs: list[dict]) -> Target:
@@ -311,43 +322,45 @@ def _video_target(tmp: str, *, quick: bool, no_video: dict, jobs: list[dict]) ->
         folder = Path(no_video["out"]) / "tracking"
         argv = [*jl, "video", str(folder), "--controllers", "pp", "--jobs", str(processes)]
         job = _process("video tracking --controllers pp (quick)", argv, tmp=tmp)
-        frames, files = count_frames(folder / "videos") if job["exit"] == 0 else (0, 0)
+        videos = video_files(folder / "videos") if job["exit"] == 0 else []
         seconds = job["wall_s"]
         definition = ("quick: frames written by `jointlab video` on one run (pp of the tracking folder) / that "
                       "process's wall time, start-up included; the full bench times `jointlab reproduce`")
     else:
         out = f"{tmp}/videos"
         job = _process("reproduce (with videos)", [*jl, "reproduce", "--out", out], tmp=tmp)
-        frames, files = count_frames(out) if job["exit"] == 0 else (0, 0)
+        videos = video_files(out) if job["exit"] == 0 else []
         seconds = job["wall_s"] - statistics.median(no_video["walls"])
         definition = ("frames written by `jointlab reproduce` (every MP4, grids included) / the video part's wall "
                       "time = wall(reproduce) - median wall(reproduce --no-video) of the same bench run")
+    frames, files = sum(v[0] for v in videos), len(videos)
     processes = min(processes, max(files, 1))
     job.update(video_frames=frames, video_files=files)
     jobs.append(job)
-    base = _render_baseline(max(frames, 1), processes, tmp)
+    base = _render_baseline(videos or [(1, *VIDEO_SIZE)], processes, tmp)
     fps = frames / seconds if seconds > 0 and frames else math.nan
     base_fps = base["frames"] / base["wall_s"] if not base["errors"] else math.nan
     value = fps / base_fps if math.isfinite(fps) and math.isfinite(base_fps) else math.nan
     jobs.append({"job": "baseline: mujoco.Renderer + encoder", "command": f"{base['processes']} x python -c <render+encode>",
                  "wall_s": base["wall_s"], "cpu_s": math.nan, "peak_rss_mb": math.nan, "exit": 0 if not base["errors"] else 1,
                  "video_frames": base["frames"]})
+    sizes = sorted({f"{w}x{h}" for _, w, h in videos})
+    grids = [v for v in videos if (v[1], v[2]) != VIDEO_SIZE]
     return target(
         "job.video_fps",
-        "frames per second of reproduce's videos >= 0.8x mujoco.Renderer plus the encoder, same size and processes",
+        "frames per second of reproduce's videos >= 0.8x mujoco.Renderer plus the encoder, same sizes and processes",
         value, 0.8, sense=">=",
         measured={"command": job["command"], "frames": frames, "files": files, "seconds": seconds, "frames_per_s": fps,
-                  "exit": job["exit"]},
-        baseline={"what": f"{base['processes']} processes rendering jointlab's 2R scene (its MJCF, camera, scene flags) "
-                          f"with a bare mujoco.Renderer at {VIDEO_SIZE[0]}x{VIDEO_SIZE[1]} and encoding with mediapy's "
-                          f"H.264 writer ({VIDEO_FPS} fps), one video each, start-up included",
+                  "sizes": sizes, "exit": job["exit"]},
+        baseline={"what": f"{base['processes']} processes writing the same {files} videos (frames and sizes) of jointlab's 2R "
+                          "scene (its MJCF, camera, scene flags), one bare mujoco.Renderer render per frame, encoded with "
+                          f"mediapy's H.264 writer ({VIDEO_FPS} fps), start-up included",
                   "frames": base["frames"], "seconds": base["wall_s"], "frames_per_s": base_fps,
                   **({"errors": base["errors"]} if base["errors"] else {})},
-        profile=(f"{frames} frames in {files} files in {seconds:.1f} s; jointlab draws a ghost at q_d, the tip trail "
-                 "and a caption on each frame, starts ffmpeg once per file, and its grid frames are several "
-                 "smaller renders each") if files else "no video was written",
-        note=f"{note}; {definition}; grid videos are {VIDEO_SIZE[0]}x{VIDEO_SIZE[1]} or larger composites of "
-             "smaller cells, counted as one frame each")
+        profile=(f"{frames} frames in {files} files in {seconds:.1f} s; jointlab draws a ghost at q_d, the tip trail and "
+                 f"a caption on each frame, and renders each of its {len(grids)} grid videos cell by cell (one render "
+                 "per run and frame, where the baseline renders a grid frame once at its size)") if files else "no video was written",
+        note=f"{note}; {definition}; the grid videos' frames ({', '.join(sizes)}) are counted one each on both sides")
 
 
 # --- one more control period of jointlab run ------------------------------------------------------
