@@ -166,7 +166,7 @@ class ArmFrames:
     """
 
     def __init__(self, params: PlantSource, size: tuple[int, int], style: FrameStyle = FrameStyle(),
-                 box: Box | None = None, canvas: tuple[int, int] | None = None):
+                 box: Box | None = None):
         width, height = (int(size[0]), int(size[1]))
         if width < 16 or height < 16:
             raise RenderError(f"size {width}x{height} is too small; expected at least 16x16")
@@ -176,10 +176,6 @@ class ArmFrames:
         if width > off_w or height > off_h:
             raise RenderError(f"size {width}x{height} exceeds the framebuffer {off_w}x{off_h} (offwidth x offheight in the MJCF's <visual><global>)")
         self.size = (width, height)
-        #: (width, height) of a grid's framebuffer whose cells of ``size`` render_cells draws, or None
-        self._canvas = None if canvas is None else (int(canvas[0]), int(canvas[1]))
-        if self._canvas is not None and (self._canvas[0] > off_w or self._canvas[1] > off_h):
-            raise RenderError(f"canvas {self._canvas[0]}x{self._canvas[1]} exceeds the framebuffer {off_w}x{off_h}")
         self.style = style
         self.data = mujoco.MjData(self.model)
         self._ghost = mujoco.MjData(self.model)
@@ -199,7 +195,7 @@ class ArmFrames:
 
     # --- lifetime -------------------------------------------------------------------------------
     def __enter__(self) -> "ArmFrames":
-        width, height = self._canvas or self.size
+        width, height = self.size
         try:
             self._renderer = _gl.renderer(self.model, height=height, width=width)
         except Exception as exc:  # noqa: BLE001 - any GL failure becomes one RenderError line
@@ -295,47 +291,6 @@ class ArmFrames:
         """
         if self._renderer is None:
             raise RenderError("ArmFrames.render called outside its 'with' block")
-        if self._canvas is not None:
-            raise RenderError("ArmFrames.render: this renderer draws grids (render_cells)")
-        self._compose(q, qd, trail)
-        frame = self._renderer.render().copy()
-        if self.style.caption and caption:
-            frame = draw_caption(frame, caption)
-        return frame
-
-    def render_cells(self, cells: list, columns: int, background: int) -> np.ndarray:
-        """One grid frame (canvas height, canvas width, 3): cell i at row i // columns, column
-        i % columns, each ``(q, qd, trail, caption)`` as :meth:`render` draws it, all cells rendered
-        into their viewports of one framebuffer and read back once (made with ``canvas``);
-        the canvas left uncovered has the grey level ``background``."""
-        if self._renderer is None or self._canvas is None:
-            raise RenderError("ArmFrames.render_cells needs a renderer made with canvas= inside its 'with' block")
-        width, height = self.size
-        canvas_w, canvas_h = self._canvas
-        renderer = self._renderer
-        for i, (q, qd, trail, _) in enumerate(cells):
-            self._compose(q, qd, trail)
-            r, c = divmod(i, columns)
-            rect = mujoco.MjrRect(c * width, canvas_h - (r + 1) * height, width, height)  # GL: origin bottom left
-            if renderer._gl_context:
-                renderer._gl_context.make_current()
-            mujoco.mjr_render(rect, renderer.scene, renderer._mjr_context)
-        pixels = np.empty((canvas_h, canvas_w, 3), np.uint8)
-        mujoco.mjr_readPixels(pixels, None, mujoco.MjrRect(0, 0, canvas_w, canvas_h), renderer._mjr_context)
-        frame = np.ascontiguousarray(pixels[::-1])
-        for i in range(len(cells), (canvas_h // height) * (canvas_w // width)):
-            r, c = divmod(i, columns)
-            frame[r * height:(r + 1) * height, c * width:(c + 1) * width] = background
-        if self.style.caption:
-            for i, (*_, caption) in enumerate(cells):
-                if caption:
-                    r, c = divmod(i, columns)
-                    box = (slice(r * height, (r + 1) * height), slice(c * width, (c + 1) * width))
-                    frame[box] = draw_caption(np.ascontiguousarray(frame[box]), caption)
-        return frame
-
-    def _compose(self, q: np.ndarray, qd: np.ndarray | None, trail: np.ndarray | None) -> None:
-        """The renderer's scene for the arm at ``q``, the ghost at ``qd`` and the tip ``trail``."""
         self._pose(q)
         renderer = self._renderer
         renderer.update_scene(self.data, camera=self._camera)
@@ -354,6 +309,10 @@ class ArmFrames:
             for k in range(count):
                 alpha = TRAIL_RGBA[3] * (k + 1) / count
                 _add_connector(scene, mujoco.mjtGeom.mjGEOM_LINE, trail[k], trail[k + 1], px, (*TRAIL_RGBA[:3], alpha))
+        frame = renderer.render().copy()
+        if self.style.caption and caption:
+            frame = draw_caption(frame, caption)
+        return frame
 
     def _set_flags(self, scene: mujoco.MjvScene) -> None:
         for name in FAST_FLAGS_OFF:

@@ -286,13 +286,9 @@ def render_grid(
     t_end = max(float(r.t[-1]) for r in runs.values())
     times = frame_times(t0, t_end, fps)
     renderers: dict[PlantSource, ArmFrames] = {}
-    # One arm for every cell (the usual case): each frame's cells are rendered into viewports of
-    # one framebuffer and read back once, instead of one render and read-back per cell.
-    shared = len(set(arms.values())) == 1 and (width, height) != cell
     try:
         for arm in dict.fromkeys(arms.values()):
-            frames_of = ArmFrames(arm, cell, style, canvas=(width, height) if shared else None)
-            renderers[arm] = frames_of.__enter__()
+            renderers[arm] = ArmFrames(arm, cell, style).__enter__()
         for arm, frames in renderers.items():  # one framing per arm: its cells compare at one scale
             if frames.planar:
                 mine = [run for name, run in runs.items() if arms[name] == arm]
@@ -301,11 +297,6 @@ def render_grid(
         canvas = np.full((height, width, 3), _GRID_BACKGROUND, np.uint8)
         with _AtomicVideo(out, (height, width), fps, gif) as sink, _progress(len(times), "grid", progress) as bar:
             for k in range(len(times)):
-                if shared:
-                    (frames, _), *_ = tracks
-                    sink.add(frames.render_cells([track.inputs(k) for _, track in tracks], cols, _GRID_BACKGROUND))
-                    bar.update(1)
-                    continue
                 for i, (frames, track) in enumerate(tracks):
                     r, c = divmod(i, cols)
                     q, qd, trail, lines = track.inputs(k)
