@@ -50,6 +50,22 @@ def test_quick_benchmark_runs_and_reports_every_case(tmp_path):
     assert "## Targets" in text and "| loop.2R.pd |" in text
 
 
+def _python_rows(plant, ctrl, ref, q0, duration):
+    """The run of ``ctrl`` through the Python loop: its class's compiled form hidden for the call."""
+    from jointlab.sim import loop
+
+    cls = type(ctrl)
+    original = cls.__dict__.get("compiled")
+    cls.compiled = staticmethod(lambda p: None)
+    try:
+        return loop.simulate(plant, ctrl, ref, duration=duration, q0=q0)
+    finally:
+        if original is None:
+            del cls.compiled
+        else:
+            cls.compiled = original
+
+
 def test_compiled_rows_are_the_python_rows():
     """A single run on the ideal plant runs compiled when its law is a kernel alone: the same rows,
     bit for bit, as the Python loop gives it (forced by hiding the kernel), for every such law."""
@@ -62,12 +78,7 @@ def test_compiled_rows_are_the_python_rows():
         ctrl = make_controller(name, {**gains.get(name, {}), **extra} or None, model, dt=1e-3)
         assert type(ctrl).compiled(loop.make_groups([ctrl], [ref.sample(np.arange(3) * 1e-3)], 3)[0][0].params) is not None
         fast = loop.simulate(plant, ctrl, ref, duration=0.5, q0=q0)
-        original = type(ctrl).compiled
-        type(ctrl).compiled = staticmethod(lambda p: None)
-        try:
-            slow = loop.simulate(plant, ctrl, ref, duration=0.5, q0=q0)
-        finally:
-            type(ctrl).compiled = original
+        slow = _python_rows(plant, ctrl, ref, q0, 0.5)
         for field in ("q", "dq", "u"):
             np.testing.assert_array_equal(getattr(fast, field), getattr(slow, field), err_msg=f"{name}.{field}")
         for key in slow.extras:
@@ -83,12 +94,7 @@ def test_compiled_rows_stop_where_the_python_rows_stop():
     label, plant, model, ref, q0, gains = _experiment_cases()[0]
     ctrl = make_controller("pd", {"kp": 3e5, "kd": 0.0}, model, dt=1e-3)  # too stiff for 1 ms: diverges past row 64
     fast = loop.simulate(plant, ctrl, ref, duration=2.0, q0=q0)
-    original = type(ctrl).compiled
-    type(ctrl).compiled = staticmethod(lambda p: None)
-    try:
-        slow = loop.simulate(plant, ctrl, ref, duration=2.0, q0=q0)
-    finally:
-        type(ctrl).compiled = original
+    slow = _python_rows(plant, ctrl, ref, q0, 2.0)
     assert not fast.complete and fast.failure == slow.failure and fast.failure_kind == slow.failure_kind
     assert fast.t.size == slow.t.size > 64
     np.testing.assert_array_equal(fast.q, slow.q)
@@ -100,3 +106,18 @@ def test_committed_benchmarks_json_carries_every_target_row():
 
     data = json.loads((bench.REPO / "benchmarks.json").read_text())
     assert missing(data.get("targets", [])) == []
+
+
+def test_rows_without_mujocos_library_are_the_same(monkeypatch):
+    """Where MuJoCo's library file is not found, the row's end runs in Python: the same rows."""
+    from jointlab.bench.suite import _experiment_cases
+    from jointlab.control import make_controller
+    from jointlab.sim import compiled, loop
+
+    label, plant, model, ref, q0, gains = _experiment_cases()[0]
+    ctrl = make_controller("fbl", gains.get("fbl"), model, dt=1e-3)
+    fast = loop.simulate(plant, ctrl, ref, duration=0.3, q0=q0)
+    monkeypatch.setattr(compiled, "row_finisher", lambda *a: None)
+    slow = loop.simulate(plant, ctrl, ref, duration=0.3, q0=q0)
+    np.testing.assert_array_equal(fast.q, slow.q)
+    np.testing.assert_array_equal(fast.u, slow.u)

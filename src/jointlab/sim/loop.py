@@ -363,6 +363,14 @@ def run_closed_loop(driver: Any, groups: list[_Group], xu: np.ndarray, recorder:
 
     finisher: list = []  # compiled.finish_row's entry point and its ints, bound on the first block
 
+    def finish_in_python(xu, XUb, j, ctrl_flat, qpos, qvel, ints, step) -> None:
+        """finish_row where MuJoCo's library is not found (another platform's file name)."""
+        XUb[j] = xu
+        ctrl_flat[:] = u_flat
+        if step:
+            mj_step(mj_model, mj_data, substeps)
+            get_state(mj_model, mj_data, x_flat, state_spec)
+
     def fast_rows(XUb: np.ndarray, start: int, stop_row: int) -> int:
         """Rows [start, stop_row) of a single run on the ideal plant; returns the rows done (fewer
         when the law raised or its model failed: the block then ends at that row). The law runs
@@ -373,24 +381,7 @@ def run_closed_loop(driver: Any, groups: list[_Group], xu: np.ndarray, recorder:
 
             finisher.append(row_finisher(mj_model, mj_data, xu, XUb, substeps))
         get_state(mj_model, mj_data, x_flat, state_spec)  # the block's first state (after any step)
-        if finisher[0] is None:  # pragma: no cover - MuJoCo's library not found: all in Python
-            for k in range(start, stop_row):
-                try:
-                    law0(p0, k, x, u)
-                except CONTROLLER_ERRORS as exc:
-                    raised(g0, p0, k, exc)
-                    XUb[k - start] = xu
-                    return k + 1 - start
-                XUb[k - start] = xu
-                if errors:
-                    model_errors(g0, p0, k)
-                    return k + 1 - start
-                ctrl_flat[:] = u_flat
-                if k < steps:
-                    mj_step(mj_model, mj_data, substeps)
-                    get_state(mj_model, mj_data, x_flat, state_spec)
-            return stop_row - start
-        finish, ints = finisher[0]
+        finish, ints = finisher[0] or (finish_in_python, None)
         for k in range(start, stop_row):
             try:
                 law0(p0, k, x, u)
