@@ -36,6 +36,11 @@ def test_every_job_row_is_present_once(quick_rows) -> None:
 def test_rows_carry_finite_positive_figures(quick_rows) -> None:
     rows, _ = quick_rows
     for row in rows:
+        if row.id.startswith("run.period.") and not _positive(row.value):
+            # a difference of two whole-process walls can drown in start-up noise in the quick
+            # bench's two repeats: then the row says so and is missed, never met
+            assert math.isnan(row.value) and "unresolved" in row.note and not row.met, (row.id, row.value, row.note)
+            continue
         assert _positive(row.value), (row.id, row.value, row.note, row.measured)
         assert _positive(row.limit)
         numbers = [v for v in row.measured.values() if isinstance(v, float)]

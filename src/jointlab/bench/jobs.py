@@ -455,7 +455,8 @@ def _period_targets(tmp: str, *, repeats: int, jobs: list[dict], profile: bool) 
         per_period = (min(walls[long]) - min(walls[short])) / periods * 1e6
         per_period_median = (statistics.median(walls[long]) - statistics.median(walls[short])) / periods * 1e6
         cpu_us = (min(cpus[long]) - min(cpus[short])) / periods * 1e6
-        value = per_period / raw if ok else math.nan
+        resolved = per_period > 0.0  # the long run slower than the short one beyond their start-up's noise
+        value = per_period / raw if ok and resolved else math.nan
         where = None
         if profile and not (ok and value <= limit):
             where = _period_profile(controller, Path(f"{tmp}/{controller}0{Path(long).stem}") / Path(long).stem,
@@ -474,7 +475,9 @@ def _period_targets(tmp: str, *, repeats: int, jobs: list[dict], profile: bool) 
             profile=where,
             note=f"{notes[controller]}; (fastest wall of the 20.5 s run - fastest wall of the 0.5 s run) / 20,000 periods, "
                  f"over {repeats} alternated repeats, against the median raw step timed beside them"
-                 + ("" if ok else f"; exit codes {sorted(exits)}")))
+                 + ("" if ok else f"; exit codes {sorted(exits)}")
+                 + ("" if resolved else "; unresolved: the 20.5 s run's fastest wall was not above the 0.5 s run's "
+                                        "(start-up noise exceeds the 20,000 periods' cost in so few repeats)")))
     return rows
 
 
