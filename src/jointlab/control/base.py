@@ -264,9 +264,11 @@ def stack_setups(controllers: Sequence[Controller], refs: Sequence[Any], *, rows
     for name, attr in (("qd", "q"), ("dqd", "dq"), ("ddqd", "ddq")):
         arr = np.stack([getattr(r, attr) for r in refs], axis=1)  # (rows, 1 or B, n)
         setattr(p, name, np.broadcast_to(arr, (rows, size, n)))
-    p.internals = {name: np.zeros((size, n)) if internals is None else internals[name] for name in cls.internal_names}
-    for arr in p.internals.values():
-        arr[...] = 0.0
+    p.internals = {name: np.zeros((size, n)) for name in cls.internal_names}
+    if internals is not None:  # the loop's row buffer: start its views at zero too
+        for name in cls.internal_names:
+            internals[name][...] = 0.0
+            p.internals[name] = internals[name]
     p.x = np.zeros((size, 2 * n)) if x is None else x
     p.u = np.zeros((size, n)) if u is None else u
     p.q, p.dq = p.x[:, :n], p.x[:, n:]

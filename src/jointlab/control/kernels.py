@@ -120,13 +120,12 @@ def joint_to_motor(x, tau, fv, inv_gear, out):
 
 
 @_jit
-def add_scaled(out, a, scale, minus):
-    """out += a·scale − minus (element-wise, (B, n)): a joint torque brought to the motor side
-    and a known part removed (d̂ = K_r⁻¹ rnea − K_r⁻¹ M̄ a), or plain ``out += a·scale`` with zeros."""
+def add_scaled(out, a, scale):
+    """out += a·scale (element-wise, (B, n)): a joint torque brought to the motor side."""
     B, n = out.shape
     for b in range(B):
         for i in range(n):
-            out[b, i] += a[b, i] * scale[b, i] - minus[b, i]
+            out[b, i] += a[b, i] * scale[b, i]
 
 
 @_jit

@@ -12,11 +12,10 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 
 from jointlab.control import design, kernels
-from jointlab.control.base import Gains, each_model
-from jointlab.control.pp_dr import PolePlacementDR, add_disturbance_where_rejected, prepare_rejection
+from jointlab.control.base import Gains
+from jointlab.control.pp_dr import PolePlacementDR, affine_with_disturbance, bind_affine_disturbance, prepare_rejection
 from jointlab.errors import ConfigError
 
 
@@ -71,17 +70,14 @@ class LQR(PolePlacementDR):
     @staticmethod
     def prepare(p):
         prepare_rejection(p)
-        p.affine_disturbance = kernels.bind(kernels.affine_disturbance, 0, p.x, p.u, p.G, p.ff, p.internals["d"], p.tau,
-                                            p.inv_gear, p.inertial, p.reject_mask)
+        bind_affine_disturbance(p)
 
     @staticmethod
     def law(p, k, x, out):
-        if p.reject_any and not p.measured_any:  # d̂ on q̈_d: the model call, then one kernel
-            each_model(p, pin.rnea, p.tau, p.q_rows, p.dq_rows, p.ddqd[k])
-            p.affine_disturbance(k, x, out, p.G, p.ff, p.internals["d"], p.tau, p.inv_gear, p.inertial, p.reject_mask)
-            return
-        kernels.affine(k, x, out, p.G, p.ff)
-        add_disturbance_where_rejected(p, k, x, out)
+        if p.reject_any:
+            affine_with_disturbance(p, k, x, out)
+        else:  # d̂ stays zero
+            kernels.affine(k, x, out, p.G, p.ff)
 
     @staticmethod
     def compiled(p):  # without d̂ (no model call) the law is the kernel alone

@@ -93,17 +93,11 @@ class PolePlacementDR(PolePlacement):
     @staticmethod
     def prepare(p):
         prepare_disturbance(p)
-        p.affine_disturbance = kernels.bind(kernels.affine_disturbance, 0, p.x, p.u, p.G, p.ff, p.internals["d"], p.tau,
-                                            p.inv_gear, p.inertial, p.reject_mask)
+        bind_affine_disturbance(p)
 
     @staticmethod
     def law(p, k, x, out):
-        if p.measured_any:
-            affine(p, k, x, out)
-            add_disturbance(p, k, x, out)
-        else:  # q̈_d: the model call first, then the rest in one kernel
-            each_model(p, pin.rnea, p.tau, p.q_rows, p.dq_rows, p.ddqd[k])
-            p.affine_disturbance(k, x, out, p.G, p.ff, p.internals["d"], p.tau, p.inv_gear, p.inertial, p.reject_mask)
+        affine_with_disturbance(p, k, x, out)
 
     compiled = staticmethod(lambda p: None)  # d̂ calls the model: not a kernel alone
 
@@ -135,13 +129,27 @@ def measured_acceleration(p, k: int) -> np.ndarray:
     return acc
 
 
-def add_disturbance(p, k: int, x: np.ndarray, out: np.ndarray) -> None:
-    """d̂ of row k into ``p.internals["d"]`` (B, n) [N·m, motor side], added to ``out`` where
-    ``p.reject_mask`` is set (d̂ is zero elsewhere)."""
-    if not p.measured_any:  # q̈_d everywhere: the precomputed rows
+def bind_affine_disturbance(p) -> None:
+    """``p.affine_disturbance``: :func:`kernels.affine_disturbance` bound to this batch's arrays."""
+    p.affine_disturbance = kernels.bind(kernels.affine_disturbance, 0, p.x, p.u, p.G, p.ff, p.internals["d"], p.tau,
+                                        p.inv_gear, p.inertial, p.reject_mask)
+
+
+def affine_with_disturbance(p, k: int, x: np.ndarray, out: np.ndarray) -> None:
+    """out = ff[k] − G x + d̂ (d̂ added where ``p.reject_mask`` is set, logged in ``p.internals["d"]``)."""
+    if p.measured_any:
+        affine(p, k, x, out)
+        add_measured_disturbance(p, k, out)
+    else:  # q̈_d: the model call first, then the rest in one kernel
         each_model(p, pin.rnea, p.tau, p.q_rows, p.dq_rows, p.ddqd[k])
-        kernels.disturbance_term(out, p.internals["d"], p.tau, p.inv_gear, p.inertial[k], p.reject_mask)
-        return
+        p.affine_disturbance(k, x, out, p.G, p.ff, p.internals["d"], p.tau, p.inv_gear, p.inertial, p.reject_mask)
+
+
+def add_measured_disturbance(p, k: int, out: np.ndarray) -> None:
+    """d̂ of row k on the measured acceleration (the reference one for the simulations of a mixed
+    batch that chose it) into ``p.internals["d"]`` (B, n) [N·m, motor side], added to ``out``
+    where ``p.reject_mask`` is set (d̂ is zero elsewhere). The laws compute d̂ on q̈_d alone with
+    their fused kernels (:func:`kernels.affine_disturbance`, :func:`kernels.sliding_disturbance`)."""
     a, m_a = p.acc_used, p.diff  # the acceleration fed to d̂ and K_r⁻¹ M̄ a
     a[:] = measured_acceleration(p, k)
     np.multiply(a, p.m_bar_gear, out=m_a)
@@ -151,12 +159,6 @@ def add_disturbance(p, k: int, x: np.ndarray, out: np.ndarray) -> None:
         m_a[reference] = p.inertial[k][reference]
     each_model(p, pin.rnea, p.tau, p.q_rows, p.dq_rows, p.acc_rows)
     kernels.disturbance_term(out, p.internals["d"], p.tau, p.inv_gear, m_a, p.reject_mask)
-
-
-def add_disturbance_where_rejected(p, k: int, x: np.ndarray, out: np.ndarray) -> None:
-    """out += d̂ for the simulations whose ``reject`` flag is set (d̂ stays zero for the others)."""
-    if p.reject_any:
-        add_disturbance(p, k, x, out)
 
 
 def prepare_rejection(p) -> None:

@@ -15,7 +15,7 @@ import pinocchio as pin
 
 from jointlab.control import kernels
 from jointlab.control.base import check_flag, each_model, per_joint
-from jointlab.control.pp_dr import PolePlacementDR, PpDrGains, add_disturbance_where_rejected, prepare_rejection
+from jointlab.control.pp_dr import PolePlacementDR, PpDrGains, add_measured_disturbance, prepare_rejection
 
 
 @dataclass(frozen=True)
@@ -67,7 +67,8 @@ class PolePlacementSM(PolePlacementDR):
                                   p.tau, p.inv_gear, p.inertial, p.reject_mask)
             return
         kernels.sliding_mode(k, x, out, p.G, p.ff, p.both, p.ks_phi, p.ks, p.internals["s"])
-        add_disturbance_where_rejected(p, k, x, out)
+        if p.reject_any:  # on the measured acceleration (d̂ stays zero without rejection)
+            add_measured_disturbance(p, k, out)
 
     @staticmethod
     def compiled(p):  # without d̂ (no model call) the law is the kernel alone

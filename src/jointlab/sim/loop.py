@@ -354,14 +354,6 @@ def run_closed_loop(driver: Any, groups: list[_Group], xu: np.ndarray, recorder:
         if chain is not None:
             mj = None  # the chain reads qpos/qvel itself
     fast = mj is not None and single  # a single run on the ideal plant
-    if fast:
-        ctrl_flat, u_flat, errors = ctrl.reshape(-1), u_applied.reshape(-1), p0.errors
-        qpos_flat, qvel_flat = mj_data.qpos, mj_data.qvel
-        compiled_rows = _compiled_rows(g0, mj_model, mj_data, driver, xu, x, u, steps, substeps, max_speed)
-    else:
-        compiled_rows = None
-
-    finisher: list = []  # compiled.finish_row's entry point and its ints, bound on the first block
 
     def finish_in_python(xu, XUb, j, ctrl_flat, qpos, qvel, ints, step) -> None:
         """finish_row where MuJoCo's library is not found (another platform's file name)."""
@@ -371,17 +363,23 @@ def run_closed_loop(driver: Any, groups: list[_Group], xu: np.ndarray, recorder:
             mj_step(mj_model, mj_data, substeps)
             get_state(mj_model, mj_data, x_flat, state_spec)
 
+    compiled_rows = None
+    if fast:
+        from jointlab.sim import compiled
+
+        ctrl_flat, u_flat, errors = ctrl.reshape(-1), u_applied.reshape(-1), p0.errors
+        qpos_flat, qvel_flat = mj_data.qpos, mj_data.qvel
+        compiled_rows = _compiled_rows(g0, mj_model, mj_data, driver, xu, x, u, steps, substeps, max_speed)
+        if compiled_rows is None:  # the law runs in Python, the rest of each row compiled
+            bound = compiled.row_finisher(mj_model, mj_data, xu, recorder.block(0, min(CHECK_EVERY, rows)), substeps)
+            finish, ints = bound or (finish_in_python, None)
+
     def fast_rows(XUb: np.ndarray, start: int, stop_row: int) -> int:
         """Rows [start, stop_row) of a single run on the ideal plant; returns the rows done (fewer
         when the law raised or its model failed: the block then ends at that row). The law runs
         in Python; the rest of each row (log, torque, MuJoCo's steps, the next state) in one
         compiled call (:func:`jointlab.sim.compiled.finish_row`)."""
-        if not finisher:
-            from jointlab.sim.compiled import row_finisher
-
-            finisher.append(row_finisher(mj_model, mj_data, xu, XUb, substeps))
         get_state(mj_model, mj_data, x_flat, state_spec)  # the block's first state (after any step)
-        finish, ints = finisher[0] or (finish_in_python, None)
         for k in range(start, stop_row):
             try:
                 law0(p0, k, x, u)
