@@ -43,7 +43,10 @@ def test_rows_carry_finite_positive_figures(quick_rows) -> None:
             continue
         assert _positive(row.value), (row.id, row.value, row.note, row.measured)
         assert _positive(row.limit)
-        numbers = [v for v in row.measured.values() if isinstance(v, float)]
+        numbers = [v for key, v in row.measured.items() if isinstance(v, float)
+                   # a run.period row's per-period figures are differences of two processes' times,
+                   # which noise may push below zero; its walls must be positive
+                   and (not row.id.startswith("run.period.") or key.startswith("wall_"))]
         bases = [v for v in row.baseline.values() if isinstance(v, float)]
         assert numbers and all(_positive(v) for v in numbers), (row.id, row.measured)
         assert bases and all(_positive(v) for v in bases), (row.id, row.baseline)
