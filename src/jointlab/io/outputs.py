@@ -4,6 +4,7 @@ renamed over the final name only once complete (``os.replace`` is atomic on one 
 from __future__ import annotations
 
 import contextlib
+import errno
 import json
 import os
 import tempfile
@@ -94,8 +95,27 @@ def symlink_inside(folder: str | Path) -> Path | None:
     return None
 
 
+class OrphanedWorker(OSError):
+    """Raised in a worker process asked to publish a file after the command that started it died:
+    that command's folder lock is gone, so the folder may now be another command's."""
+
+
+def _parent_alive() -> bool:
+    """False only in a worker process (multiprocessing) whose parent has exited."""
+    import multiprocessing
+
+    parent = multiprocessing.parent_process()
+    return parent is None or parent.is_alive()
+
+
 def publish(tmp: str | Path, path: str | Path) -> None:
-    """Give ``tmp`` the usual new-file mode (mkstemp makes it 0600) and rename it onto ``path``."""
+    """Give ``tmp`` the usual new-file mode (mkstemp makes it 0600) and rename it onto ``path``.
+
+    In a worker process whose parent command has died, nothing is published (the temporary file is
+    removed and :class:`OrphanedWorker` raised): the folder's lock died with the command."""
+    if not _parent_alive():
+        Path(tmp).unlink(missing_ok=True)
+        raise OrphanedWorker(errno.ESRCH, f"not publishing {path}: the command that started this worker has exited")
     os.chmod(tmp, 0o666 & ~_umask())
     os.replace(tmp, path)
 

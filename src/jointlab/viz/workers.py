@@ -15,6 +15,7 @@ import contextlib
 import multiprocessing
 import os
 import signal
+import threading
 from pathlib import Path
 from typing import Iterator, Sequence
 
@@ -24,10 +25,26 @@ from jointlab.io.outputs import remove_own_temporaries
 STOP_TIMEOUT = 2.0
 
 
+#: Exit code of a worker that ends because its command died.
+ORPHAN_EXIT = 75
+
+
+def _exit_with_parent() -> None:
+    """Wait (in a daemon thread of a worker) until the parent command exits, then end the worker at
+    once: its files would land in a folder whose lock died with the command."""
+    parent = multiprocessing.parent_process()
+    if parent is None:
+        return
+    parent.join()
+    os._exit(ORPHAN_EXIT)
+
+
 def _ignore_sigint(nice: int = 0) -> None:
     """Worker initializer: Ctrl-C is the command's to handle (it then stops the pool); ``nice``
-    lowers the worker's scheduling priority by that much."""
+    lowers the worker's scheduling priority by that much; the worker ends when its command dies
+    (even by SIGKILL), so no file is published into a folder the command no longer holds."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    threading.Thread(target=_exit_with_parent, name="jointlab-parent-watch", daemon=True).start()
     if nice:
         try:
             os.nice(nice)

@@ -1,0 +1,194 @@
+"""The folder lock (jointlab.io.lock): portable, never written through a link, held by the whole
+family of processes of its command, refusing folders inside a held one, for any valid name."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+
+from jointlab.errors import ConfigError
+from jointlab.io.lock import lock_folder, lock_path
+
+PY = sys.executable
+
+
+def _holder_process(folder: Path, ready: Path) -> subprocess.Popen:
+    """Another process that holds ``folder``'s lock until killed."""
+    code = textwrap.dedent(f"""
+        import time
+        from pathlib import Path
+        from jointlab.io.lock import lock_folder
+        held = lock_folder({str(folder)!r}, "run")
+        Path({str(ready)!r}).write_text("ready")
+        time.sleep(60)
+    """)
+    proc = subprocess.Popen([PY, "-c", code])
+    deadline = time.monotonic() + 30
+    while not ready.exists():
+        assert proc.poll() is None, "the holder process died"
+        assert time.monotonic() < deadline, "the holder did not take its lock"
+        time.sleep(0.05)
+    return proc
+
+
+def test_the_cli_imports_and_locks_where_fcntl_does_not_exist(tmp_path):
+    code = textwrap.dedent(f"""
+        import sys, warnings
+        sys.modules["fcntl"] = None
+        warnings.simplefilter("error")
+        import jointlab.cli.main
+        from jointlab.errors import ConfigError
+        from jointlab.io.lock import lock_folder
+        first = lock_folder({str(tmp_path / "out")!r}, "run")
+        try:
+            lock_folder({str(tmp_path / "out")!r}, "plot")
+        except ConfigError as exc:
+            print("refused:", exc)
+        first.release()
+        again = lock_folder({str(tmp_path / "out")!r}, "run")
+        again.release()
+        print("ok")
+    """)
+    done = subprocess.run([PY, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert "refused: --out:" in done.stdout and "being written by another jointlab command" in done.stdout
+    assert done.stdout.strip().endswith("ok")
+    assert done.stderr == ""
+
+
+def test_a_symlink_planted_at_the_lock_path_is_refused_and_its_target_unchanged(tmp_path):
+    victim = tmp_path / "victim.txt"
+    victim.write_text("precious\n")
+    out = tmp_path / "out"
+    os.symlink(victim, lock_path(out))
+    with pytest.raises(ConfigError, match=r"--out: cannot lock .*symbolic link"):
+        lock_folder(out, "run")
+    assert victim.read_text() == "precious\n"
+    # a dangling link (to a file that would be created) is refused too, and creates nothing
+    target = tmp_path / "created-through-link"
+    os.unlink(lock_path(out))
+    os.symlink(target, lock_path(out))
+    with pytest.raises(ConfigError, match="symbolic link"):
+        lock_folder(out, "run")
+    assert not target.exists()
+
+
+def test_a_hard_link_planted_at_the_lock_path_is_never_written(tmp_path):
+    victim = tmp_path / "victim.txt"
+    victim.write_text("precious\n")
+    out = tmp_path / "out"
+    os.link(victim, lock_path(out))
+    with pytest.raises(ConfigError, match=r"not a plain file of its own \(2 names\)"):
+        lock_folder(out, "run")
+    assert victim.read_text() == "precious\n"
+
+
+def test_the_cli_refuses_a_planted_lock_link_with_one_line_and_exit_2(tmp_path):
+    from jointlab.cli.main import main
+
+    victim = tmp_path / "victim.txt"
+    victim.write_text("precious\n")
+    run_folder = tmp_path / "runs" / "exp"
+    run_folder.mkdir(parents=True)
+    os.symlink(victim, lock_path(run_folder))
+    assert main(["report", str(run_folder)]) == 2
+    assert victim.read_text() == "precious\n"
+
+
+def test_a_folder_inside_a_folder_another_command_holds_is_refused(tmp_path):
+    outer = tmp_path / "outer"
+    outer.mkdir()
+    proc = _holder_process(outer, tmp_path / "ready")
+    try:
+        with pytest.raises(ConfigError, match=r"--out: .*sub.* is inside .*outer.*, which is being written by another "
+                                              r"jointlab command \(pid \d+: jointlab run\)"):
+            lock_folder(outer / "exp" / "sub", "run")
+        assert not (outer / "exp").exists()
+    finally:
+        proc.kill()
+        proc.wait()
+    # once the holder is gone (killed: the kernel dropped its lock) the folder is free
+    with lock_folder(outer / "exp" / "sub", "run"):
+        pass
+
+
+def test_this_commands_own_nested_locks_are_allowed(tmp_path):
+    with lock_folder(tmp_path / "out", "run") as outer, lock_folder(tmp_path / "out" / "exp", "run") as inner:
+        assert outer.held and inner.held
+        with pytest.raises(ConfigError, match="being written by another jointlab command"):
+            lock_folder(tmp_path / "out" / "exp", "plot")
+    assert not lock_path(tmp_path / "out").exists() and not lock_path(tmp_path / "out" / "exp").exists()
+
+
+def test_a_folder_name_at_the_length_limit_can_be_locked(tmp_path):
+    long_a = tmp_path / ("a" * 245)
+    long_b = tmp_path / ("a" * 244 + "b")
+    long_a.mkdir()
+    long_b.mkdir()
+    paths = {lock_path(long_a), lock_path(long_b)}
+    assert len(paths) == 2, "two long names share a lock file"
+    for p in paths:
+        assert len(os.fsencode(p.name)) <= 255 and p.parent == tmp_path
+    with lock_folder(long_a, "run"):
+        with pytest.raises(ConfigError, match="being written by another jointlab command"):
+            lock_folder(long_a, "video")
+        with lock_folder(long_b, "run"):
+            pass
+
+
+def test_render_workers_die_with_their_killed_command_and_publish_nothing(tmp_path):
+    """A command killed by SIGKILL (no handler runs) leaves no worker alive to publish."""
+    (tmp_path / "slowtask.py").write_text(textwrap.dedent("""
+        import os, time
+        from pathlib import Path
+        from jointlab.io.outputs import atomic_write_text
+        def task(folder):
+            Path(folder, f"worker-{os.getpid()}.pid").write_text(str(os.getpid()))
+            time.sleep(4.0)
+            atomic_write_text(Path(folder) / "video.mp4", "published late")
+    """))
+    out = tmp_path / "out"
+    out.mkdir()
+    code = textwrap.dedent(f"""
+        import sys, time
+        sys.path.insert(0, {str(tmp_path)!r})
+        from jointlab.viz.workers import worker_pool
+        import slowtask
+        with worker_pool(2) as pool:
+            futures = [pool.submit(slowtask.task, {str(out)!r}) for _ in range(2)]
+            time.sleep(60)
+    """)
+    proc = subprocess.Popen([PY, "-c", code])
+    deadline = time.monotonic() + 60
+    while len(list(out.glob("worker-*.pid"))) < 2:
+        assert proc.poll() is None and time.monotonic() < deadline, "the workers did not start"
+        time.sleep(0.05)
+    pids = [int(p.read_text()) for p in out.glob("worker-*.pid")]
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    deadline = time.monotonic() + 3.0
+    alive = pids
+    while alive and time.monotonic() < deadline:
+        alive = [pid for pid in pids if _alive(pid)]
+        time.sleep(0.05)
+    assert not alive, f"workers {alive} outlived their command"
+    time.sleep(4.5)  # past the moment the tasks would have published
+    assert not (out / "video.mp4").exists()
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    try:  # a zombie (exited, not yet reaped by init) is not alive
+        return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
+    except OSError:
+        return False
