@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import ast
+from pathlib import Path
+
 import numpy as np
 import pytest
 
-from jointlab.control import make_controller
+from jointlab.control import kernels, make_controller
 from jointlab.errors import ConfigError
 from jointlab.sim.metrics import run_metrics, settling_time
 from jointlab.model.pinocchio_model import ControllerModel
@@ -89,3 +92,54 @@ def test_settling_time_is_first_time_staying_inside_the_band():
     e = np.array([[1.0], [1e-4], [2e-3], [1e-4], [0.0], [0.0]])
     assert settling_time(t, e) == pytest.approx(0.3)
     assert np.isnan(settling_time(t, np.ones((6, 1))))
+
+
+# --- the loop's shape: one row body, public APIs only ------------------------------------------------
+SRC = Path(__file__).resolve().parents[1] / "src" / "jointlab"
+
+#: Private internals of MuJoCo and Numba that a release may change without notice.
+PRIVATE = ("._address", "_setconst_inputs", "CompileResultWAP", "WrapperAddressProtocol", ".overloads[", "].entry_point",
+           "libmujoco", "ctypes.CDLL")
+
+
+@pytest.mark.parametrize("needle", PRIVATE)
+def test_no_private_mujoco_or_numba_internals_in_the_loop_controllers_and_plant(needle):
+    files = [*(SRC / "sim").glob("*.py"), *(SRC / "control").glob("*.py"), *(SRC / "plant").glob("*.py"), SRC / "api.py"]
+    found = [f"{path.relative_to(SRC)}:{i + 1}" for path in sorted(files)
+             for i, line in enumerate(path.read_text(encoding="utf-8").splitlines()) if needle in line]
+    assert found == [], f"{needle} used in {found}"
+
+
+def test_every_function_of_the_loop_is_short():
+    """No function or method in src/jointlab/sim/ is longer than 100 lines (decorators and docstring included)."""
+    long = []
+    for path in sorted((SRC / "sim").glob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                first = min([node.lineno] + [d.lineno for d in node.decorator_list])
+                if node.end_lineno - first + 1 > 100:
+                    long.append(f"{path.name}:{node.name} ({node.end_lineno - first + 1} lines)")
+    assert long == []
+
+
+def test_a_controller_failing_on_a_blocks_last_row_does_not_hold_back_the_others(plant, model):
+    """A batch member whose law raises on the last row of a check block stops there; its neighbour
+    goes on stepping every period, exactly as its own single run (no period skipped)."""
+    from jointlab.sim.batch import simulate_batch
+    from jointlab.sim.loop import CHECK_EVERY
+
+    class Raises(type(make_controller("pd", None, model, dt=1e-3))):
+        name = "pd_raises_late"
+
+        @staticmethod
+        def law(p, k, x, out):
+            if k == CHECK_EVERY - 1:
+                raise FloatingPointError("late")
+            kernels.affine(k, x, out, p.G, p.ff)
+
+    pd = make_controller("pd", None, model, dt=1e-3)
+    bad = Raises(pd.gains, model, dt=1e-3)
+    batch = simulate_batch(plant, [pd, bad], report_eq27(), duration=0.2, q0=np.zeros(2))
+    assert batch.failure_kinds[1] == "controller_error" and batch.kept[1] == CHECK_EVERY - 1
+    alone = simulate(Plant.from_params(ArmParams()), pd, report_eq27(), duration=0.2, q0=np.zeros(2))
+    np.testing.assert_array_equal(batch.trajectory(0).q, alone.q)

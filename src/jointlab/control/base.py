@@ -165,15 +165,6 @@ class Controller(ABC):
     per_row: ClassVar[tuple[str, ...]] = ()
 
     @staticmethod
-    def compiled(p: LawParams) -> tuple[Callable, tuple] | None:
-        """Optional: ``(kernel, args)`` when this batch's law is exactly ``kernel(k, x, out, *args)``,
-        a Numba-compiled function (:mod:`jointlab.control.kernels`), with nothing else to do (no
-        model call, nothing that changes per period). A single run on the ideal plant then runs
-        its rows compiled (:mod:`jointlab.sim.compiled`); the default, None, keeps the Python loop.
-        """
-        return None
-
-    @staticmethod
     def prepare(p: LawParams) -> None:
         """Optional, once per batch after the setups are stacked: views or derived arrays of ``p``
         that the law would otherwise rebuild every period (the default makes none)."""

@@ -47,11 +47,9 @@ class FeedbackLinearization(Controller):
     @staticmethod
     def prepare(p):
         p.y_rows = p.rows(p.y)
-        p.outer_loop = kernels.bind(kernels.outer_loop, 0, p.x, p.y, p.kp, p.kd, p.y_ref)
-        p.joint_to_motor = kernels.bind(kernels.joint_to_motor, p.x, p.tau, p.fv, p.inv_gear, p.u)
 
     @staticmethod
     def law(p, k, x, out):
-        p.outer_loop(k, x, p.y, p.kp, p.kd, p.y_ref)  # y = q̈_d + K_d ė + K_p e  (kernels.outer_loop)
+        kernels.outer_loop(k, x, p.y, p.kp, p.kd, p.y_ref)  # y = q̈_d + K_d ė + K_p e
         each_model(p, pin.rnea, p.tau, p.q_rows, p.dq_rows, p.y_rows)  # M(q) y + C q̇ + g
-        p.joint_to_motor(x, p.tau, p.fv, p.inv_gear, out)  # K_r⁻¹(tau + F_v q̇)  (kernels.joint_to_motor)
+        kernels.joint_to_motor(x, p.tau, p.fv, p.inv_gear, out)  # K_r⁻¹(tau + F_v q̇)

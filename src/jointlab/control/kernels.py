@@ -20,20 +20,6 @@ import numba
 _jit = numba.njit(cache=True, error_model="numpy", boundscheck=False)
 
 
-def bind(kernel, *args):
-    """``kernel``'s compiled entry point for arguments like ``args``: called per period, it skips
-    Numba's dispatch (typing every argument), about half the cost of a call on small arrays.
-
-    Arrays are typed with any layout (strides read as they are), so a view or a copy of the same
-    dimension and dtype gives the same result; the caller passes arrays of the dtypes and
-    dimensions it bound (a law binds its own buffers once, in ``prepare``).
-    """
-    sig = tuple(t.copy(layout="A") if isinstance(t, numba.types.Array) else t for t in map(numba.typeof, args))
-    if sig not in kernel.overloads:
-        kernel.compile(sig)
-    return kernel.overloads[sig].entry_point
-
-
 @_jit
 def affine(k, x, out, G, ff):
     """out = ff[k] − G x: G (B, m, 2n), ff (rows, B, m)."""

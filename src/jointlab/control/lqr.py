@@ -15,7 +15,7 @@ import numpy as np
 
 from jointlab.control import design, kernels
 from jointlab.control.base import Gains
-from jointlab.control.pp_dr import PolePlacementDR, affine_with_disturbance, bind_affine_disturbance, prepare_rejection
+from jointlab.control.pp_dr import PolePlacementDR, affine_with_disturbance, prepare_rejection
 from jointlab.errors import ConfigError
 
 
@@ -70,7 +70,6 @@ class LQR(PolePlacementDR):
     @staticmethod
     def prepare(p):
         prepare_rejection(p)
-        bind_affine_disturbance(p)
 
     @staticmethod
     def law(p, k, x, out):
@@ -78,10 +77,6 @@ class LQR(PolePlacementDR):
             affine_with_disturbance(p, k, x, out)
         else:  # d̂ stays zero
             kernels.affine(k, x, out, p.G, p.ff)
-
-    @staticmethod
-    def compiled(p):  # without d̂ (no model call) the law is the kernel alone
-        return None if p.reject_any else (kernels.affine, (p.G, p.ff))
 
     def describe(self):
         out = super().describe()

@@ -37,7 +37,3 @@ class PD(Controller):
     @staticmethod
     def law(p, k, x, out):
         kernels.affine(k, x, out, p.G, p.ff)  # ff[k] − G x
-
-    @staticmethod
-    def compiled(p):
-        return kernels.affine, (p.G, p.ff)

@@ -51,7 +51,3 @@ class PID(Controller):
     @staticmethod
     def law(p, k, x, out):
         kernels.pid(k, x, out, p.G, p.ff, p.ki, p.integral, p.dt_qd, p.dt, p.limit, p.saturated, p.saturating)
-
-    @staticmethod
-    def compiled(p):  # the ideal plant never saturates: the flag stays False
-        return kernels.pid, (p.G, p.ff, p.ki, p.integral, p.dt_qd, p.dt, p.limit, p.saturated, False)

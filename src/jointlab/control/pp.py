@@ -117,10 +117,6 @@ class PolePlacement(Controller):
     def law(p, k, x, out):
         kernels.affine(k, x, out, p.G, p.ff)  # ff[k] − G x
 
-    @staticmethod
-    def compiled(p):
-        return kernels.affine, (p.G, p.ff)
-
     def describe(self):
         out = super().describe()
         out.update(

@@ -93,13 +93,10 @@ class PolePlacementDR(PolePlacement):
     @staticmethod
     def prepare(p):
         prepare_disturbance(p)
-        bind_affine_disturbance(p)
 
     @staticmethod
     def law(p, k, x, out):
         affine_with_disturbance(p, k, x, out)
-
-    compiled = staticmethod(lambda p: None)  # d̂ calls the model: not a kernel alone
 
     def describe(self):
         out = super().describe()
@@ -129,12 +126,6 @@ def measured_acceleration(p, k: int) -> np.ndarray:
     return acc
 
 
-def bind_affine_disturbance(p) -> None:
-    """``p.affine_disturbance``: :func:`kernels.affine_disturbance` bound to this batch's arrays."""
-    p.affine_disturbance = kernels.bind(kernels.affine_disturbance, 0, p.x, p.u, p.G, p.ff, p.internals["d"], p.tau,
-                                        p.inv_gear, p.inertial, p.reject_mask)
-
-
 def affine_with_disturbance(p, k: int, x: np.ndarray, out: np.ndarray) -> None:
     """out = ff[k] − G x + d̂ (d̂ added where ``p.reject_mask`` is set, logged in ``p.internals["d"]``)."""
     if p.measured_any:
@@ -142,7 +133,7 @@ def affine_with_disturbance(p, k: int, x: np.ndarray, out: np.ndarray) -> None:
         add_measured_disturbance(p, k, out)
     else:  # q̈_d: the model call first, then the rest in one kernel
         each_model(p, pin.rnea, p.tau, p.q_rows, p.dq_rows, p.ddqd[k])
-        p.affine_disturbance(k, x, out, p.G, p.ff, p.internals["d"], p.tau, p.inv_gear, p.inertial, p.reject_mask)
+        kernels.affine_disturbance(k, x, out, p.G, p.ff, p.internals["d"], p.tau, p.inv_gear, p.inertial, p.reject_mask)
 
 
 def add_measured_disturbance(p, k: int, out: np.ndarray) -> None:

@@ -55,22 +55,16 @@ class PolePlacementSM(PolePlacementDR):
     @staticmethod
     def prepare(p):
         prepare_rejection(p)
-        p.sliding_disturbance = kernels.bind(kernels.sliding_disturbance, 0, p.x, p.u, p.G, p.ff, p.both, p.ks_phi, p.ks,
-                                             p.internals["s"], p.internals["d"], p.tau, p.inv_gear, p.inertial, p.reject_mask)
 
     @staticmethod
     def law(p, k, x, out):
         # K(x_d − x) + ks·sat(S/φ) = K(x_d − x) + clip(S·ks/φ, −ks, ks) for ks >= 0
         if p.reject_any and not p.measured_any:  # eq. 23 on q̈_d: the model call, then one kernel
             each_model(p, pin.rnea, p.tau, p.q_rows, p.dq_rows, p.ddqd[k])
-            p.sliding_disturbance(k, x, out, p.G, p.ff, p.both, p.ks_phi, p.ks, p.internals["s"], p.internals["d"],
+            kernels.sliding_disturbance(k, x, out, p.G, p.ff, p.both, p.ks_phi, p.ks, p.internals["s"], p.internals["d"],
                                   p.tau, p.inv_gear, p.inertial, p.reject_mask)
             return
         kernels.sliding_mode(k, x, out, p.G, p.ff, p.both, p.ks_phi, p.ks, p.internals["s"])
         if p.reject_any:  # on the measured acceleration (d̂ stays zero without rejection)
             add_measured_disturbance(p, k, out)
-
-    @staticmethod
-    def compiled(p):  # without d̂ (no model call) the law is the kernel alone
-        return None if p.reject_any else (kernels.sliding_mode, (p.G, p.ff, p.both, p.ks_phi, p.ks, p.internals["s"]))
 

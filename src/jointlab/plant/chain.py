@@ -4,8 +4,8 @@ the motor delivers, on (B, n) arrays.
 Each control period the loop hands the chain one row buffer of a :class:`Layout` (B, width):
 :meth:`Chain.measure` fills the true state, the rotor state (elastic drives) and the measured state
 from MuJoCo's qpos/qvel; the law reads the measured state and writes the command; :meth:`Chain.actuate`
-turns the command into the torque the plant receives. The ideal plant needs no chain (the loop
-then reads and writes MuJoCo's arrays directly).
+turns the command into the torque the plant receives. On the ideal plant the chain is the exact
+state and the torque as commanded: the loop has one way to read the state and write the torque.
 """
 
 from __future__ import annotations
@@ -83,13 +83,19 @@ class Chain:
     def __init__(self, options: PlantOptions, layout: Layout, gear: np.ndarray, dt: float, size: int,
                  link_adr: np.ndarray, rotor_adr: np.ndarray | None):
         self.layout, self.n, self.gear = layout, layout.n, np.asarray(gear, dtype=float)
-        self.link, self.rotor = np.asarray(link_adr), rotor_adr
+        self.link, self.rotor = _columns(link_adr), None if rotor_adr is None else _columns(rotor_adr)
         self.sensors = Sensors(options, self.gear, dt, size) if not options.ideal_sensing else None
         self.actuators = Actuators(options, self.n, size) if layout.actuation else None
         seg = layout.segment
         self.x, self.u, self.x_meas, self.u_cmd = seg("x"), seg("u"), seg("x_meas"), seg("u_cmd")
         self.motor, self.sat = seg("motor"), seg("saturated")
         self.saturated = np.zeros((size, self.n), dtype=bool)
+
+    @classmethod
+    def ideal(cls, gear: np.ndarray, dt: float, size: int) -> "Chain":
+        """The chain of an ideal plant whose first n qpos/qvel entries are its joints (a bare MjModel)."""
+        gear = np.asarray(gear, dtype=float)
+        return cls(PlantOptions(), Layout(gear.size), gear, dt, size, np.arange(gear.size), None)
 
     def measure(self, qpos: np.ndarray, qvel: np.ndarray, row: np.ndarray) -> None:
         """Fill the true, rotor and measured state of ``row`` (B, width) from MuJoCo's (B, nq), (B, nv)."""
@@ -122,3 +128,11 @@ class Chain:
             row[:, self.sat] = self.saturated
             return bool(self.saturated.any())
         return False
+
+
+def _columns(adr: np.ndarray) -> slice | np.ndarray:
+    """qpos/qvel addresses as a slice when consecutive (a view, no copy each period), else the array."""
+    adr = np.asarray(adr, dtype=int)
+    if adr.size and np.array_equal(adr, np.arange(adr[0], adr[0] + adr.size)):
+        return slice(int(adr[0]), int(adr[0]) + adr.size)
+    return adr

@@ -27,7 +27,7 @@ import numpy as np
 
 from jointlab.control.base import Controller
 from jointlab.errors import ConfigError
-from jointlab.plant.chain import Layout
+from jointlab.plant.chain import Chain, Layout
 from jointlab.sim.loop import (CHECK_EVERY, MAX_JOINT_SPEED, FullRecorder, Trajectory, check_duration, make_groups,
                                plant_chain, run_closed_loop)
 from jointlab.sim.metrics import SETTLING_BAND, RunMetrics, run_metrics
@@ -172,6 +172,10 @@ class BatchDriver:
         """{simulation: MuJoCo's message} for the simulations a step refused."""
         return {int(i): self.batch.error(int(i)) for i in exc.ids}
 
+    def alarms(self) -> list[str]:
+        """The batch reports a refused step by raising (``StepError``), not by warnings: none."""
+        return []
+
 
 # --- running sums instead of rows ---------------------------------------------------------------
 class SummaryRecorder:
@@ -247,7 +251,7 @@ class _Setup:
     names: list[tuple[str, ...]] = field(default_factory=list)
     dt: float = 1e-3
     substeps: int = 1
-    chain: Any = None
+    chain: Chain | None = None
 
 
 def _per_sim_vector(name: str, value: Any, nsim: int, n: int) -> np.ndarray:
@@ -300,7 +304,7 @@ def _setup(model, controllers, reference, *, duration, q0, dq0, plant_fields, nt
     batch = Batch(mj_model, nsim, nthread)
     fields_set = False
     for name, value in (plant_fields or {}).items():
-        if name not in mj_model._setconst_inputs and not hasattr(mj_model, name):
+        if not hasattr(mj_model, name):
             raise ConfigError(f"plant_fields.{name}: not a field of MjModel")
         target = batch.expand(name)
         value = np.asarray(value, dtype=target.dtype)
@@ -325,7 +329,7 @@ def _setup(model, controllers, reference, *, duration, q0, dq0, plant_fields, nt
         batch.bind("qpos")[:] = q0
         batch.bind("qvel")[:] = dq0
     batch.forward()
-    chain = plant_chain(model, nsim) if isinstance(model, Plant) else None
+    chain = plant_chain(model, nsim) if isinstance(model, Plant) else Chain.ideal(mj_model.actuator_gear[:, 0], dt, nsim)
     return _Setup(mj_model, batch, nsim, n, rows, steps, t, samples, qd, dqd, gear, controllers,
                   [tuple(c.internal_names) for c in controllers], dt, substeps, chain)
 
@@ -334,7 +338,7 @@ def _run(setup: _Setup, *, max_speed: float, record: bool, band: float):
     """The closed loop (:func:`~jointlab.sim.loop.run_closed_loop`) on the batch driver."""
     s = setup
     nsim, n, rows, t = s.nsim, s.n, s.rows, s.t
-    layout = s.chain.layout if s.chain is not None else Layout(n)
+    layout = s.chain.layout
     groups, xu, columns = make_groups(s.controllers, s.samples, rows, layout)
     dt = s.dt
     if record:

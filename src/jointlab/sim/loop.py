@@ -7,14 +7,16 @@ loop, and every log is preallocated.
 
 One control period, the same code for one run and for a batch (:func:`run_closed_loop`)::
 
-    plant state ──► measure ──► law of each controller class (B, n) ──► actuate ──► plant step
+    plant state ──► measure ──► law of each controller class (B, n) ──► actuate ──► log ──► plant step
 
 A *driver* holds the plant side: :class:`SingleDriver` steps one ``MjData`` with ``mj_step``,
-:class:`jointlab.sim.batch.BatchDriver` many with ``mujoco.batch``; both expose (B, n) views of
-``qpos``, ``qvel`` and ``ctrl``. A *recorder* keeps the rows: :class:`FullRecorder` every row,
-the batch's summary recorder running sums only. Divergence is checked every :data:`CHECK_EVERY`
-rows and placed at its exact row; a stopped simulation is frozen (zero torque, no more steps)
-while the others go on.
+:class:`jointlab.sim.batch.BatchDriver` many with ``mujoco.batch``; both expose (B, ·) views of
+``qpos``, ``qvel`` and ``ctrl``. The *chain* (:class:`~jointlab.plant.chain.Chain`) is the one way
+the loop reads the state and writes the torque: sensors and drives of a realistic plant, the exact
+state and the torque as commanded on the ideal one. A *recorder* keeps the rows:
+:class:`FullRecorder` every row, the batch's summary recorder running sums only. Divergence is
+checked every :data:`CHECK_EVERY` rows and placed at its exact row (:func:`_check_block`); a stopped
+simulation is frozen (zero torque, no more steps) while the others go on.
 """
 
 from __future__ import annotations
@@ -132,10 +134,10 @@ class _NeverRaised(Exception):
 class SingleDriver:
     """One MuJoCo plant, stepped with ``mj_step``; its state seen as a batch of one.
 
-    Drivers expose (B, n) views ``qpos``, ``qvel``, ``ctrl``; ``step_all()`` and ``step(ids)``
-    advance every or some simulations one period, raising ``StepError`` for simulations MuJoCo
-    refused (``errors_of`` maps it to {simulation: message}); ``alarms()`` names the MuJoCo
-    warnings that fired since the last call. One period is ``plant.substeps`` MuJoCo steps.
+    Drivers expose (B, nq), (B, nv), (B, n) views ``qpos``, ``qvel``, ``ctrl``; ``step_all()`` and
+    ``step(ids)`` advance every or some simulations one period, raising ``StepError`` for
+    simulations MuJoCo refused (``errors_of`` maps it to {simulation: message}); ``alarms()`` names
+    the MuJoCo warnings that fired since the last call. One period is ``plant.substeps`` MuJoCo steps.
     """
 
     StepError = _NeverRaised
@@ -143,20 +145,17 @@ class SingleDriver:
     def __init__(self, plant: Plant, q0: np.ndarray, dq0: np.ndarray | None):
         self.model, self.data = plant.model, plant.data
         plant.reset(np.asarray(q0, float), None if dq0 is None else np.asarray(dq0, float))
-        n = plant.n
         self.qpos = self.data.qpos.reshape(1, -1)  # views of MjData's own memory (all joints, rotors too)
         self.qvel = self.data.qvel.reshape(1, -1)
-        self.ctrl = self.data.ctrl.reshape(1, n)
+        self.ctrl = self.data.ctrl.reshape(1, plant.n)
         self.substeps = plant.substeps
         self.step_all = functools.partial(mujoco.mj_step, self.model, self.data, self.substeps)
-        #: (model, data) when the loop may call mj_step and mj_getState itself (the fastest path)
-        self.mj = (self.model, self.data)
         self._warnings = [(i, mujoco.mjtWarning(i).name) for i in range(len(self.data.warning))]
         self._counts = [self.data.warning[i].number for i, _ in self._warnings]
 
     def step(self, ids: np.ndarray) -> None:
         """Advance the one simulation one period (``ids`` is [0] while it runs)."""
-        mujoco.mj_step(self.model, self.data, self.substeps)
+        self.step_all()
 
     def errors_of(self, exc: Exception) -> dict[int, str]:  # pragma: no cover - never raised
         return {}
@@ -215,20 +214,27 @@ class FullRecorder:
 # --- the loop ---------------------------------------------------------------------------------
 @dataclass
 class _Group:
-    """The simulations of a batch whose controllers share a class, with their stacked setup."""
+    """The simulations of a batch whose controllers share a class, with their stacked setup.
+
+    ``law`` is the class's law, ``index`` a slice (the law's arrays are views of the row buffer)
+    or an index array (a scattered group: its arrays are its own, gathered before and scattered
+    after each call)."""
 
     cls: type
     params: LawParams
-    index: Any  # a slice (views) or an index array into the batch
+    index: Any
     ids: np.ndarray
     names: list[str]
-    #: (columns in the row buffer, the law's (B, n) array) of each internal it logs, when the law's
-    #: arrays are not already views of the row buffer (a group of scattered simulations)
+    #: (columns in the row buffer, the law's (B, n) array) of each internal a scattered group logs
     scatter: list[tuple[slice, np.ndarray]] = field(default_factory=list)
 
     @property
     def contiguous(self) -> bool:
         return isinstance(self.index, slice)
+
+    @property
+    def law(self):
+        return self.cls.law
 
 
 @dataclass
@@ -284,239 +290,161 @@ def make_groups(controllers: Sequence[Controller], refs: Sequence[Any], rows: in
     return groups, xu, columns
 
 
+class _Loop:
+    """The state of one :func:`run_closed_loop` call: the arrays each row reads and writes, which
+    simulations still run, and what stopped the others."""
+
+    def __init__(self, driver: Any, groups: list[_Group], xu: np.ndarray, chain: Chain, *, size: int, rows: int,
+                 dt: float):
+        self.driver, self.groups, self.xu, self.chain, self.dt = driver, groups, xu, chain, dt
+        self.steps = rows - 1
+        layout = chain.layout
+        self.u_applied = xu[:, layout.segment("u")]
+        self.x, self.u = xu[:, layout.law_x], xu[:, layout.law_u]  # what the laws read and write
+        self.live = np.ones(size, dtype=bool)
+        self.kept = np.full(size, rows, dtype=int)
+        self.failures: list[str | None] = [None] * size
+        self.kinds: list[str | None] = [None] * size
+        self.pending: dict[int, tuple[int, str, str]] = {}  # controller errors of this block: sim -> (row, kind, why)
+        self.ids: np.ndarray | None = None  # the simulations to step; None while all run
+        self.unstepped = False  # whether the block ended at a failed row, before its step
+        self.limited = layout.limits
+        for g in groups:  # where the drive limited the torque: a view, or the group's own copy
+            g.params.saturated = chain.saturated[g.index] if g.contiguous else np.zeros_like(chain.saturated[g.index])
+
+    # --- one row: measure, each group's law, actuate, log, write the torque -------------------------
+    def row(self, k: int, logged: np.ndarray) -> None:
+        """Row ``k``: the laws on what the sensors give, the torque the drives deliver, logged into
+        ``logged`` (B, width) and written to the plants' ``ctrl`` (zero for a stopped simulation)."""
+        self.chain.measure(self.driver.qpos, self.driver.qvel, self.xu)
+        for g in self.groups:
+            self.law(g, k)
+        saturating = self.chain.actuate(self.xu)
+        if self.limited:
+            for g in self.groups:
+                g.params.saturating = saturating
+        logged[...] = self.xu
+        ctrl = self.driver.ctrl
+        ctrl[...] = self.u_applied
+        if self.ids is not None:
+            ctrl[~self.live] = 0.0
+
+    def law(self, g: _Group, k: int) -> None:
+        """Group ``g``'s law for row ``k``; what it raises ends only its own simulations."""
+        p = g.params
+        if not g.contiguous:
+            np.take(self.x, g.index, axis=0, out=p.x)
+            if self.limited:
+                np.take(self.chain.saturated, g.index, axis=0, out=p.saturated)
+        try:
+            g.law(p, k, p.x, p.u)
+        except CONTROLLER_ERRORS as exc:
+            for i in g.ids[p.live]:
+                self.pending.setdefault(int(i), (k, "controller_error", f"controller {g.names[0]} raised {type(exc).__name__}: {exc}"))
+            p.u[...] = np.nan
+        if p.errors:
+            for local, msg in p.errors.items():
+                self.pending.setdefault(int(g.ids[local]), (k, "controller_error", f"controller {g.names[local]} raised {msg}"))
+            p.errors.clear()
+        if not g.contiguous:
+            self.u[g.index] = p.u
+            for cols, value in g.scatter:
+                self.xu[g.index, cols] = value
+
+    def step(self, k: int) -> None:
+        """Advance the running simulations one period from row ``k``; one MuJoCo refused is stopped."""
+        driver = self.driver
+        try:
+            if self.ids is None:
+                driver.step_all()
+            else:
+                driver.step(self.ids)
+        except driver.StepError as exc:
+            for i, msg in driver.errors_of(exc).items():
+                if self.live[i]:
+                    self.stop(i, k + 1, "diverged", f"MuJoCo raised: {msg}")
+            self.refreeze()
+
+    def block(self, logged: np.ndarray, start: int) -> int:
+        """Rows from ``start`` into ``logged`` (m, B, width), each stepped but the last of the run;
+        returns the rows done (fewer when a controller failed: the block ends at its row, not
+        stepped yet, and ``unstepped`` is set)."""
+        for j in range(logged.shape[0]):
+            k = start + j
+            self.row(k, logged[j])
+            if self.pending:
+                self.unstepped = True
+                return j + 1
+            if k < self.steps:
+                self.step(k)
+        return logged.shape[0]
+
+    # --- stops ---------------------------------------------------------------------------------
+    def stop(self, i: int, k: int, kind: str, why: str) -> None:
+        """Simulation ``i`` stops at row ``k``: rows from ``k`` on are not kept."""
+        self.failures[i] = f"{why} {at_step(k, k * self.dt)}"
+        self.kinds[i] = kind
+        self.kept[i] = k
+        self.live[i] = False
+
+    def refreeze(self) -> None:
+        """Zero the torque of the stopped simulations and step only the others from now on."""
+        self.driver.ctrl[~self.live] = 0.0
+        self.ids = np.flatnonzero(self.live).astype(np.int32)
+        for g in self.groups:
+            g.params.set_live(self.live[g.index])
+
+    def names(self) -> dict[int, str]:
+        return {int(i): g.names[local] for g in self.groups for local, i in enumerate(g.ids)}
+
+
 def run_closed_loop(driver: Any, groups: list[_Group], xu: np.ndarray, recorder: Any, *, size: int,
-                    n: int, rows: int, dt: float, max_speed: float, chain: Chain | None = None) -> LoopResult:
+                    n: int, rows: int, dt: float, max_speed: float, chain: Chain) -> LoopResult:
     """Run every group's law on the driver's plants for ``rows`` rows, recording into ``recorder``.
 
     ``xu`` (B, width) is the row buffer of :func:`make_groups`, copied into the recorder's row each
-    period. Without a ``chain`` (the ideal plant) the laws read MuJoCo's exact state and their
-    torque goes to ``ctrl`` as it is; with one, :meth:`Chain.measure` gives them the sensors'
-    reading and :meth:`Chain.actuate` turns their command into the torque the plant receives.
-    Never raises on a failed simulation: it is stopped at its first bad row (state not finite or
-    faster than ``max_speed`` [rad/s], torque not finite, controller raised, MuJoCo interfered),
+    period. Each row (:meth:`_Loop.row`): :meth:`Chain.measure` gives the laws the sensors' reading
+    of the plants' state (the exact state on the ideal plant), each group's law computes its
+    command, :meth:`Chain.actuate` turns it into the torque the plants receive, the row is logged,
+    the torque written to ``ctrl`` and the plants stepped one period (not after the last row).
+    Never raises on a failed simulation: it is stopped at its first bad row (:func:`_check_block`),
     frozen, and reported in the result, while the others go on.
 
-    The rows run in blocks of :data:`CHECK_EVERY`; each block is checked at its end. One ideal
-    plant under one law (a single run) takes a shorter path through each row, the same steps in
-    the same order: read the state, the law, log, actuate, step.
+    The rows run in blocks of :data:`CHECK_EVERY`; each block is checked at its end, or at the row
+    where a controller failed.
     """
-    steps = rows - 1
-    qpos, qvel, ctrl = driver.qpos, driver.qvel, driver.ctrl
-    live = np.ones(size, dtype=bool)
-    kept = np.full(size, rows, dtype=int)
-    failures: list[str | None] = [None] * size
-    kinds: list[str | None] = [None] * size
-    pending: dict[int, tuple[int, str, str]] = {}  # controller errors of this block: sim -> (row, kind, why)
-    ids = None  # simulations to step; None while all run
-    single = len(groups) == 1 and groups[0].contiguous and groups[0].params.size == size
-
-    def stop(i: int, k: int, kind: str, why: str) -> None:
-        failures[i] = f"{why} {at_step(k, k * dt)}"
-        kinds[i] = kind
-        kept[i] = k
-        live[i] = False
-
-    def refreeze() -> None:
-        nonlocal ids
-        ctrl[~live] = 0.0
-        ids = np.flatnonzero(live).astype(np.int32)
-        for g in groups:
-            g.params.set_live(live[g.index])
-
-    layout = chain.layout if chain is not None else Layout(n)
-    x_true, u_applied = xu[:, layout.segment("x")], xu[:, layout.segment("u")]
-    x, u = xu[:, layout.law_x], xu[:, layout.law_u]  # what the laws read and write
-    checked_x, checked_u = layout.segment("x"), layout.law_u
-    if chain is not None:
-        for g in groups:
-            g.params.saturated = chain.saturated[g.index]
-    laws = [(g.cls.law, g.params, g.index, g.contiguous, g.scatter, g) for g in groups]
-    step_all, step_some, concatenate = driver.step_all, driver.step, np.concatenate
-    law0, p0, _, _, _, g0 = laws[0]
-
-    def raised(g: _Group, p: LawParams, k: int, exc: Exception) -> None:
-        for i in g.ids[p.live]:
-            pending.setdefault(int(i), (k, "controller_error", f"controller {g.names[0]} raised {type(exc).__name__}: {exc}"))
-        p.u[...] = np.nan
-
-    def model_errors(g: _Group, p: LawParams, k: int) -> None:
-        for local, msg in p.errors.items():
-            pending.setdefault(int(g.ids[local]), (k, "controller_error", f"controller {g.names[local]} raised {msg}"))
-        p.errors.clear()
-
-    mj = getattr(driver, "mj", None)  # one MjData: read its state and step it with MuJoCo's own calls
-    if mj is not None:
-        mj_model, mj_data = mj
-        substeps = driver.substeps
-        mj_step, get_state = mujoco.mj_step, mujoco.mj_getState
-        state_spec = int(mujoco.mjtState.mjSTATE_QPOS | mujoco.mjtState.mjSTATE_QVEL)
-        x_flat = x_true.reshape(-1)  # the one simulation's (q, q̇), a view of the row
-        if chain is not None:
-            mj = None  # the chain reads qpos/qvel itself
-    fast = mj is not None and single  # a single run on the ideal plant
-
-    def finish_in_python(xu, XUb, j, ctrl_flat, qpos, qvel, ints, step) -> None:
-        """finish_row where MuJoCo's library is not found (another platform's file name)."""
-        XUb[j] = xu
-        ctrl_flat[:] = u_flat
-        if step:
-            mj_step(mj_model, mj_data, substeps)
-            get_state(mj_model, mj_data, x_flat, state_spec)
-
-    compiled_rows = None
-    if fast:
-        from jointlab.sim import compiled
-
-        ctrl_flat, u_flat, errors = ctrl.reshape(-1), u_applied.reshape(-1), p0.errors
-        qpos_flat, qvel_flat = mj_data.qpos, mj_data.qvel
-        compiled_rows = _compiled_rows(g0, mj_model, mj_data, driver, xu, x, u, steps, substeps, max_speed)
-        if compiled_rows is None:  # the law runs in Python, the rest of each row compiled
-            bound = compiled.row_finisher(mj_model, mj_data, xu, recorder.block(0, min(CHECK_EVERY, rows)), substeps)
-            finish, ints = bound or (finish_in_python, None)
-
-    def fast_rows(XUb: np.ndarray, start: int, stop_row: int) -> int:
-        """Rows [start, stop_row) of a single run on the ideal plant; returns the rows done (fewer
-        when the law raised or its model failed: the block then ends at that row). The law runs
-        in Python; the rest of each row (log, torque, MuJoCo's steps, the next state) in one
-        compiled call (:func:`jointlab.sim.compiled.finish_row`)."""
-        get_state(mj_model, mj_data, x_flat, state_spec)  # the block's first state (after any step)
-        for k in range(start, stop_row):
-            try:
-                law0(p0, k, x, u)
-            except CONTROLLER_ERRORS as exc:
-                raised(g0, p0, k, exc)
-                XUb[k - start] = xu
-                return k + 1 - start
-            if errors:
-                XUb[k - start] = xu
-                model_errors(g0, p0, k)
-                return k + 1 - start
-            finish(xu, XUb, k - start, ctrl_flat, qpos_flat, qvel_flat, ints, k < steps)
-        return stop_row - start
-
+    loop = _Loop(driver, groups, xu, chain, size=size, rows=rows, dt=dt)
+    segments = (chain.layout.segment("x"), chain.layout.law_u)
     start = 0
     with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
         while start < rows:
-            length = min(CHECK_EVERY, rows - start)
-            if compiled_rows is not None:  # every remaining row in one call; it stops after a bad block
-                done_rows = compiled_rows(recorder.block(start, rows - start), start, rows)
-                first = (done_rows - 1) // CHECK_EVERY * CHECK_EVERY  # the last block it ran, checked below
-                start += first
-                length = min(CHECK_EVERY, rows - start)
-                XUb = recorder.block(start, length)
-                j = done_rows - first - 1
-                k = start + j
-            elif fast:
-                XUb = recorder.block(start, length)
-                done_rows = fast_rows(XUb, start, start + length)
-                k = start + done_rows - 1
-                j = done_rows - 1
-            else:
-                XUb = recorder.block(start, length)
-                for k in range(start, start + length):
-                    j = k - start
-                    # measure: the exact state, or what the sensors of a realistic plant give
-                    if chain is not None:
-                        chain.measure(qpos, qvel, xu)
-                    elif mj is not None:
-                        get_state(mj_model, mj_data, x_flat, state_spec)  # (qpos, qvel) in one call
-                    else:
-                        concatenate((qpos, qvel), axis=1, out=x_true)
-                    if single:  # one law for the whole batch: no gathering or scattering of rows
-                        try:
-                            law0(p0, k, x, u)
-                        except CONTROLLER_ERRORS as exc:
-                            raised(g0, p0, k, exc)
-                        if p0.errors:
-                            model_errors(g0, p0, k)
-                    else:
-                        for law, p, index, views, scatter, g in laws:
-                            if not views:
-                                np.take(x, index, axis=0, out=p.x)
-                            try:
-                                law(p, k, p.x, p.u)
-                            except CONTROLLER_ERRORS as exc:
-                                raised(g, p, k, exc)
-                            if p.errors:
-                                model_errors(g, p, k)
-                            if not views:
-                                u[index] = p.u
-                                for cols, value in scatter:
-                                    xu[index, cols] = value
-                    # actuate: the torque as commanded, or as a realistic drive delivers it
-                    if chain is not None:
-                        saturating = chain.actuate(xu)
-                        for g in groups:
-                            g.params.saturating = saturating
-                    XUb[j] = xu
-                    ctrl[...] = u_applied
-                    if ids is not None:
-                        ctrl[~live] = 0.0
-                    if pending:
-                        break
-                    if k < steps:
-                        try:
-                            if mj is not None:
-                                mj_step(mj_model, mj_data, substeps)
-                            elif ids is None:
-                                step_all()
-                            else:
-                                step_some(ids)
-                        except driver.StepError as exc:
-                            for i, msg in driver.errors_of(exc).items():
-                                if live[i]:
-                                    stop(i, k + 1, "diverged", f"MuJoCo raised: {msg}")
-                            refreeze()
-            # the block's end (or the row where a controller failed): check it, freeze what stopped
-            if _check_block(XUb[: j + 1, :, checked_x], XUb[: j + 1, :, checked_u], start, live, pending, stop, n, max_speed, groups, driver, dt):
-                refreeze()
-            recorder.fold(start, k + 1, kept)
-            if not live.any():
+            logged = recorder.block(start, min(CHECK_EVERY, rows - start))
+            done = loop.block(logged, start)
+            k = start + done - 1
+            if _check_block(loop, logged[:done], start, n, max_speed, segments):
+                loop.refreeze()
+            recorder.fold(start, k + 1, loop.kept)
+            if not loop.live.any():
                 break
-            if k + 1 < start + length and k < steps:  # a controller failed mid-block: step past its row
-                if fast:
-                    mj_step(mj_model, mj_data, substeps)
-                elif ids is None:
-                    step_all()
-                else:
-                    step_some(ids)
+            if loop.unstepped and k < loop.steps:  # a controller failed: the others step past its row
+                loop.unstepped = False
+                loop.step(k)
             start = k + 1
-    return LoopResult(kept, failures, kinds)
+    return LoopResult(loop.kept, loop.failures, loop.kinds)
 
 
-def _compiled_rows(group: _Group, mj_model, mj_data, driver, xu, x, u, steps: int, substeps: int, max_speed: float):
-    """The compiled form of ``fast_rows`` (:func:`jointlab.sim.compiled.run_rows`) when the group's
-    law is a kernel alone and MuJoCo's library is reachable; else None."""
-    spec = group.cls.compiled(group.params)
-    if spec is None or mj_data.qpos.shape[0] != driver.ctrl.shape[1]:
-        return None
-    from jointlab.sim import compiled
-
-    step = compiled.mj_step_function()
-    if step is None:  # pragma: no cover - another platform's library name
-        return None
-    kernel, args = spec
-    law = compiled.kernel_function(kernel, 0, x, u, args)
-    qpos, qvel, ctrl, warnings = mj_data.qpos, mj_data.qvel, mj_data.ctrl, mj_data.warning.number
-    m_ptr, d_ptr = mj_model._address, mj_data._address
-    run_rows = compiled.run_rows
-
-    def rows(XUb: np.ndarray, start: int, stop_row: int) -> int:
-        return run_rows(law, args, step, m_ptr, d_ptr, qpos, qvel, ctrl, warnings, xu, x, u, XUb, start, stop_row, steps,
-                        substeps, CHECK_EVERY, max_speed, MUJOCO_MAX_CONTROL)
-
-    return rows
-
-
-def _check_block(X, U, start, live, pending, stop, n, max_speed, groups, driver, dt) -> bool:
-    """Stop the simulations with a bad row in this block at their first one; True if any stopped.
+def _check_block(loop: _Loop, logged: np.ndarray, start: int, n: int, max_speed: float,
+                 segments: tuple[slice, slice]) -> bool:
+    """The one bad-row rule: stop the simulations with a bad row in ``logged`` (the rows of this
+    block from ``start``) at their first one; True if any stopped.
 
     Bad rows: a state not finite or faster than ``max_speed`` ("diverged"), a controller that
     raised ("controller_error"), a torque not finite ("nonfinite_torque") or beyond what MuJoCo
     accepts ("mujoco_badctrl": MuJoCo would have zeroed it), and any other MuJoCo warning the
     driver reports (at the block's first row: MuJoCo reset the state somewhere in the block).
     """
-    alarms = getattr(driver, "alarms", lambda: [])()
+    X, U = logged[:, :, segments[0]], logged[:, :, segments[1]]
+    alarms, pending = loop.driver.alarms(), loop.pending
     if not pending and not alarms:  # the common case, in a few calls: every row fine (NaN fails each test)
         if (np.abs(X[:, :, n:]).max() <= max_speed and np.abs(U).max() <= MUJOCO_MAX_CONTROL
                 and math.isfinite(X.sum()) and math.isfinite(U.sum())):
@@ -525,46 +453,36 @@ def _check_block(X, U, start, live, pending, stop, n, max_speed, groups, driver,
     finite_u = np.isfinite(U).all(axis=2)
     huge_u = finite_u & (np.abs(U) > MUJOCO_MAX_CONTROL).any(axis=2)
     bad_u = ~finite_u | huge_u
-    stopped = False
-    candidates = np.flatnonzero(live & (bad_x.any(axis=0) | bad_u.any(axis=0)))
     events: dict[int, tuple[int, int, str, str | None]] = {}  # sim -> (row, order, kind, why)
-
-    def offer(i: int, ev) -> None:
-        if i not in events or ev[:2] < events[i][:2]:
-            events[i] = ev
-
-    for i in candidates:
-        rx = np.flatnonzero(bad_x[:, i])
-        ru = np.flatnonzero(bad_u[:, i])
+    for i in np.flatnonzero(loop.live & (bad_x.any(axis=0) | bad_u.any(axis=0))):
+        rx, ru = np.flatnonzero(bad_x[:, i]), np.flatnonzero(bad_u[:, i])
+        found = []
         if rx.size:
-            offer(int(i), (start + int(rx[0]), 0, "diverged", diverged_reason(max_speed)))
+            found.append((start + int(rx[0]), 0, "diverged", diverged_reason(max_speed)))
         if ru.size:
-            r = int(ru[0])
-            kind = "mujoco_badctrl" if huge_u[r, i] else "nonfinite_torque"
-            offer(int(i), (start + r, 2, kind, None))
+            found.append((start + int(ru[0]), 2, "mujoco_badctrl" if huge_u[ru[0], i] else "nonfinite_torque", None))
+        events[int(i)] = min(found, key=lambda ev: ev[:2])
     for i, (row, kind, why) in pending.items():
-        if live[i]:
-            offer(i, (row, 1, kind, why))
+        if loop.live[i] and (i not in events or (row, 1) < events[i][:2]):
+            events[i] = (row, 1, kind, why)
     pending.clear()
-    names = {int(i): g.names[local] for g in groups for local, i in enumerate(g.ids)}
+    names = loop.names()
     for i, (row, _, kind, why) in sorted(events.items()):
         if kind == "nonfinite_torque":
             why = f"controller {names[i]} returned a non-finite torque"
         elif kind == "mujoco_badctrl":
             why = (f"controller {names[i]} commanded a torque beyond MuJoCo's bound (|u| > {MUJOCO_MAX_CONTROL:g} N·m), "
                    "which MuJoCo zeroes (mjWARN_BADCTRL)")
-        stop(i, row, kind, why)
-        stopped = True
-    if stopped:  # a located bad control explains mjWARN_BADCTRL
+        loop.stop(i, row, kind, why)
+    if events:  # a located bad control explains mjWARN_BADCTRL
         alarms = [a for a in alarms if a != "mjWARN_BADCTRL"]
     if alarms:
         k = start + X.shape[0] - 1
-        for i in np.flatnonzero(live):
-            stop(int(i), start, warning_kind(alarms[0]),
-                 f"MuJoCo warned {', '.join(alarms)} (between steps {start} and {k}: it zeroes a bad control "
-                 "and resets the state after a bad position, velocity or acceleration)")
-        stopped = True
-    return stopped
+        for i in np.flatnonzero(loop.live):
+            loop.stop(int(i), start, warning_kind(alarms[0]),
+                      f"MuJoCo warned {', '.join(alarms)} (between steps {start} and {k}: it zeroes a bad control "
+                      "and resets the state after a bad position, velocity or acceleration)")
+    return bool(events) or bool(alarms)
 
 
 # --- the single run ---------------------------------------------------------------------------
@@ -604,7 +522,7 @@ def simulate(
     t = np.arange(rows) * dt
     ref = reference.sample(t)
     chain = plant_chain(plant, 1)
-    groups, xu, columns = make_groups([controller], [ref], rows, chain.layout if chain is not None else None)
+    groups, xu, columns = make_groups([controller], [ref], rows, chain.layout)
     driver = SingleDriver(plant, q0, dq0)
     recorder = FullRecorder(rows, 1, xu.shape[1], n, columns)
     with mujoco_warnings_to_the_run():
@@ -612,7 +530,7 @@ def simulate(
     last = int(res.kept[0])
     gear = np.asarray(plant.model.actuator_gear[:, 0], dtype=float)
     sl = slice(0, last)
-    logs = recorder.columns(chain.layout if chain is not None else Layout(n), sl, 0)
+    logs = recorder.columns(chain.layout, sl, 0)
     U = logs["u"]
     return Trajectory(
         t=t[sl].copy(),
@@ -647,12 +565,9 @@ def _ignore(message: str) -> None:
     """A MuJoCo warning handler that drops the message (its counters still count)."""
 
 
-def plant_chain(plant: Plant, size: int) -> Chain | None:
-    """The sensors and actuators of ``plant`` for a batch of ``size`` (None for the ideal plant,
-    whose exact state the loop reads straight from MuJoCo)."""
+def plant_chain(plant: Plant, size: int) -> Chain:
+    """The sensors and actuators of ``plant`` for a batch of ``size``: what the laws measure and
+    what the plant receives (on the ideal plant, the exact state and the torque as commanded)."""
     layout = Layout.of(plant.options, plant.n)
-    identity = plant.model.nq == plant.n and np.array_equal(plant.link_adr, np.arange(plant.n))
-    if layout.ideal and identity:
-        return None
     gear = np.asarray(plant.model.actuator_gear[:, 0], dtype=float)
     return Chain(plant.options, layout, gear, plant.control_period, size, plant.link_adr, plant.rotor_adr)
