@@ -1,0 +1,171 @@
+"""Whether a run was stable, from the decay or growth of its error and speed envelope.
+
+``complete`` is not enough: just past pd's delay, period and gain edges the runs settle into a
+bounded oscillation (a limit cycle: the linear loop's growing mode is caught by the arm's
+nonlinearity, gravity's sine and the Coriolis terms) and report ``complete = true``. Such a run
+is NOT stable: it never comes to rest, its amplitude is a property of the nonlinearity rather
+than of the loop, and the slightest change (a payload, a larger start) can tip it into
+divergence. :func:`stability` therefore asks for the envelope to *decay*, not merely to stay
+bounded.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from jointlab.errors import ConfigError
+
+#: Amplitudes below these count as at rest: error deviation [rad], speed [rad/s].
+ERROR_FLOOR, SPEED_FLOOR = 1e-6, 1e-5
+#: The envelope must lose at least this fraction of its amplitude over the analysis window.
+MIN_DECAY = 0.1
+#: Segments the analysis window is cut into (at least; each spans at least two oscillations).
+SEGMENTS = 8
+
+KINDS = ("settled", "decaying", "sustained", "growing", "diverged")
+
+
+@dataclass(frozen=True)
+class Stability:
+    """The verdict on one run.
+
+    Attributes:
+        stable: True for a run that settles ("settled" or "decaying"), False for a sustained
+            oscillation, a growth or a divergence.
+        kind: one of :data:`KINDS`: "settled" (the envelope is below the floors at the end),
+            "decaying" (it decays by at least ``min_decay`` over the window), "sustained" (bounded,
+            neither decaying nor growing: a limit cycle or persistent fluctuation), "growing", or
+            "diverged" (not complete, or not finite).
+        rate: the envelope's exponential rate [1/s] (negative: decay), NaN when settled from
+            the start of the window. rate_per_period: rate·dt (ln of the growth factor per
+            control period, comparable with ln of the linear loop's spectral radius).
+        growth_per_period: exp(rate·dt), the envelope's factor per period.
+        amplitude: the envelope at the end of the window (RMS of the error deviation [rad] and
+            of the speed [rad/s] over the last segment).
+        window: (start, end) of the analysis window [s].
+    """
+
+    stable: bool
+    kind: str
+    rate: float
+    rate_per_period: float
+    growth_per_period: float
+    amplitude: tuple[float, float]
+    window: tuple[float, float]
+
+
+def _segment_length(x: np.ndarray, minimum: int) -> int:
+    """Samples per segment: the window/SEGMENTS, stretched to two periods of the dominant
+    oscillation (from the mean crossings of the largest channel)."""
+    dev = x - x.mean(axis=0)
+    col = int(np.argmax(np.ptp(dev, axis=0))) if dev.size else 0
+    s = np.signbit(dev[:, col])
+    crossings = int(np.count_nonzero(s[1:] != s[:-1]))
+    length = max(minimum, x.shape[0] // SEGMENTS)
+    if crossings >= 2:
+        period = 2.0 * x.shape[0] / crossings
+        length = max(length, int(math.ceil(2.0 * period)))
+    return length
+
+
+def _rate(t: np.ndarray, amp: np.ndarray, floor: float) -> float | None:
+    """Least-squares slope of ln(amplitude) [1/s] over the segments above the floor; the late
+    slope (last three segments) when it is the larger. None when fewer than two are above."""
+    keep = amp > floor
+    if np.count_nonzero(keep) < 2:
+        return None
+    tt, la = t[keep], np.log(amp[keep])
+    slope = float(np.polyfit(tt, la, 1)[0])
+    if tt.size >= 4:
+        slope = max(slope, float(np.polyfit(tt[-3:], la[-3:], 1)[0]))
+    return slope
+
+
+def stability(t, e, dq, *, dt: float, dqd=None, complete: bool = True, transient: float = 0.5,
+              error_floor: float = ERROR_FLOOR, speed_floor: float = SPEED_FLOOR,
+              min_decay: float = MIN_DECAY) -> Stability:
+    """Classify a run from its error e = q_d − q [rad] and speed q̇ [rad/s] (each (N, n)).
+
+    The window is the run after its first ``transient`` fraction. Two envelopes are measured on
+    it, segment by segment (each segment at least two periods of the dominant oscillation): the
+    RMS of the error about its mean over the last segment (so a constant offset, pd's gravity
+    offset, is rest, not motion) and the RMS of the speed (of q̇ − q̇_d when ``dqd`` is given, for
+    tracking). The rate is the least-squares slope of ln(envelope) over the segments, or that of
+    the last three when larger (an envelope whose decay stops, approaching a limit cycle, is
+    judged by where it ends up); the larger of the two envelopes' rates counts.
+
+    Stable means: complete and finite, and either both envelopes end below their floors
+    (``error_floor`` [rad], ``speed_floor`` [rad/s]: at rest) or the envelope decays by at least
+    ``min_decay`` (a fraction) over the window. A bounded oscillation that neither decays nor
+    grows ("sustained") is not stable (see the module docstring); a rate above
+    ln(1/(1 − min_decay)) over the window is "growing".
+
+    Args:
+        t: times [s], (N,). e, dq: (N, n) or (N,). dt: the control period [s] (for the rate per
+            period). dqd: the reference speed [rad/s], optional. complete: the run's own flag.
+    """
+    t = np.asarray(t, dtype=float)
+    e = np.asarray(e, dtype=float)
+    dq = np.asarray(dq, dtype=float)
+    e = e[:, None] if e.ndim == 1 else e
+    dq = dq[:, None] if dq.ndim == 1 else dq
+    if t.ndim != 1 or e.shape[0] != t.size or dq.shape[0] != t.size:
+        raise ConfigError(f"stability: expected t (N,) and e, dq with N rows, got {t.shape}, {e.shape}, {dq.shape}")
+    if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
+        raise ConfigError(f"stability: dt: expected a control period > 0 s, got {dt!r}")
+    if not 0.0 <= transient < 1.0:
+        raise ConfigError(f"stability: transient: expected a fraction in [0, 1), got {transient!r}")
+    if not 0.0 < min_decay < 1.0:
+        raise ConfigError(f"stability: min_decay: expected a fraction in (0, 1), got {min_decay!r}")
+    if dqd is not None:
+        dq = dq - (np.asarray(dqd, dtype=float).reshape(dq.shape))
+    nan = float("nan")
+    finite = bool(np.all(np.isfinite(e)) and np.all(np.isfinite(dq)))
+    if finite and complete and t.size < 8:
+        raise ConfigError(f"stability: expected a run of at least 8 samples, got {t.size}")
+    if not finite or not complete:
+        good = np.isfinite(e).all(axis=1) & np.isfinite(dq).all(axis=1)
+        end = int(np.argmin(good)) if not good.all() else t.size
+        rate = nan
+        if end >= 16:  # the growth up to the stop, from the speed's envelope
+            sub = np.abs(dq[:end]).max(axis=1)
+            half = end // 2
+            a0, a1 = float(sub[:half].max()), float(sub[half:end].max())
+            if a0 > 0 and a1 > 0:
+                rate = math.log(a1 / a0) / (t[end - 1] - t[0]) * 2.0
+        span = (float(t[0]), float(t[-1])) if t.size else (nan, nan)
+        return Stability(False, "diverged", rate, rate * dt, math.exp(rate * dt) if math.isfinite(rate) else nan,
+                         (nan, nan), span)
+    t0 = t[0] + transient * (t[-1] - t[0])
+    w = t >= t0
+    tw, ew, vw = t[w], e[w], dq[w]
+    length = _segment_length(np.hstack([ew, vw]), minimum=4)
+    count = tw.size // length
+    if count < 3:  # a window too short for its oscillation: three segments regardless
+        count, length = 3, max(1, tw.size // 3)
+    tw, ew, vw = tw[-count * length:], ew[-count * length:], vw[-count * length:]
+    centre = ew[-length:].mean(axis=0)
+    seg_t = tw.reshape(count, length).mean(axis=1)
+    amp_e = np.sqrt(((ew - centre) ** 2).reshape(count, length, -1).mean(axis=(1, 2)))
+    amp_v = np.sqrt((vw ** 2).reshape(count, length, -1).mean(axis=(1, 2)))
+    window = (float(tw[0]), float(tw[-1]))
+    amplitude = (float(amp_e[-1]), float(amp_v[-1]))
+    rates = [r for r in (_rate(seg_t, amp_e, error_floor), _rate(seg_t, amp_v, speed_floor)) if r is not None]
+    at_rest = amp_e[-1] <= error_floor and amp_v[-1] <= speed_floor
+    rate = max(rates) if rates else nan
+    span = max(seg_t[-1] - seg_t[0], dt)
+    decay = math.log(1.0 - min_decay) / span  # the slowest decay that counts [1/s], negative
+    if at_rest and (not rates or rate <= 0.0 or amp_e.max() <= error_floor and amp_v.max() <= speed_floor):
+        kind = "settled"
+    elif rates and rate <= decay:
+        kind = "decaying"
+    elif rates and rate >= -decay:
+        kind = "growing"
+    else:
+        kind = "sustained"
+    per = rate * dt if math.isfinite(rate) else nan
+    return Stability(kind in ("settled", "decaying"), kind, rate, per, math.exp(per) if math.isfinite(per) else nan,
+                     amplitude, window)
