@@ -1,0 +1,190 @@
+"""``realism.md``: the realism ladder's verdicts, computed from a sweep's ``results.csv``.
+
+A sweep over several plants (``[[plants]]``) writes this page beside its table. Every figure and
+every verdict on it is computed here from the table's rows; nothing is typed by hand. A verdict is
+given per arm, plant and controller, over the tasks (experiments) of that arm:
+
+* **survives**: every task that met the tolerance on the first plant (the ideal twin, the plant the
+  gains were tuned on) still meets it;
+* **misses**: completes every task, but misses the tolerance in a task it met on the first plant;
+* **diverges**: at least one task stopped early (state out of the bounded region, a non-finite
+  torque, a controller error: the run's ``failure``).
+
+The tolerance is the sweep file's (final |e| in rad); a run *meets* it when it completes and its
+final |e| is at or below it. Each verdict is of one kind: measured, on MuJoCo, from the runs.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+from dataclasses import dataclass
+from typing import Any, Mapping, Sequence
+
+#: The three verdicts, from best to worst.
+VERDICTS = ("survives", "misses", "diverges")
+
+
+@dataclass(frozen=True)
+class RungVerdict:
+    """One (arm, plant, controller) over the arm's tasks.
+
+    Attributes:
+        arm: the arm's label (``"2R"``, ``"7R"``: its joint count, from the table).
+        plant, controller: names as in the table.
+        verdict: one of :data:`VERDICTS`.
+        tasks: how many tasks (experiments) of this arm the controller ran on this plant.
+        met, met_ideal: tasks meeting the tolerance here, and on the first plant.
+        diverged: tasks that stopped early, with the time of the stop [s] and why.
+        lost: tasks met on the first plant and missed (or stopped) here.
+        rms_ratio: the median over tasks of ‖rms e‖ here / on the first plant (None if not finite).
+        saturated: the largest fraction of the run spent at a drive limit, over its tasks.
+    """
+
+    arm: str
+    plant: str
+    controller: str
+    verdict: str
+    tasks: int
+    met: int
+    met_ideal: int
+    diverged: tuple[tuple[str, float, str], ...]
+    lost: tuple[str, ...]
+    rms_ratio: float | None
+    saturated: float
+
+
+def _joints(row: Mapping[str, Any]) -> int:
+    """The arm's joint count from a row: its finite ``rms_e<i>`` columns."""
+    n = 0
+    while f"rms_e{n + 1}" in row:
+        value = row[f"rms_e{n + 1}"]
+        if not (isinstance(value, float) and math.isfinite(value)):
+            break
+        n += 1
+    return n
+
+
+def _rows(columns: Mapping[str, Sequence[Any]]) -> list[dict[str, Any]]:
+    keys = list(columns)
+    count = len(columns[keys[0]]) if keys else 0
+    return [{k: columns[k][i] for k in keys} for i in range(count)]
+
+
+def _meets(row: Mapping[str, Any], tolerance: float) -> bool:
+    final = row["final_error"]
+    return bool(row["complete"]) and isinstance(final, float) and final <= tolerance
+
+
+def verdicts(columns: Mapping[str, Sequence[Any]], *, tolerance: float, plants: Sequence[str]) -> list[RungVerdict]:
+    """The verdict of every (arm, plant, controller) of a results table (columns by name, as
+    :func:`jointlab.studies.sweep.read_results` gives), ``plants`` in the sweep's order (the first
+    is the reference plant)."""
+    rows = _rows(columns)
+    if not rows:
+        return []
+    base = plants[0]
+    cells: dict[tuple[str, str, str], list[dict[str, Any]]] = defaultdict(list)
+    for row in rows:
+        row = {**row, "arm": f"{_joints(row)}R"}
+        cells[(row["arm"], str(row["plant"]), str(row["controller"]))].append(row)
+    out = []
+    arms = sorted({k[0] for k in cells}, key=lambda a: int(a[:-1]))
+    controllers = list(dict.fromkeys(str(c) for c in columns["controller"]))
+    for arm in arms:
+        for plant in plants:
+            for ctrl in controllers:
+                here = cells.get((arm, plant, ctrl))
+                if not here:
+                    continue
+                ideal = {r["experiment"]: r for r in cells.get((arm, base, ctrl), [])}
+                out.append(_verdict(arm, plant, ctrl, here, ideal, tolerance))
+    return out
+
+
+def _verdict(arm, plant, ctrl, here, ideal, tolerance) -> RungVerdict:
+    met_ideal = {e for e, r in ideal.items() if _meets(r, tolerance)}
+    met = {r["experiment"] for r in here if _meets(r, tolerance)}
+    diverged = tuple((r["experiment"], float(r["fail_time"]), str(r["failure"])) for r in here if not r["complete"])
+    lost = tuple(sorted(met_ideal - met))
+    ratios = []
+    for r in here:
+        ref = ideal.get(r["experiment"])
+        if ref is not None and r["complete"] and ref["rms_e"] > 0 and math.isfinite(r["rms_e"]):
+            ratios.append(r["rms_e"] / ref["rms_e"])
+    ratios.sort()
+    median = None
+    if ratios:
+        mid = len(ratios) // 2
+        median = ratios[mid] if len(ratios) % 2 else 0.5 * (ratios[mid - 1] + ratios[mid])
+    sat = [r["saturated"] for r in here if isinstance(r["saturated"], float) and math.isfinite(r["saturated"])]
+    verdict = "diverges" if diverged else ("misses" if lost else "survives")
+    return RungVerdict(arm, plant, ctrl, verdict, len(here), len(met), len(met_ideal), diverged, lost, median,
+                       max(sat, default=0.0))
+
+
+def _ratio(v: float | None) -> str:
+    return "—" if v is None else f"{v:.3g}×"
+
+
+def realism_markdown(columns: Mapping[str, Sequence[Any]], *, tolerance: float, plants: Sequence[str],
+                     command: str, commit: str, plant_notes: Mapping[str, str] | None = None) -> str:
+    """The page: its first line names ``command`` and ``commit``; then the counts per plant and arm,
+    and every (arm, plant, controller) verdict with the figures that decide it."""
+    vs = verdicts(columns, tolerance=tolerance, plants=plants)
+    runs = len(next(iter(columns.values()), []))
+    arms = list(dict.fromkeys(v.arm for v in vs))
+    lines = [
+        f"<!-- written by `{command}` at jointlab {commit}: every figure and verdict below is computed from "
+        "results.csv by jointlab.studies.realism_report -->",
+        "# The realism ladder: which controllers survive a real arm",
+        "",
+        f"{runs} runs: every controller on {len(plants)} plants ({', '.join(f'`{p}`' for p in plants)}), "
+        f"on the {' and '.join(arms)} arms. The first plant, `{plants[0]}`, is the reference: the plant the gains "
+        "were tuned on. A run **meets the tolerance** when it completes and its final |e| is at most "
+        f"{tolerance:g} rad (the sweep file's `tolerance`: the error a regulation task should end within, "
+        "well above the plant's integration error and the encoders' resolution).",
+        "",
+        "Verdicts, per arm, plant and controller over the arm's tasks (kind: measured on MuJoCo, from "
+        "`results.csv`): **survives**: every task met on the reference plant is still met; **misses**: "
+        "every task completes, but one met on the reference plant is missed; **diverges**: a task stopped "
+        "early (the run's `failure`).",
+        "",
+        "## Counts",
+        "",
+        "| plant | " + " | ".join(f"{a}: survives | {a}: misses | {a}: diverges" for a in arms) + " |",
+        "|---|" + "---:|" * (3 * len(arms)),
+    ]
+    for plant in plants:
+        cells = []
+        for arm in arms:
+            here = [v for v in vs if v.arm == arm and v.plant == plant]
+            cells += [str(sum(v.verdict == k for v in here)) + f" of {len(here)}" if k == "survives" else
+                      str(sum(v.verdict == k for v in here)) for k in VERDICTS]
+        lines.append(f"| `{plant}` | " + " | ".join(cells) + " |")
+    for plant in plants[1:]:
+        lines += ["", f"## `{plant}`", ""]
+        if plant_notes and plant in plant_notes:
+            lines += [plant_notes[plant], ""]
+        for arm in arms:
+            here = [v for v in vs if v.arm == arm and v.plant == plant]
+            if not here:
+                continue
+            groups = {k: [v.controller for v in here if v.verdict == k] for k in VERDICTS}
+            summary = "; ".join(f"{k}: {', '.join(c) if c else 'none'}" for k, c in groups.items())
+            lines += [f"**{arm}.** {summary}.", ""]
+            lines += ["| controller | verdict | met here / on the reference | median ‖rms e‖ ratio to the reference "
+                      "| largest saturated fraction | what decides it |", "|---|---|---:|---:|---:|---|"]
+            for v in here:
+                lines.append(f"| {v.controller} | {v.verdict} | {v.met} / {v.met_ideal} of {v.tasks} | "
+                             f"{_ratio(v.rms_ratio)} | {v.saturated:.2f} | {_why(v)} |")
+            lines.append("")
+    return "\n".join(lines).rstrip() + "\n"
+
+
+def _why(v: RungVerdict) -> str:
+    if v.diverged:
+        return "; ".join(f"{e}: stopped at t = {t:.3f} s ({why})" for e, t, why in v.diverged).replace("|", "\\|")
+    if v.lost:
+        return "missed " + ", ".join(v.lost)
+    return "every task met on the reference is met"

@@ -1,0 +1,65 @@
+"""realism.md's verdicts, computed from a results table (jointlab.studies.realism_report)."""
+
+from __future__ import annotations
+
+import math
+
+from jointlab.studies.realism_report import realism_markdown, verdicts
+
+NAN = math.nan
+
+
+def _table(rows):
+    keys = ["experiment", "plant", "controller", "rms_e1", "rms_e2", "rms_e3", "rms_e", "final_error",
+            "saturated", "complete", "fail_time", "failure"]
+    return {k: [r[k] for r in rows] for k in keys}
+
+
+def _row(exp, plant, ctrl, final, *, complete=True, rms=0.1, joints=2, sat=0.0, fail_time=NAN, failure=""):
+    per = [rms] * joints + [NAN] * (3 - joints)
+    return {"experiment": exp, "plant": plant, "controller": ctrl, "rms_e1": per[0], "rms_e2": per[1],
+            "rms_e3": per[2], "rms_e": rms, "final_error": final, "saturated": sat, "complete": complete,
+            "fail_time": fail_time, "failure": failure}
+
+
+ROWS = [
+    # a: met on ideal in both tasks, loses one on "rough", diverges on "spring"
+    _row("reg", "ideal", "a", 1e-3), _row("trk", "ideal", "a", 2e-3),
+    _row("reg", "rough", "a", 1e-3, rms=0.3), _row("trk", "rough", "a", 0.5, rms=0.5),
+    _row("reg", "spring", "a", NAN, complete=False, fail_time=0.004, failure="diverged"), _row("trk", "spring", "a", 1e-3),
+    # b: never met, always completes: it has nothing to lose
+    _row("reg", "ideal", "b", 0.2), _row("trk", "ideal", "b", 0.3),
+    _row("reg", "rough", "b", 0.2), _row("trk", "rough", "b", 0.3),
+    _row("reg", "spring", "b", 0.2), _row("trk", "spring", "b", 0.3),
+    # a 3-joint arm: its own verdicts
+    _row("big", "ideal", "a", 1e-3, joints=3), _row("big", "rough", "a", 1e-3, joints=3, sat=0.25),
+    _row("big", "spring", "a", 1e-3, joints=3),
+]
+
+
+def test_verdicts_per_arm_plant_and_controller():
+    vs = {(v.arm, v.plant, v.controller): v for v in verdicts(_table(ROWS), tolerance=0.01,
+                                                                 plants=["ideal", "rough", "spring"])}
+    assert vs[("2R", "ideal", "a")].verdict == "survives"
+    rough = vs[("2R", "rough", "a")]
+    assert rough.verdict == "misses" and rough.lost == ("trk",) and rough.met == 1 and rough.met_ideal == 2
+    assert rough.rms_ratio == (0.3 / 0.1 + 0.5 / 0.1) / 2  # the median of two ratios
+    spring = vs[("2R", "spring", "a")]
+    assert spring.verdict == "diverges" and spring.diverged == (("reg", 0.004, "diverged"),)
+    assert vs[("2R", "spring", "b")].verdict == "survives" and vs[("2R", "spring", "b")].met_ideal == 0
+    assert vs[("3R", "rough", "a")].verdict == "survives" and vs[("3R", "rough", "a")].saturated == 0.25
+    assert ("3R", "rough", "b") not in vs
+
+
+def test_page_names_command_and_commit_first_and_counts_every_verdict():
+    text = realism_markdown(_table(ROWS), tolerance=0.01, plants=["ideal", "rough", "spring"],
+                            command="jointlab sweep x.toml --out d", commit="abc123")
+    first = text.splitlines()[0]
+    assert "jointlab sweep x.toml --out d" in first and "abc123" in first
+    assert "| `rough` | 1 of 2 | 1 | 0 | 1 of 1 | 0 | 0 |" in text
+    assert "| `spring` | 1 of 2 | 0 | 1 | 1 of 1 | 0 | 0 |" in text
+    assert "reg: stopped at t = 0.004 s (diverged)" in text
+
+
+def test_empty_table():
+    assert verdicts({"controller": []}, tolerance=0.01, plants=["ideal"]) == []
