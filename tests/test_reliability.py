@@ -273,3 +273,179 @@ def test_a_sweep_classifies_a_control_mujoco_would_zero_as_the_single_run_does(t
     for row in huge:
         assert (row["complete"], row["failure"], float(row["fail_time"])) == ("false", "mujoco_badctrl", 0.02)
     assert all(r["complete"] == "true" and r["failure"] == "" for r in rows if r["controller"] == "pd")
+
+
+# --- a user's controller code that fails ---------------------------------------------------------
+USER_MODULE = '''
+from dataclasses import dataclass
+from typing import Any
+import numpy as np
+from jointlab.control import Controller, Gains
+from jointlab.errors import ConfigError
+
+@dataclass(frozen=True)
+class G(Gains):
+    kp: Any = 100.0          # not checked: a string reaches the law
+    fail_at: int = -1        # control step at which the law raises
+    what: str = ""           # which exception
+
+def fail(what):
+    if what == "SystemExit":
+        raise SystemExit(0)
+    if what == "KeyboardInterrupt":
+        raise KeyboardInterrupt
+    if what == "KeyError":
+        return {}["missing_key"]
+    if what == "IndexError":
+        return [][3]
+    if what == "AttributeError":
+        return None.no_such_attribute
+    raise TypeError("unsupported operand in the user's law")
+
+class Law(Controller):
+    name = "userlaw"
+    gains_type = G
+    def __init__(self, gains, model, *, dt):
+        super().__init__(gains, model, dt=dt)
+        if gains.what == "constructor":
+            raise OSError("the constructor could not open its table")
+    def setup(self, ref):
+        if self.gains.what == "setup_config":
+            raise ConfigError("userlaw.kp: expected a table file, got none")
+        if self.gains.what == "setup":
+            {}["setup_key"]
+        return {"kp": np.full(self.n, 1.0) * 0 + 1.0, "gain": np.array([0.0]), "fail_at": np.array([float(self.gains.fail_at)])}
+    @staticmethod
+    def law(p, k, x, out):
+        if p.fail_at[0, 0] >= 0 and k >= p.fail_at[0, 0]:
+            fail(WHAT)
+        out[:] = -p.kp * x[:, :2] * 50.0 * KP
+'''
+
+USER_EXPERIMENT = '''name = "userexp"
+duration = 0.2
+[reference]
+kind = "constant"
+q = [0.1, 0.0]
+[[controllers]]
+type = "pd"
+[[controllers]]
+name = "mine"
+type = "{module}:Law"
+fail_at = {fail_at}
+what = "{what}"
+'''
+
+
+def _user_case(tmp_path: Path, what: str, fail_at: int, *, kp: str = "1.0", module: str | None = None) -> Path:
+    module = module or f"userlaw_{what.lower()}_{fail_at}".replace("-", "m")
+    folder = tmp_path / "exp"
+    folder.mkdir(exist_ok=True)
+    (folder / f"{module}.py").write_text(USER_MODULE + f"\nWHAT = {what!r}\nKP = {kp}\n")
+    path = folder / "userexp.toml"
+    path.write_text(USER_EXPERIMENT.format(module=module, fail_at=fail_at, what=what))
+    return path
+
+
+def _run_main(capsys, *args) -> tuple[int, str]:
+    capsys.readouterr()
+    code = cli.main(list(args))
+    return code, capsys.readouterr().err
+
+
+def _assert_user_report(err: str, module: str, exc: str) -> None:
+    first, *frames = err.rstrip("\n").split("\n")
+    assert first.startswith("jointlab: error: controllers[1] (mine): "), first
+    assert f"controller 'mine' ({module}:Law, module {module})" in first and exc in first, first
+    assert frames, "no frame of the user's code"
+    assert any(f"{module}.py" in line for line in frames)
+    assert not any("jointlab/" in line or "site-packages" in line for line in frames if line.lstrip().startswith("File")), frames
+    assert "Traceback" not in err
+
+
+@pytest.mark.parametrize("what", ["TypeError", "AttributeError", "IndexError", "KeyError", "SystemExit"])
+def test_a_user_law_that_raises_mid_run_keeps_the_runs_before_and_marks_the_folder_incomplete(tmp_path, capsys, what):
+    path = _user_case(tmp_path, what, fail_at=60)
+    out = tmp_path / "out"
+    code, err = _run_main(capsys, "run", str(path), "--out", str(out), "--no-video")
+    module = f"userlaw_{what.lower()}_60"
+    assert code == 1, err
+    _assert_user_report(err, module, what)
+    assert "marked incomplete (incomplete.json)" in err.splitlines()[0]
+    folder = out / "userexp"
+    assert (folder / "pd.csv").is_file() and json.loads((folder / "pd.json").read_text())["complete"] is True
+    marker = json.loads((folder / "incomplete.json").read_text())
+    assert marker["complete"] is False and marker["runs_written"] == ["pd"] and marker["runs_missing"] == ["mine"]
+    assert not (folder / "summary.csv").exists() and not (folder / "mine.csv").exists()
+    assert not [p for p in folder.rglob("*") if outputs.is_temporary(p.name)]
+
+
+@pytest.mark.parametrize("what", ["TypeError", "KeyError", "SystemExit", "setup", "constructor"])
+def test_a_user_controller_that_fails_at_once_is_exit_2_before_any_output(tmp_path, capsys, what):
+    path = _user_case(tmp_path, what, fail_at=0)
+    out = tmp_path / "out"
+    code, err = _run_main(capsys, "run", str(path), "--out", str(out), "--no-video")
+    assert code == 2, err
+    shown = {"setup": "KeyError", "constructor": "OSError"}.get(what, what)
+    _assert_user_report(err, f"userlaw_{what.lower()}_0", shown)
+    assert not out.exists()
+
+
+def test_a_string_gain_that_breaks_the_user_law_is_exit_2_before_any_output(tmp_path, capsys):
+    path = _user_case(tmp_path, "none", fail_at=-1, kp='"fast"', module="userlaw_string_gain")
+    out = tmp_path / "out"
+    code, err = _run_main(capsys, "run", str(path), "--out", str(out), "--no-video")
+    assert code == 2, err
+    _assert_user_report(err, "userlaw_string_gain", "TypeError")
+    assert not out.exists()
+
+
+def test_a_config_error_from_a_user_setup_is_one_line_before_any_output(tmp_path, capsys):
+    path = _user_case(tmp_path, "setup_config", fail_at=-1)
+    out = tmp_path / "out"
+    code, err = _run_main(capsys, "run", str(path), "--out", str(out), "--no-video")
+    assert code == 2
+    assert err.count("\n") == 1 and "controllers[1] (mine): " in err and "userlaw.kp: expected a table file" in err
+    assert not out.exists()
+
+
+def test_keyboard_interrupt_from_a_user_law_is_an_interruption_never_exit_0(tmp_path, capsys):
+    path = _user_case(tmp_path, "KeyboardInterrupt", fail_at=60)
+    code, err = _run_main(capsys, "run", str(path), "--out", str(tmp_path / "out"), "--no-video")
+    assert code == 130 and "interrupted by SIGINT" in err
+
+
+def test_system_exit_at_import_of_a_user_module_is_exit_2_with_its_frame(tmp_path, capsys):
+    path = _user_case(tmp_path, "none", fail_at=-1, module="userlaw_exits_at_import")
+    module = path.parent / "userlaw_exits_at_import.py"
+    module.write_text("import sys\nsys.exit(0)\n" + module.read_text())
+    code, err = _run_main(capsys, "run", str(path), "--out", str(tmp_path / "out"), "--no-video")
+    assert code == 2, err
+    first, *frames = err.rstrip("\n").split("\n")
+    assert "importing module 'userlaw_exits_at_import'" in first and "SystemExit(0)" in first
+    assert len(frames) == 2 and "userlaw_exits_at_import.py\", line 2, in <module>" in frames[0]
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_user_module_named_like_an_installed_one_is_refused_and_the_library_kept(tmp_path, capsys):
+    import control as python_control
+
+    path = _user_case(tmp_path, "none", fail_at=-1, module="control")
+    code, err = _run_main(capsys, "run", str(path), "--out", str(tmp_path / "out"), "--no-video")
+    assert code == 2
+    assert err.count("\n") == 1 and "module 'control' beside the file" in err and "installed module 'control'" in err
+    assert sys.modules["control"] is python_control and hasattr(sys.modules["control"], "lqr")
+
+
+def test_a_user_module_slow_to_import_says_it_is_still_importing(tmp_path, capsys, monkeypatch):
+    import jointlab.control as registry
+    from jointlab.experiments.files import load_experiment
+
+    monkeypatch.setattr(registry, "IMPORT_NOTICE_AFTER", 0.2)
+    path = _user_case(tmp_path, "none", fail_at=-1, module="userlaw_slow_import")
+    module = path.parent / "userlaw_slow_import.py"
+    module.write_text("import time\ntime.sleep(0.8)\n" + module.read_text())
+    capsys.readouterr()
+    load_experiment(path)
+    err = capsys.readouterr().err
+    assert "jointlab: still importing module 'userlaw_slow_import'" in err and "Ctrl-C stops it" in err

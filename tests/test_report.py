@@ -187,3 +187,64 @@ def test_screenshot_of_the_page(run_folder, tmp_path):
     assert proc.returncode == 0 and shot.is_file(), proc.stderr[-2000:]
     image = np.asarray(Image.open(shot).convert("RGB"))
     assert image.shape[:2] == (900, 1280) and image.std() > 10  # not a blank page
+
+
+# --- hostile run folders (no browser needed) ------------------------------------------------------
+def _run_json(folder: Path, name: str, **extra) -> None:
+    import json
+
+    folder.mkdir(parents=True, exist_ok=True)
+    data = {"experiment": "e", "controller": name, "type": "pd", "design": {"gains": {"kp": 1.0}}, "complete": True,
+            "plant": {"seed": 0}, "versions": {"jointlab": "0.1.0"}}
+    data.update(extra)
+    (folder / f"{name}.json").write_text(json.dumps(data))
+
+
+def test_a_deeply_nested_or_huge_json_value_is_capped_not_a_recursion_error(tmp_path):
+    exp = tmp_path / "out" / "exp"
+    deep = "[" * 900 + "]" * 900  # loads fine, deeper than a naive recursive formatter can walk
+    _run_json(exp, "pd")
+    (exp / "pd.json").write_text((exp / "pd.json").read_text()[:-1] + f', "reference": {deep}, "description": {deep}}}')
+    _run_json(exp, "pp", reference={"kind": "table", "q": list(range(200_000))}, controller=list(range(10_000)))
+    (exp / "deeper.json").write_text('{"controller": ' + "[" * 200_000 + "]" * 200_000 + "}")  # json refuses: skipped
+    page = report_html(tmp_path / "out")
+    assert len(page) < 60_000, len(page)
+    assert "… 199976 more" in page and "…" in page
+
+
+def test_names_that_are_not_utf8_are_linked_by_their_bytes_and_shown_escaped(tmp_path):
+    root = tmp_path / "out"
+    exp = Path(os.fsdecode(bytes(root / "exp") + b"\xfe"))
+    _run_json(exp, "pd")
+    (exp / "plots").mkdir()
+    plot = Path(os.fsdecode(bytes(exp / "plots" / "q") + b"\xff.png"))
+    plot.write_bytes(b"\x89PNG\r\n\x1a\n")
+    path = write_report(root)
+    page = path.read_text(encoding="utf-8")
+    assert "exp%FE/plots/q%FF.png" in page and "q\\xff.png" in page and "exp\\xfe" in page
+
+
+def test_report_of_an_experiment_folder_without_summary_shows_a_marked_gap(tmp_path, capsys):
+    import json
+
+    from jointlab.cli.main import main
+
+    exp = tmp_path / "out" / "exp"
+    _run_json(exp, "pd")
+    (exp / "incomplete.json").write_text(json.dumps({"complete": False, "failure": "controllers[1] (mine): the law failed",
+                                                      "runs_written": ["pd"], "runs_missing": ["mine"]}))
+    assert main(["report", str(exp)]) == 0
+    page = (exp / "index.html").read_text()
+    assert "Incomplete:" in page and "runs written: pd" in page and "the law failed" in page and "Missing: [mine]" in page
+
+
+def test_an_index_html_that_is_a_folder_is_named_as_such_with_exit_2(tmp_path, capsys):
+    from jointlab.cli.main import main
+
+    exp = tmp_path / "out" / "exp"
+    _run_json(exp, "pd")
+    (exp / "index.html").mkdir()
+    capsys.readouterr()
+    assert main(["report", str(exp)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"{exp / 'index.html'}: is a folder" in err and ".part" not in err

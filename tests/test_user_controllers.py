@@ -170,7 +170,10 @@ def test_the_command_line_says_it_in_one_line(tmp_path):
     path = write_experiment(tmp_path / "exp", "broken_at_import:Thing")
     proc = jointlab("run", str(path), "--out", str(tmp_path / "out"), "--no-video", cwd=tmp_path)
     assert proc.returncode == 2
-    assert proc.stderr.count("\n") == 1 and proc.stderr.startswith("jointlab: error: mine.toml: controllers[0].type: importing module")
+    assert proc.stderr.startswith("jointlab: error: mine.toml: controllers[0].type: importing module")
+    # the summary line, then the user's own frames only (the module's line), no traceback of jointlab
+    first, *frames = proc.stderr.rstrip("\n").split("\n")
+    assert len(frames) == 2 and "broken_at_import.py\", line 1, in <module>" in frames[0] and "Traceback" not in proc.stderr
 
 
 def test_user_gains_are_validated_like_the_builtins(tmp_path):

@@ -21,6 +21,7 @@ from typing import Sequence
 from jointlab.cli import bench, calibrate, check, plot, report, reproduce, run, sweep, tune, video
 from jointlab.cli.flags import hold_lock, release_locks
 from jointlab.errors import JointlabError, one_line
+from jointlab.usercode import user_code_cause
 from jointlab.io.outputs import claim_ownership
 from jointlab.experiments import EXPERIMENTS_DIR, REPORT_EXPERIMENTS  # noqa: F401  (kept importable from here)
 
@@ -86,7 +87,8 @@ def _interrupted(args: argparse.Namespace, name: str, code: int) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point. Exit codes: 0 done, 1 failed checks or an I/O error, 2 bad input,
+    """Entry point. Exit codes: 0 done, 1 failed checks, an I/O error or a user's law that crashed
+    mid-run, 2 bad input (a user's controller code that fails before any output included),
     130 interrupted (SIGINT), 143 terminated (SIGTERM)."""
     args = build_parser().parse_args(argv)
     claim_ownership()  # temporary files of this command and its workers carry this pid
@@ -100,8 +102,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             hold_lock(args, args.out)  # here: the sweep's own module makes and checks its folder
         return args.handler(args)
     except JointlabError as exc:
-        print(f"jointlab: error: {one_line(str(exc))}", file=sys.stderr)
-        return 2
+        user = user_code_cause(exc)  # a user's controller failed: the summary line, then the user's frames
+        frames = "\n" + user.frames.rstrip("\n") if user is not None and user.frames else ""
+        print(f"jointlab: error: {one_line(str(exc))}{frames}", file=sys.stderr)
+        return user.exit_code if user is not None else 2
     except KeyboardInterrupt:
         return _interrupted(args, "SIGINT", 130)
     except Terminated:
@@ -109,6 +113,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except OSError as exc:
         where = f" {exc.filename}" if exc.filename else ""
         print(f"jointlab: error: cannot write{where}: {exc.strerror or exc}", file=sys.stderr)
+        return 1
+    except SystemExit as exc:  # no command exits this way: code it ran (a user's) called sys.exit
+        print(f"jointlab: error: the command was ended by SystemExit({exc.code!r}) raised by code it ran; "
+              "its outputs may be incomplete", file=sys.stderr)
         return 1
     finally:
         release_locks(args)

@@ -16,9 +16,9 @@ def register(sub) -> None:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    from jointlab.viz.report import write_report
+    from jointlab.viz.report import shown, write_report
 
     if args.dir.is_dir():  # (a missing folder is write_report's one-line error)
         hold_lock(args, args.dir, flag="DIR")
-    print(write_report(args.dir))
+    print(shown(write_report(args.dir)))
     return 0

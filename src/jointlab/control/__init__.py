@@ -18,6 +18,7 @@ worker process imports the module from the same place.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import importlib
 import importlib.machinery
@@ -120,8 +121,48 @@ def check_controller_class(obj: Any, *, where: str = "controller", what: str | N
     return obj
 
 
+#: After how long an import of a user's module says it is still running [s].
+IMPORT_NOTICE_AFTER = 3.0
+
+
+def _shadowed(top: str, origin: str | None) -> str | None:
+    """What a user's module ``top`` (file ``origin``, beside the experiment file) would hide if
+    imported under its name: a built-in or standard-library module, or another file of that name on
+    the Python path (``control`` is python-control's); None when it hides nothing."""
+    if top in sys.builtin_module_names or top in getattr(sys, "stdlib_module_names", ()):
+        return f"the standard library's module {top!r}"
+    if top == "jointlab":
+        return "jointlab itself"
+    other = importlib.machinery.PathFinder.find_spec(top, [p for p in sys.path if p])
+    here = Path(origin).resolve() if origin else None
+    if other is not None and other.origin and here is not None and Path(other.origin).resolve() != here:
+        return f"the installed module {top!r} ({other.origin})"
+    return None
+
+
+@contextlib.contextmanager
+def _slow_notice(module: str, origin: str | None = None):
+    """If the block (a user's module being imported) takes longer than :data:`IMPORT_NOTICE_AFTER`,
+    say once on stderr that it is still importing (a module that loops at import; Ctrl-C ends it)."""
+    import threading
+
+    where = f" ({origin})" if origin else ""
+    timer = threading.Timer(IMPORT_NOTICE_AFTER, lambda: print(
+        f"jointlab: still importing module {module!r}{where} after {IMPORT_NOTICE_AFTER:g} s; Ctrl-C stops it",
+        file=sys.stderr, flush=True))
+    timer.daemon = True
+    timer.start()
+    try:
+        yield
+    finally:
+        timer.cancel()
+
+
 def _import_module(module: str, search: Sequence[str]):
-    """``module``, its top-level package found in ``search`` first, else on the Python path."""
+    """``module``, its top-level package found in ``search`` first, else on the Python path.
+
+    A module beside the file named like a standard-library or installed module is refused (it would
+    replace that module for every later import, e.g. python-control's ``control``)."""
     top = module.partition(".")[0]
     for folder in search:
         spec = importlib.machinery.PathFinder.find_spec(top, [folder])
@@ -131,6 +172,10 @@ def _import_module(module: str, search: Sequence[str]):
         was = getattr(cached, "__file__", None) if cached is not None else None
         if cached is not None and not (was and spec.origin and Path(was).resolve() != Path(spec.origin).resolve()):
             break  # this very file is imported already
+        hidden = _shadowed(top, spec.origin)
+        if hidden is not None:
+            raise ConfigError(f"module {top!r} beside the file ({spec.origin}) has the name of {hidden}; importing "
+                              f"it would replace that module for all of jointlab: rename it")
         # first import, or another file of the same name beside another experiment: this one is
         # meant (classes resolved from the other keep their own module)
         for name in [m for m in sys.modules if m == top or m.startswith(top + ".")]:
@@ -138,26 +183,56 @@ def _import_module(module: str, search: Sequence[str]):
         mod = importlib.util.module_from_spec(spec)
         sys.modules[top] = mod
         try:
-            spec.loader.exec_module(mod)
+            with _slow_notice(module, spec.origin):
+                spec.loader.exec_module(mod)
         except BaseException:
             sys.modules.pop(top, None)
             raise
         break
-    return importlib.import_module(module)
+    return _import_on_path(module)
+
+
+def _import_on_path(module: str):
+    """``importlib.import_module(module)``, saying on stderr if the import is slow."""
+    if module in sys.modules:
+        return importlib.import_module(module)
+    with _slow_notice(module):
+        return importlib.import_module(module)
+
+
+def _module_roots(module: str, search: Sequence[str]) -> list[Path]:
+    """Where a user's module lives (for its frames in error reports): its file or package folder."""
+    top = module.partition(".")[0]
+    roots = []
+    for folders in [list(search), [p for p in sys.path if p]]:
+        spec = importlib.machinery.PathFinder.find_spec(top, folders)
+        if spec is not None and spec.origin:
+            origin = Path(spec.origin).resolve()
+            roots.append(origin.parent if origin.name == "__init__.py" else origin)
+            break
+    return roots
 
 
 def _from_module(text: str, search: Sequence[str], where: str) -> type[Controller]:
+    from jointlab.usercode import USER_ERRORS, user_code_error
+
     module, _, attr = text.partition(":")
     parts = module.split(".") + attr.split(".")
     if not all(p.isidentifier() for p in parts):
         raise ConfigError(f"{where}: expected module:Class (Python names, e.g. my_laws:ComputedTorque), got {text!r}")
     try:
         mod = _import_module(module, search)
+    except ConfigError as exc:
+        raise ConfigError(f"{where}: {exc}") from None
     except ModuleNotFoundError as exc:
+        if exc.name is not None and exc.name != module and not module.startswith(exc.name + "."):
+            raise user_code_error(exc, where=where, what=f"importing module {module!r} of {text!r}",
+                                  roots=_module_roots(module, search)) from None
         looked = (f"in {', '.join(search)} (beside the file), then " if search else "") + "on the Python path"
         raise ConfigError(f"{where}: cannot import module {module!r} of {text!r} ({exc}); looked {looked}") from None
-    except Exception as exc:  # noqa: BLE001 - any error in the user's module is one line
-        raise ConfigError(f"{where}: importing module {module!r} of {text!r} failed: {type(exc).__name__}: {exc}") from None
+    except USER_ERRORS as exc:  # any error in the user's module, SystemExit included
+        raise user_code_error(exc, where=where, what=f"importing module {module!r} of {text!r}",
+                              roots=_module_roots(module, search)) from None
     obj: Any = mod
     for part in attr.split("."):
         if not hasattr(obj, part):
@@ -179,10 +254,14 @@ def _from_entry_point(name: str, where: str) -> type[Controller] | None:
         return None
     ep = found[0]
     dist = getattr(getattr(ep, "dist", None), "name", None) or "an installed package"
+    from jointlab.usercode import USER_ERRORS, user_code_error
+
     try:
         obj = ep.load()
-    except Exception as exc:  # noqa: BLE001
-        raise ConfigError(f"{where}: entry point {name!r} of {dist} ({ep.value}) failed to load: {type(exc).__name__}: {exc}") from None
+    except USER_ERRORS as exc:  # SystemExit included
+        module = ep.value.partition(":")[0].strip()
+        raise user_code_error(exc, where=where, what=f"entry point {name!r} of {dist} ({ep.value})",
+                              roots=_module_roots(module, ()), verb="failed to load") from None
     cls = check_controller_class(obj, where=where, what=f"entry point {name!r} of {dist} ({ep.value})")
     _ENTRY_POINT_CLASSES[name] = cls
     return cls

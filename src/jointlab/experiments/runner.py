@@ -20,8 +20,9 @@ from typing import Any, Callable
 import numpy as np
 
 from jointlab import __version__
-from jointlab.control import Controller, make_controller
+from jointlab.control import Controller, controller_class, make_controller
 from jointlab.errors import ConfigError
+from jointlab.usercode import USER_ERRORS, UserCodeError, controller_label, is_user_class, module_roots, user_code_error
 from jointlab.experiments import models
 from jointlab.experiments.files import Experiment
 from jointlab.sim.metrics import RunMetrics, run_metrics
@@ -29,6 +30,10 @@ from jointlab.model.pinocchio_model import ControllerModel
 from jointlab.io.outputs import atomic_write_text, table_csv, table_markdown, write_csv, write_json
 from jointlab.plant.mujoco_plant import Plant
 from jointlab.sim.loop import Trajectory, simulate
+
+
+#: The file that marks an experiment folder whose runs stopped at a user's code failure (no summary).
+INCOMPLETE_FILE = "incomplete.json"
 
 
 @dataclass
@@ -92,20 +97,71 @@ def plant_findings(exp: Experiment, plant: Plant) -> list[str]:
     return check_plant(plant, np.vstack([np.array(exp.q0)[None], exp.reference.sample(t).q]))
 
 
+def _user_roots(cls: type) -> list[Path]:
+    """The files and folders of a user's controller class (for its frames in error reports)."""
+    import inspect
+
+    roots = module_roots(cls.__module__)
+    try:
+        roots.append(Path(inspect.getsourcefile(cls) or "").resolve())
+    except (TypeError, OSError):
+        pass
+    return [r for r in roots if str(r) not in ("", ".")]
+
+
 def build_controllers(exp: Experiment, model: ControllerModel, dt: float) -> list[tuple[str, Controller, list[str]]]:
-    """Every controller of the file, gains validated, with the design warnings each raised."""
+    """Every controller of the file, gains validated, with the design warnings each raised.
+
+    A user's controller (``module:Class``, an entry point) whose gains' checks or constructor
+    raise anything but a ConfigError is a :class:`~jointlab.usercode.UserCodeError` (exit 2) naming
+    the controller, its module and the exception, with the user's frames; a shipped controller whose
+    design the numbers break is a one-line ConfigError."""
     built = []
     for i, spec in enumerate(exp.controllers):
         where = f"controllers[{i}] ({spec.label})"
+        cls = controller_class(spec.type, where=f"controllers[{i}].type")
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             try:
                 ctrl = make_controller(spec.type, spec.gains, model, dt=dt, where=where)
-            except (ArithmeticError, np.linalg.LinAlgError) as exc:  # a design the numbers break (e.g. Q = 1e308)
+            except ConfigError:
+                raise
+            except USER_ERRORS as exc:
+                if is_user_class(cls):
+                    raise user_code_error(exc, where=where, what=f"building {controller_label(spec.label, cls)}",
+                                          roots=_user_roots(cls)) from None
+                if not isinstance(exc, Exception):
+                    raise
+                # a design the numbers break (e.g. Q = 1e308)
                 raise ConfigError(f"{where}: the design failed on these gains ({type(exc).__name__}: {exc}); "
                                   "expected gains of a sane size") from None
         built.append((spec.label, ctrl, [f"{w.category.__name__}: {w.message}" for w in caught]))
     return built
+
+
+def try_user_laws(exp: Experiment, built: list[tuple[str, Controller, list[str]]]) -> None:
+    """Run each user controller's ``setup()`` and law once, at t = 0 from the file's initial state,
+    before any output exists: a ConfigError its setup raises, or anything else it raises (but the
+    numerical errors a run classifies as ``controller_error``), fails the command here (exit 2)."""
+    from jointlab.control.base import CONTROLLER_ERRORS
+
+    ref = exp.reference.sample(np.array([0.0]))
+    for i, (label, ctrl, _) in enumerate(built):
+        cls = type(ctrl)
+        if not is_user_class(cls):
+            continue
+        where = f"controllers[{i}] ({label})"
+        try:
+            with np.errstate(all="ignore"):
+                ctrl.compute(0.0, np.array(exp.q0), np.array(exp.dq0), ref.q[0], ref.dq[0], ref.ddq[0])
+        except ConfigError as exc:
+            msg = str(exc)
+            raise ConfigError(msg if msg.startswith(where) else f"{where}: setup() of {controller_label(label, cls)}: {msg}") from None
+        except CONTROLLER_ERRORS:
+            continue  # the run stops there, classified (failure_kind = controller_error)
+        except USER_ERRORS as exc:
+            raise user_code_error(exc, where=where, what=f"the first period of {controller_label(label, cls)} (setup() and law)",
+                                  roots=_user_roots(cls)) from None
 
 
 def check_reference(exp: Experiment) -> None:
@@ -160,6 +216,7 @@ def prepare(exp: Experiment) -> Prepared:
     findings = plant_findings(exp, plant)
     model, info = controller_model_of(exp)
     built = [(label, ctrl, findings + warns) for label, ctrl, warns in build_controllers(exp, model, plant.control_period)]
+    try_user_laws(exp, built)
     return Prepared(plant=plant, model=model, info=info, built=built)
 
 
@@ -178,8 +235,15 @@ def run_experiment(
     if on_start is not None:
         on_start(model, info, plant.xml)
     runs = []
-    for label, ctrl, warns in built:
-        traj = simulate(plant, ctrl, exp.reference, duration=exp.duration, q0=np.array(exp.q0), dq0=np.array(exp.dq0))
+    for i, (label, ctrl, warns) in enumerate(built):
+        try:
+            traj = simulate(plant, ctrl, exp.reference, duration=exp.duration, q0=np.array(exp.q0), dq0=np.array(exp.dq0))
+        except USER_ERRORS as exc:
+            cls = type(ctrl)
+            if not is_user_class(cls):
+                raise
+            raise user_code_error(exc, where=f"controllers[{i}] ({label})", what=f"the law of {controller_label(label, cls)}",
+                                  roots=_user_roots(cls), exit_code=1) from None
         result = RunResult(label=label, controller=ctrl, trajectory=traj, metrics=run_metrics(traj), warnings=warns)
         runs.append(result)
         if on_run is not None:
@@ -223,12 +287,19 @@ def write_run(out: Path, run: RunResult, exp: Experiment, model: ControllerModel
 def run_and_write(exp: Experiment, out_dir: Path, *, echo: Callable[[str], None] = print,
                   prepared: Prepared | None = None) -> ExperimentResult:
     """Run ``exp`` (as :func:`prepare` built it, or ``prepared``) and write its folder
-    ``out_dir/<name>/``; returns the results."""
+    ``out_dir/<name>/``; returns the results.
+
+    If a user's law fails mid-run (:class:`~jointlab.usercode.UserCodeError`, exit 1), the runs
+    written before it are kept whole, no summary is written, and ``incomplete.json`` records the
+    failure and which runs are missing; the error is raised again, saying so."""
     out = Path(out_dir) / exp.name
+    prepared = prepared if prepared is not None else prepare(exp)
     model_box: dict[str, Any] = {}
+    done: list[str] = []
 
     def on_run(run: RunResult) -> None:
         write_run(out, run, exp, model_box["model"], model_box["info"])
+        done.append(run.label)
         status = "" if run.trajectory.complete else f"  INCOMPLETE: {run.trajectory.failure}"
         for w in run.warnings:
             echo(f"  {exp.name}/{run.label}: {w}")
@@ -242,7 +313,16 @@ def run_and_write(exp: Experiment, out_dir: Path, *, echo: Callable[[str], None]
         if plant_xml is not None:
             atomic_write_text(out / "plant.xml", plant_xml)
 
-    result = run_experiment(exp, prepared=prepared, on_start=on_start, on_run=on_run)
+    try:
+        result = run_experiment(exp, prepared=prepared, on_start=on_start, on_run=on_run)
+    except UserCodeError as exc:
+        if not model_box:
+            raise
+        missing = [label for label, _, _ in prepared.built if label not in done]
+        write_json(out / INCOMPLETE_FILE, {"experiment": exp.name, "complete": False, "failure": str(exc),
+                                           "runs_written": done, "runs_missing": missing})
+        kept = f"; kept the runs before it ({', '.join(done) or 'none'}) in {out}, marked incomplete ({INCOMPLETE_FILE})"
+        raise UserCodeError(str(exc) + kept, frames=exc.frames, exit_code=exc.exit_code) from None
     rows = summary_rows(result)
     atomic_write_text(out / "summary.csv", table_csv(rows))
     atomic_write_text(out / "summary.md", f"# {exp.name}\n\n{exp.description}\n\n" + table_markdown(rows))

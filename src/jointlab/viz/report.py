@@ -22,6 +22,7 @@ import html
 import io
 import json
 import math
+import os
 import re
 from pathlib import Path
 from typing import Any, Iterable, Mapping
@@ -82,13 +83,29 @@ _SCRIPT = """
 """
 
 
+def shown(text: Any) -> str:
+    """``text`` that UTF-8 can encode: the bytes of a file name that is not UTF-8 (Python holds
+    them as lone surrogates) shown as ``\\xNN``."""
+    text = str(text)
+    try:
+        text.encode("utf-8")
+        return text
+    except UnicodeEncodeError:
+        return text.encode("utf-8", "surrogateescape" if _escaped_only(text) else "backslashreplace").decode("utf-8", "backslashreplace")
+
+
+def _escaped_only(text: str) -> bool:
+    return all(not 0xD800 <= ord(c) <= 0xDFFF or 0xDC80 <= ord(c) <= 0xDCFF for c in text)
+
+
 def _e(value: Any) -> str:
-    return html.escape(str(value), quote=True)
+    return html.escape(shown(value), quote=True)
 
 
 def _href(path: Path, root: Path) -> str:
-    """``path`` relative to ``root``, percent-encoded per component (then HTML-escaped by callers)."""
-    return "/".join(quote(part) for part in path.relative_to(root).parts)
+    """``path`` relative to ``root``, percent-encoded per component from its bytes (a name that is
+    not UTF-8 keeps its own bytes), then HTML-escaped by callers."""
+    return "/".join(quote(os.fsencode(part)) for part in path.relative_to(root).parts)
 
 
 def _inside(path: Path, root: Path) -> bool:
@@ -242,17 +259,37 @@ def _summary_table(path: Path) -> str:
 
 
 # --- run metadata --------------------------------------------------------------------------------
-def _compact(value: Any) -> str:
-    """A short text of a JSON value: numbers to 6 significant digits, mappings as ``k=v``."""
+#: The most characters of one metadata cell, and the deepest nesting shown (beyond: "…").
+CELL_CHARS = 400
+CELL_DEPTH = 6
+#: The most items of one list or mapping shown in a cell (beyond: "… N more").
+CELL_ITEMS = 24
+
+
+def _compact(value: Any, depth: int = 0) -> str:
+    """A short text of a JSON value: numbers to 6 significant digits, mappings as ``k=v``; at most
+    :data:`CELL_ITEMS` items per list or mapping, :data:`CELL_DEPTH` levels deep and
+    :data:`CELL_CHARS` characters (a run JSON holding a huge or deeply nested list stays a cell)."""
     if isinstance(value, bool) or value is None:
         return json.dumps(value)
     if isinstance(value, float):
         return f"{value:.6g}"
-    if isinstance(value, Mapping):
-        return ", ".join(f"{k}={_compact(v)}" for k, v in value.items())
-    if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(_compact(v) for v in value) + "]"
-    return str(value)
+    if isinstance(value, (Mapping, list, tuple)):
+        if depth >= CELL_DEPTH:
+            return "…"
+        items = list(value.items())[:CELL_ITEMS] if isinstance(value, Mapping) else list(value[:CELL_ITEMS])
+        more = len(value) - len(items)
+        if isinstance(value, Mapping):
+            parts = [f"{shown(k)}={_compact(v, depth + 1)}" for k, v in items]
+        else:
+            parts = [_compact(v, depth + 1) for v in items]
+        if more > 0:
+            parts.append(f"… {more} more")
+        text = ", ".join(parts)
+        text = text if isinstance(value, Mapping) else "[" + text + "]"
+    else:
+        text = shown(value)
+    return text if len(text) <= CELL_CHARS else text[:CELL_CHARS - 1] + "…"
 
 
 def _run_metadata(exp_dir: Path) -> list[dict[str, Any]]:
@@ -280,6 +317,12 @@ def _run_metadata(exp_dir: Path) -> list[dict[str, Any]]:
     return [dict(found[n], _name=n) for n in names]
 
 
+def _flat(value: Any) -> bool:
+    """A mapping of plain values (what a run's ``versions`` is), at most :data:`CELL_ITEMS` long."""
+    return (isinstance(value, Mapping) and len(value) <= CELL_ITEMS
+            and all(isinstance(v, (str, int, float, bool)) or v is None for v in value.values()))
+
+
 def _metadata_section(runs: list[dict[str, Any]]) -> str:
     if not runs:
         return '<p class="note">No run metadata (per-run JSON) in this folder.</p>'
@@ -290,14 +333,14 @@ def _metadata_section(runs: list[dict[str, Any]]) -> str:
         plant = run.get("plant") if isinstance(run.get("plant"), Mapping) else {}
         options = {k: v for k, v in plant.items() if v is not None and _PLANT_DEFAULTS.get(k, object()) != v and k != "seed"}
         rows.append([
-            run.get("controller", run["_name"]), run.get("type", ""), _compact(design.get("gains", "")),
+            _compact(run.get("controller", run["_name"])), _compact(run.get("type", "")), _compact(design.get("gains", "")),
             _compact(plant.get("seed", "")), _compact(options), _compact(run.get("reference", "")),
             _compact(run.get("mismatch")), _compact(run.get("q0", "")), _compact(run.get("dt", "")),
             _compact(run.get("duration", "")),
-            _compact(run.get("complete", "")) + (f" ({run['failure']})" if run.get("failure") else ""),
+            _compact(run.get("complete", "")) + (f" ({_compact(run['failure'])})" if run.get("failure") else ""),
         ])
     parts = [_table(header, rows, cls="metadata")]
-    versions = [run.get("versions") for run in runs if isinstance(run.get("versions"), Mapping)]
+    versions = [run.get("versions") for run in runs if _flat(run.get("versions"))]
     if versions:
         distinct = {json.dumps(v, sort_keys=True) for v in versions}
         if len(distinct) == 1:
@@ -305,7 +348,7 @@ def _metadata_section(runs: list[dict[str, Any]]) -> str:
         else:
             keys = sorted({k for v in versions for k in v})
             parts.append(_table(["controller", *keys], [[r["_name"], *(_compact(r["versions"].get(k, "")) for k in keys)]
-                                                      for r in runs if isinstance(r.get("versions"), Mapping)], cls="versions"))
+                                                      for r in runs if _flat(r.get("versions"))], cls="versions"))
     return "\n".join(parts)
 
 
@@ -347,10 +390,35 @@ def _videos_section(exp_dir: Path, root: Path, anchor: str) -> str:
 
 
 # --- page ----------------------------------------------------------------------------------------
+#: The marker a run stopped by a user's code failure leaves (see :mod:`jointlab.experiments.runner`).
+INCOMPLETE = "incomplete.json"
+
+
+def _gap(exp_dir: Path, root: Path, runs: list[dict[str, Any]]) -> str:
+    """The marked gap shown where an experiment folder has no summary.csv: its runs did not all
+    finish (interrupted, or stopped by a user's code); what was written and what is missing."""
+    written = ", ".join(_compact(r.get("controller", r["_name"])) for r in runs[:CELL_ITEMS]) or "none"
+    lines = [f"<strong class=\"no\">Incomplete:</strong> no summary.csv, so the runs of this folder did not all "
+             f"finish (interrupted or stopped); runs written: {_e(written)}."]
+    marker = exp_dir / INCOMPLETE
+    text = _read_text(marker, "incomplete marker") if marker.is_file() and _inside(marker, root) else None
+    try:
+        data = json.loads(text) if text is not None else None
+    except (json.JSONDecodeError, RecursionError):
+        data = None
+    if isinstance(data, Mapping):
+        if data.get("failure"):
+            lines.append(f"Stopped by: <code>{_e(_compact(data['failure']))}</code>.")
+        if data.get("runs_missing"):
+            lines.append(f"Missing: {_e(_compact(data['runs_missing']))}.")
+    return '<p class="note gap">' + " ".join(lines) + "</p>"
+
+
 def experiment_dirs(root: Path) -> list[Path]:
     """The experiment folders a report of ``root`` shows: ``root`` itself when it holds a
-    ``summary.csv``, else its sub-folders holding a ``summary.csv`` or run JSON files."""
-    if (root / "summary.csv").is_file():
+    ``summary.csv`` or run JSON files (an interrupted run has no summary yet), else its
+    sub-folders holding either."""
+    if (root / "summary.csv").is_file() or (root / INCOMPLETE).is_file() or any(_run_metadata(root)):
         return [root]
     out = []
     for sub in sorted(p for p in root.iterdir() if p.is_dir() and not p.is_symlink() and not p.name.startswith(".")):
@@ -393,13 +461,13 @@ def report_html(root: str | Path) -> str:
     for anchor, exp_dir in anchors:
         runs = _run_metadata(exp_dir)
         name = exp_dir.name if exp_dir != root else anchor
-        descriptions = list(dict.fromkeys(str(r["description"]) for r in runs if r.get("description")))
+        descriptions = list(dict.fromkeys(_compact(r["description"]) for r in runs if r.get("description")))
         body.append(f'<section id="{_e(anchor)}" class="experiment"><h2>{_e(name)}</h2>')
         body.extend(f"<p>{_e(text)}</p>" for text in descriptions)
         body.append("<h3>Summary</h3>")
         summary = exp_dir / "summary.csv"
         body.append(_summary_table(summary) if summary.is_file() and _inside(summary, root)
-                    else '<p class="note">No summary.csv.</p>')
+                    else _gap(exp_dir, root, runs))
         body.append("<h3>Videos</h3>" + _videos_section(exp_dir, root, anchor))
         body.append("<h3>Plots</h3>" + _plots_section(exp_dir, root))
         body.append("<h3>Metadata</h3>" + _metadata_section(runs) + "</section>")
@@ -410,7 +478,13 @@ def report_html(root: str | Path) -> str:
 
 
 def write_report(root: str | Path) -> Path:
-    """Write :func:`report_html` of ``root`` to ``root/index.html`` (atomically); return the path."""
+    """Write :func:`report_html` of ``root`` to ``root/index.html`` (atomically); return the path.
+    ConfigError, before anything is written, if ``index.html`` is there and is not a plain file
+    (a folder, a link)."""
     root = Path(root)
+    target = root / INDEX
+    if target.is_symlink() or (target.exists() and not target.is_file()):
+        kind = "a symbolic link" if target.is_symlink() else "a folder" if target.is_dir() else "not a regular file"
+        raise ConfigError(f"{shown(target)}: is {kind}, where jointlab report writes its page; remove or rename it")
     page = report_html(root)
-    return atomic_write_text(root / INDEX, page)
+    return atomic_write_text(target, page)
