@@ -281,3 +281,125 @@ def test_two_folders_with_a_module_of_the_same_name_each_get_their_own(tmp_path)
     assert (first.WHICH, second.WHICH) == ("a", "b")
     again = controller_class(controller_type("same_name_laws:Law", beside=tmp_path / "b"))
     assert again is second  # the same file is imported once
+
+
+# --- a subclass that overrides a shipped controller's law runs that law everywhere ---------------------
+HALF_PD = '''
+"""A user's subclass of the shipped PD whose law halves PD's torque."""
+from jointlab.control.pd import PD
+
+
+class HalfPD(PD):
+    name = "half_pd"
+
+    @staticmethod
+    def law(p, k, x, out):
+        PD.law(p, k, x, out)  # PD's own law (its kernel), then halved
+        out *= 0.5
+'''
+
+HALF_EXPERIMENT = '''
+name = "half"
+duration = 0.3
+
+[mismatch]
+n_r = 0.3
+seed = 1
+
+[initial]
+q = [0.0, 0.0]
+
+[reference]
+kind = "quintic"
+q_start = [0.0, 0.0]
+q_goal = [1.0, -1.0]
+duration = 0.2
+
+[[controllers]]
+type = "half_pd:HalfPD"
+name = "half"
+kp = 800.0
+kd = 120.0
+
+[[controllers]]
+type = "pd"
+name = "pd"
+kp = 800.0
+kd = 120.0
+'''
+
+HALF_SWEEP = '''
+name = "half_sweep"
+experiments = ["half.toml"]
+controllers = ["half", "pd"]
+duration = 0.3
+tolerance = 1.0
+'''
+
+
+def _half_case(tmp_path):
+    from jointlab.control import make_controller
+    from jointlab.experiments import models
+
+    (tmp_path / "half_pd.py").write_text(HALF_PD)
+    (tmp_path / "half.toml").write_text(HALF_EXPERIMENT)
+    exp = load_experiment(tmp_path / "half.toml")
+    plant, model = models.plant(exp), models.controller_model(exp)
+    half, pd = (make_controller(s.type, s.gains, model, dt=plant.control_period, where=s.label) for s in exp.controllers)
+    assert type(half).__name__ == "HalfPD" and type(pd).__name__ == "PD"
+    return exp, plant, half, pd
+
+
+def _assert_half_of_pd(traj, pd):
+    """Every logged torque is half of what PD's law gives on that row's measured state and reference."""
+    assert traj.complete and np.abs(traj.u).max() > 1.0
+    zero = np.zeros(traj.n)
+    for k in range(traj.t.size):
+        full = pd.compute(traj.t[k], traj.q[k], traj.dq[k], traj.qd[k], traj.dqd[k], zero)
+        np.testing.assert_allclose(traj.u[k], 0.5 * full, rtol=1e-13, atol=1e-12, err_msg=f"row {k}")
+
+
+def test_a_subclass_overriding_law_runs_its_law_alone_and_in_a_batch(tmp_path):
+    from jointlab.sim.batch import simulate_batch
+    from jointlab.sim.loop import simulate
+
+    exp, plant, half, pd = _half_case(tmp_path)
+    args = dict(duration=exp.duration, q0=np.array(exp.q0), dq0=np.array(exp.dq0))
+    single = simulate(plant, half, exp.reference, **args)
+    _assert_half_of_pd(single, pd)
+    batch = simulate_batch(plant, [pd, half, pd], exp.reference, **args)
+    member = batch.trajectory(1)
+    _assert_half_of_pd(member, pd)
+    np.testing.assert_array_equal(member.u, single.u)
+    np.testing.assert_array_equal(member.q, single.q)
+
+
+def test_a_subclass_overriding_law_runs_its_law_in_a_sweep(tmp_path):
+    from jointlab.sim.loop import simulate
+    from jointlab.sim.metrics import run_metrics
+    from jointlab.studies.sweep import load_sweep, run_sweep
+
+    exp, plant, half, pd = _half_case(tmp_path)
+    single = simulate(plant, half, exp.reference, duration=exp.duration, q0=np.array(exp.q0), dq0=np.array(exp.dq0))
+    _assert_half_of_pd(single, pd)
+    (tmp_path / "sweep.toml").write_text(HALF_SWEEP)
+    run_sweep(load_sweep(tmp_path / "sweep.toml"), tmp_path / "out", chunk_size=2, echo=lambda *a, **k: None)
+    rows = {r["controller"]: r for r in results(tmp_path / "out" / "results.csv")}
+    expected = run_metrics(single)
+    for name in ("peak_torque", "effort", "final_error", "max_error"):  # the sweep ran HalfPD's law, not PD's
+        np.testing.assert_allclose(float(rows["half"][name]), getattr(expected, name), rtol=1e-9, err_msg=name)
+    assert float(rows["pd"]["peak_torque"]) != pytest.approx(float(rows["half"]["peak_torque"]), rel=1e-3)
+
+
+def test_a_controller_that_gives_no_law_is_one_line():
+    from jointlab.arm.params import ArmParams
+    from jointlab.control.base import Controller
+    from jointlab.control.pd import PdGains
+    from jointlab.model.pinocchio_model import ControllerModel
+
+    class Lawless(Controller):
+        name = "lawless"
+        gains_type = PdGains
+
+    with pytest.raises(ConfigError, match=r"^lawless: .*Lawless gives no law; expected a kernel .* or a static law\(p, k, x, out\)$"):
+        Lawless(PdGains(), ControllerModel.from_params(ArmParams()), dt=1e-3)

@@ -8,8 +8,11 @@ A controller is written once, the way a user writes one:
   controller never sees the plant;
 * :meth:`Controller.setup`, which precomputes, for one simulation and the whole reference, every
   array the law reads (gains, reference terms row by row, the initial value of any internal state);
-* :meth:`Controller.law`, a static method: the motor torque tau_m [N·m] of every simulation of a
-  batch from the measured state, written into ``out``.
+* the law: the motor torque tau_m [N·m] of every simulation of a batch from the measured state,
+  written into ``out``. Declared once: either a Numba kernel (:attr:`Controller.kernel`, called as
+  ``kernel(k, x, out, *kernel_args(p))``, from which the default :meth:`Controller.law` is built),
+  or a law of its own (a static ``law(p, k, x, out)`` that overrides the default). Whatever the
+  class's ``law`` is, it is what runs: in single runs, batches and sweeps alike.
 
 The loop (:mod:`jointlab.sim.loop`) stacks the setups of the simulations that share a controller
 class into one :class:`LawParams` (constants to (B, ...), per-row arrays to (rows, B, ...)) and calls
@@ -27,21 +30,29 @@ Example: a PD on the joint error with its reference term precomputed::
         name = "my_pd"
         gains_type = MyPdGains
         per_row = ("ff",)
+        kernel = kernels.affine           # out = ff[k] − G x
+
+        @staticmethod
+        def kernel_args(p):
+            return p.G, p.ff
 
         def setup(self, ref):
             kp, kd = self.gains.kp / self.gear, self.gains.kd / self.gear
             G = np.hstack([np.diag(kp), np.diag(kd)])
             return affine_setup(G, ref.q * kp + ref.dq * kd)
 
+A law that is more than one kernel (a model call, a branch) overrides ``law`` instead::
+
         @staticmethod
         def law(p, k, x, out):
-            affine(p, k, x, out)          # out = ff[k] − G x
+            MyPD.law(p, k, x, out)        # the kernel's law, then
+            out *= 0.5                    # whatever else
 """
 
 from __future__ import annotations
 
 import math
-from abc import ABC, abstractmethod
+from abc import ABC
 from dataclasses import asdict, dataclass, fields
 from typing import Any, Callable, ClassVar, Mapping, Sequence
 
@@ -152,7 +163,8 @@ class Controller(ABC):
     """One controller of one simulation: gains checked and designed on its model, and its law.
 
     Subclasses set :attr:`name`, :attr:`gains_type`, optionally :attr:`internal_names` and
-    :attr:`per_row`, and implement :meth:`setup` and :meth:`law`.
+    :attr:`per_row`, implement :meth:`setup`, and give their law once: a :attr:`kernel` with its
+    :meth:`kernel_args`, or a static :meth:`law` of their own.
     """
 
     #: Name used on the command line and in experiment files.
@@ -164,12 +176,22 @@ class Controller(ABC):
     #: Keys of :meth:`setup`'s result that hold one row per control step.
     per_row: ClassVar[tuple[str, ...]] = ()
 
+    #: The law's Numba kernel (:mod:`jointlab.control.kernels`), called as
+    #: ``kernel(k, x, out, *kernel_args(p))``; None for a class that writes its own :meth:`law`.
+    kernel: ClassVar[Callable[..., None] | None] = None
+
+    @staticmethod
+    def kernel_args(p: LawParams) -> tuple:
+        """The kernel's arguments after (k, x, out), read from ``p`` each period (the default: none)."""
+        return ()
+
     @staticmethod
     def prepare(p: LawParams) -> None:
         """Optional, once per batch after the setups are stacked: views or derived arrays of ``p``
         that the law would otherwise rebuild every period (the default makes none)."""
 
     def __init__(self, gains: Gains, model: ControllerModel, *, dt: float):
+        check_law(type(self))
         if not isinstance(gains, self.gains_type):
             raise ConfigError(f"{self.name}: expected gains of type {self.gains_type.__name__}, got {type(gains).__name__}")
         if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
@@ -191,14 +213,16 @@ class Controller(ABC):
         """
         return {}
 
-    @staticmethod
-    @abstractmethod
-    def law(p: LawParams, k: int, x: np.ndarray, out: np.ndarray) -> None:
+    @classmethod
+    def law(cls, p: LawParams, k: int, x: np.ndarray, out: np.ndarray) -> None:
         """Motor torque tau_m [N·m] of row ``k`` into ``out`` (B, n), for every simulation.
 
         ``x`` is the measured state (q [rad], q̇ [rad/s]) of shape (B, 2n); ``p`` holds the stacked
-        setups, the reference and the models. Internals are written into ``p.internals``.
+        setups, the reference and the models. Internals are written into ``p.internals``. The
+        default is the class's kernel, ``cls.kernel(k, x, out, *cls.kernel_args(p))``; a subclass
+        may override it with a static ``law(p, k, x, out)``, which then runs everywhere.
         """
+        cls.kernel(k, x, out, *cls.kernel_args(p))
 
     def compute(
         self, t: float, q: np.ndarray, dq: np.ndarray, qd: np.ndarray, dqd: np.ndarray, ddqd: np.ndarray
@@ -226,6 +250,13 @@ class Controller(ABC):
     def describe(self) -> dict[str, Any]:
         """What the metadata records about this controller: gains and any designed matrices."""
         return {"controller": self.name, "gains": self.gains.to_dict()}
+
+
+def check_law(cls: type) -> None:
+    """A controller class must give its law: a ``kernel`` or a ``law`` of its own; ConfigError otherwise."""
+    if cls.kernel is None and getattr(cls.law, "__func__", None) is Controller.law.__func__:
+        raise ConfigError(f"{getattr(cls, 'name', cls.__name__)}: {cls.__qualname__} gives no law; expected a kernel "
+                          "(kernel = a Numba function, with kernel_args(p)) or a static law(p, k, x, out)")
 
 
 def stack_setups(controllers: Sequence[Controller], refs: Sequence[Any], *, rows: int,

@@ -24,6 +24,7 @@ class PD(Controller):
     name = "pd"
     gains_type = PdGains
     per_row = ("ff",)
+    kernel = kernels.affine  # ff[k] − G x
 
     def __init__(self, gains, model, *, dt):
         super().__init__(gains, model, dt=dt)
@@ -35,5 +36,5 @@ class PD(Controller):
         return affine_setup(np.hstack([np.diag(kp), np.diag(kd)]), ref.q * kp + ref.dq * kd)
 
     @staticmethod
-    def law(p, k, x, out):
-        kernels.affine(k, x, out, p.G, p.ff)  # ff[k] − G x
+    def kernel_args(p):
+        return p.G, p.ff

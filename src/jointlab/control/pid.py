@@ -30,6 +30,7 @@ class PID(Controller):
     name = "pid"
     gains_type = PidGains
     per_row = ("ff", "dt_qd")
+    kernel = kernels.pid
 
     def __init__(self, gains, model, *, dt):
         super().__init__(gains, model, dt=dt)
@@ -49,5 +50,5 @@ class PID(Controller):
         }
 
     @staticmethod
-    def law(p, k, x, out):
-        kernels.pid(k, x, out, p.G, p.ff, p.ki, p.integral, p.dt_qd, p.dt, p.limit, p.saturated, p.saturating)
+    def kernel_args(p):
+        return p.G, p.ff, p.ki, p.integral, p.dt_qd, p.dt, p.limit, p.saturated, p.saturating

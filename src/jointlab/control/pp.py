@@ -75,6 +75,7 @@ class PolePlacement(Controller):
     name = "pp"
     gains_type = PpGains
     per_row = ("ff",)
+    kernel = kernels.affine  # ff[k] − G x
 
     def __init__(self, gains, model, *, dt):
         super().__init__(gains, model, dt=dt)
@@ -114,8 +115,8 @@ class PolePlacement(Controller):
         return affine_setup(self.K * np.concatenate([gear, gear]), ff)
 
     @staticmethod
-    def law(p, k, x, out):
-        kernels.affine(k, x, out, p.G, p.ff)  # ff[k] − G x
+    def kernel_args(p):
+        return p.G, p.ff
 
     def describe(self):
         out = super().describe()
