@@ -99,3 +99,12 @@ def test_run_writes_csv_metadata_summary_and_urdf(tmp_path, capsys):
     assert "settling" in (out / "summary.md").read_text()
     assert not list(out.glob("*.part")) and not list(out.glob(".*"))
     assert "pp_sm" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("name", ["../experiments/regulation", "../../../../etc/passwd", "/etc/passwd", "sub/../regulation",
+                                  ".hidden", "regulation\\..\\x"])
+def test_check_convergence_refuses_paths_as_experiment_names(name, capsys):
+    capsys.readouterr()
+    assert main(["check", "--convergence", "--quick", "--experiments", name]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"--experiments: no shipped experiment {name!r}" in err and "names, not paths" in err

@@ -58,9 +58,8 @@ def cmd_convergence(args: argparse.Namespace) -> int:
 
     names = cv.SHIPPED_EXPERIMENTS
     if args.experiments:
-        unknown = [n for n in args.experiments if not (EXPERIMENTS_DIR / f"{n}.toml").is_file()]
-        if unknown:
-            raise ConfigError(f"--experiments: no shipped experiment {unknown[0]!r}; expected some of: {', '.join(names)}")
+        for name in args.experiments:  # bare shipped names only: '..' or a path would read any file
+            cv.shipped_file(name, EXPERIMENTS_DIR)
         names = tuple(args.experiments)
     kwargs = dict(ladder=cv.QUICK_LADDER, reference=cv.QUICK_REFERENCE, reference_check=None) if args.quick else {}
     ref = kwargs.get("reference", cv.REFERENCE)

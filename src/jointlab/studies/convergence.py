@@ -190,9 +190,22 @@ def cheapest_converged(settings: Sequence[SettingResult], bound: float = CONVERG
 
 
 # --- running ----------------------------------------------------------------------------------
+def shipped_file(name: str, directory: Path = EXPERIMENTS_DIR, *, where: str = "--experiments") -> Path:
+    """``directory/<name>.toml`` for a shipped experiment's bare name; ConfigError naming ``where``
+    for anything that is not one (a path, ``..``, a separator, a name with no file)."""
+    from jointlab.errors import ConfigError
+
+    names = sorted(p.stem for p in Path(directory).glob("*.toml"))
+    if not isinstance(name, str) or not name or any(c in name for c in "/\\\0") or name.startswith(".") or name not in names:
+        raise ConfigError(f"{where}: no shipped experiment {name!r}; expected some of: {', '.join(names)} "
+                          "(names, not paths)")
+    return Path(directory) / f"{name}.toml"
+
+
 def load(names: Iterable[str], directory: Path = EXPERIMENTS_DIR) -> list[Experiment]:
-    """The experiment files ``directory/<name>.toml``."""
-    return [load_experiment(directory / f"{name}.toml") for name in names]
+    """The shipped experiment files ``directory/<name>.toml`` (bare names only: ``..`` and paths are
+    refused by :func:`shipped_file`)."""
+    return [load_experiment(shipped_file(name, directory)) for name in names]
 
 
 def with_setting(exp: Experiment, setting: Setting) -> Experiment:
