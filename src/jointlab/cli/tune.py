@@ -28,15 +28,14 @@ from typing import Any, Mapping
 import numpy as np
 
 from jointlab.errors import ConfigError, ModelError
-from jointlab.io.validate import check_name, read_toml
-from jointlab.io.validate import keys as _keys
-from jointlab.io.validate import number as _number
-from jointlab.io.validate import table as _table
-from jointlab.io.validate import vector as _vector
+from jointlab.io.validate import read_toml
 from jointlab.arm.params import ArmParams
 from jointlab.cli.flags import output_dir
+from jointlab.schema.core import validate
+from jointlab.schema.kinds import TuneFile
+from jointlab.schema.sections import Arm
 
-TOP_KEYS = ("name", "description", "arm", "step", "spec", "search", "verify")
+TOP_KEYS = tuple(TuneFile.model_fields)
 
 
 @dataclass(frozen=True)
@@ -50,65 +49,27 @@ class TuneConfig:
     disturbance_rejection: bool
 
 
-def _per_joint(where: str, value: Any, n: int) -> tuple[float, ...]:
-    if isinstance(value, (int, float)) and not isinstance(value, bool):
-        value = [value] * n
-    return _vector(where, value, n)
-
-
 def parse_tune(data: Mapping[str, Any]) -> TuneConfig:
+    """A tune document through the schema (:class:`jointlab.schema.kinds.TuneFile`): the [arm]
+    first, then, with its joint count, the whole document."""
     from jointlab.studies.tune import SearchOptions, TuneSpec
 
-    _keys("", data, TOP_KEYS, ("name", "step", "spec"))
-    name = check_name("name", data["name"])
-    description = data.get("description", "")
-    if not isinstance(description, str):
-        raise ConfigError(f"description: expected a string, got {description!r}")
-    arm = ArmParams.from_dict(_table("arm", data.get("arm", {})), where="arm")
+    if not isinstance(data, Mapping):
+        validate(TuneFile, data)
+    arm = validate(Arm, data.get("arm", {}), where="arm").params()
     n = arm.n
-    step = _table("step", data["step"])
-    _keys("step", step, ("q_start", "size"), ("size",))
-    q_start = _vector("step.q_start", step.get("q_start", [0.0] * n), n)
-    size = _per_joint("step.size", step["size"], n)
-    spec_t = _table("spec", data["spec"])
-    _keys("spec", spec_t, ("settling_time", "band", "overshoot", "peak_motor_torque"),
-          ("settling_time", "overshoot", "peak_motor_torque"))
-    spec = TuneSpec(
-        q_start=q_start,
-        step=size,
-        settling_time=_number("spec.settling_time", spec_t["settling_time"], minimum=0, strict=True, maximum=100.0),
-        band=_number("spec.band", spec_t.get("band", 0.02), minimum=0, strict=True, maximum=0.5),
-        overshoot=_number("spec.overshoot", spec_t["overshoot"], minimum=0, maximum=10.0),
-        peak_motor_torque=tuple(
-            _number(f"spec.peak_motor_torque[{i}]", v, minimum=0, strict=True)
-            for i, v in enumerate(_per_joint("spec.peak_motor_torque", spec_t["peak_motor_torque"], n))
-        ),
-    )
-    search = _table("search", data.get("search", {}))
-    _keys("search", search, ("scale_min", "scale_max", "grid", "horizon", "refine"))
-    grid = search.get("grid", 29)
-    if isinstance(grid, bool) or not isinstance(grid, int):
-        raise ConfigError(f"search.grid: expected a whole number, got {grid!r}")
-    refine = search.get("refine", True)
-    if not isinstance(refine, bool):
-        raise ConfigError(f"search.refine: expected true or false, got {refine!r}")
-    options = SearchOptions(
-        scale_min=_number("search.scale_min", search.get("scale_min", 1e-3), minimum=0, strict=True),
-        scale_max=_number("search.scale_max", search.get("scale_max", 1e4), minimum=0, strict=True),
-        grid=grid,
-        horizon=_number("search.horizon", search.get("horizon", max(2.0, 3 * spec.settling_time)), minimum=0, strict=True, maximum=100.0),
-        refine=refine,
-    )
-    verify = _table("verify", data.get("verify", {}))
-    _keys("verify", verify, ("duration", "disturbance_rejection"))
-    duration = _number("verify.duration", verify.get("duration", options.horizon), minimum=0, strict=True, maximum=100.0)
+    doc = validate(TuneFile, data, n=n)
+    spec = TuneSpec(q_start=doc.step.q_start or (0.0,) * n, step=doc.step.size, settling_time=doc.spec.settling_time,
+                    band=doc.spec.band, overshoot=doc.spec.overshoot, peak_motor_torque=doc.spec.peak_motor_torque)
+    search = doc.search
+    horizon = search.horizon if search.horizon is not None else max(2.0, 3 * spec.settling_time)
+    options = SearchOptions(scale_min=search.scale_min, scale_max=search.scale_max, grid=search.grid, horizon=horizon,
+                            refine=search.refine)
+    duration = doc.verify.duration if doc.verify.duration is not None else options.horizon
     if duration < spec.settling_time:
         raise ConfigError(f"verify.duration: {duration:g} s is shorter than spec.settling_time = {spec.settling_time:g} s")
-    dr = verify.get("disturbance_rejection", True)
-    if not isinstance(dr, bool):
-        raise ConfigError(f"verify.disturbance_rejection: expected true or false, got {dr!r}")
-    return TuneConfig(name=name, description=description, arm=arm, spec=spec, options=options, duration=duration,
-                      disturbance_rejection=dr)
+    return TuneConfig(name=doc.name, description=doc.description, arm=arm, spec=spec, options=options, duration=duration,
+                      disturbance_rejection=doc.verify.disturbance_rejection)
 
 
 def load_tune(path: str | Path) -> TuneConfig:

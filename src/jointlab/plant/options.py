@@ -11,13 +11,13 @@ ladder; ``tests/test_convergence.py`` holds the bound against a finer, independe
 
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass
 from typing import Any, Mapping
 
 import mujoco
 
 from jointlab.errors import ConfigError
+from jointlab.schema.sections import PLANT_KEYS
 
 #: MuJoCo's integrators by the names the files use.
 INTEGRATORS = {
@@ -43,25 +43,9 @@ MAX_SUBSTEPS = 10_000
 #: How the controller may get joint velocity.
 VELOCITY_SOURCES = ("exact", "difference")
 
-#: Keys of the ``[plant]`` table: the integration, then what a real arm adds (issue "realism ladder").
-KEYS = ("control_period", "integrator", "substeps", "torque_limit", "speed_limit", "encoder_counts",
-        "position_noise", "seed", "velocity", "velocity_cutoff_hz", "delay_periods", "coulomb",
-        "joint_stiffness", "joint_damping", "payload")
-
-
-def _per_joint(where: str, value: Any, *, positive: bool) -> tuple[float, ...] | None:
-    """None, or one number or one per joint as a tuple of floats (length checked against the arm later)."""
-    if value is None:
-        return None
-    items = value if isinstance(value, (list, tuple)) else [value]
-    if not items:
-        raise ConfigError(f"{where}: expected a number or one per joint, got {value!r}")
-    out = []
-    for item in items:
-        if isinstance(item, bool) or not isinstance(item, (int, float)) or not math.isfinite(item) or item < 0 or (positive and item == 0):
-            raise ConfigError(f"{where}: expected {'positive' if positive else 'non-negative'} finite numbers (one or one per joint), got {value!r}")
-        out.append(float(item))
-    return tuple(out)
+#: Keys of the ``[plant]`` table: the integration, then what a real arm adds (issue "realism ladder");
+#: their types and bounds are the schema's (:class:`jointlab.schema.sections.Plant`).
+KEYS = PLANT_KEYS
 
 
 @dataclass(frozen=True)
@@ -74,19 +58,12 @@ class Payload:
 
     @classmethod
     def from_mapping(cls, table: Any, *, where: str = "plant.payload") -> "Payload":
-        if not isinstance(table, Mapping):
-            raise ConfigError(f"{where}: expected a table with mass [kg] and offset [m, 3 numbers], got {table!r}")
-        for key in table:
-            if key not in ("mass", "offset"):
-                raise ConfigError(f"{where}.{key}: unknown key; expected one of: mass, offset")
-        mass = table.get("mass")
-        if isinstance(mass, bool) or not isinstance(mass, (int, float)) or not math.isfinite(mass) or mass <= 0:
-            raise ConfigError(f"{where}.mass: expected a mass > 0 kg, got {mass!r}")
-        offset = table.get("offset", [0.0, 0.0, 0.0])
-        if (not isinstance(offset, (list, tuple)) or len(offset) != 3
-                or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in offset)):
-            raise ConfigError(f"{where}.offset: expected 3 finite numbers [m], got {offset!r}")
-        return cls(float(mass), tuple(float(v) for v in offset))
+        """The payload of a ``[plant.payload]`` table (the schema's :class:`~jointlab.schema.sections.Payload`)."""
+        from jointlab.schema.core import validate
+        from jointlab.schema.sections import Payload as PayloadTable
+
+        checked = validate(PayloadTable, table, where=where)
+        return cls(checked.mass, tuple(checked.offset))
 
 
 @dataclass(frozen=True)
@@ -133,44 +110,19 @@ class PlantOptions:
     payload: Payload | None = None
 
     def __post_init__(self) -> None:
-        cp = self.control_period
-        if isinstance(cp, bool) or not isinstance(cp, (int, float)) or not math.isfinite(cp) or not 1e-6 <= cp <= 1.0:
-            raise ConfigError(f"plant.control_period: expected a period in [1e-6, 1] s, got {cp!r}")
-        object.__setattr__(self, "control_period", float(cp))
-        if self.integrator not in INTEGRATORS:
-            raise ConfigError(f"plant.integrator: expected one of {', '.join(INTEGRATORS)}, got {self.integrator!r}")
-        s = self.substeps
-        if isinstance(s, bool) or not isinstance(s, int) or not 1 <= s <= MAX_SUBSTEPS:
-            raise ConfigError(f"plant.substeps: expected a whole number from 1 to {MAX_SUBSTEPS}, got {s!r}")
-        for name, positive in (("torque_limit", True), ("speed_limit", True), ("encoder_counts", True),
-                               ("coulomb", False), ("joint_stiffness", True), ("joint_damping", False)):
-            object.__setattr__(self, name, _per_joint(f"plant.{name}", getattr(self, name), positive=positive))
-        if self.encoder_counts is not None and any(c != int(c) for c in self.encoder_counts):
-            raise ConfigError(f"plant.encoder_counts: expected whole counts per revolution, got {list(self.encoder_counts)}")
-        if self.speed_limit is not None and self.torque_limit is None:
-            raise ConfigError("plant.speed_limit: needs plant.torque_limit (the stall torque the line falls from)")
-        noise = self.position_noise
-        if isinstance(noise, bool) or not isinstance(noise, (int, float)) or not math.isfinite(noise) or noise < 0:
-            raise ConfigError(f"plant.position_noise: expected a standard deviation >= 0 rad, got {noise!r}")
-        object.__setattr__(self, "position_noise", float(noise))
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise ConfigError(f"plant.seed: expected a whole number >= 0, got {self.seed!r}")
-        if self.velocity not in VELOCITY_SOURCES:
-            raise ConfigError(f"plant.velocity: expected one of {', '.join(VELOCITY_SOURCES)}, got {self.velocity!r}")
-        fc = self.velocity_cutoff_hz
-        if fc is not None:
-            if isinstance(fc, bool) or not isinstance(fc, (int, float)) or not math.isfinite(fc) or fc <= 0:
-                raise ConfigError(f"plant.velocity_cutoff_hz: expected a frequency > 0 Hz, got {fc!r}")
-            if self.velocity != "difference":
-                raise ConfigError('plant.velocity_cutoff_hz: filters the differenced velocity; needs velocity = "difference"')
-            object.__setattr__(self, "velocity_cutoff_hz", float(fc))
-        d = self.delay_periods
-        if isinstance(d, bool) or not isinstance(d, int) or not 0 <= d <= 1000:
-            raise ConfigError(f"plant.delay_periods: expected a whole number from 0 to 1000, got {d!r}")
-        if (self.joint_damping is not None) and self.joint_stiffness is None:
-            raise ConfigError("plant.joint_damping: is the damping of the elastic transmission; needs plant.joint_stiffness")
-        if self.payload is not None and not isinstance(self.payload, Payload):
-            object.__setattr__(self, "payload", Payload.from_mapping(self.payload))
+        # every field through the one schema of the [plant] table (bounds, types, relations)
+        from jointlab.schema.core import validate
+        from jointlab.schema.sections import Plant
+
+        values = {k: getattr(self, k) for k in KEYS}
+        if isinstance(self.payload, Payload):
+            values["payload"] = {"mass": self.payload.mass, "offset": list(self.payload.offset)}
+        checked = validate(Plant, {k: v for k, v in values.items() if v is not None}, where="plant")
+        for key in KEYS:
+            value = getattr(checked, key)
+            if key == "payload" and value is not None:
+                value = Payload(value.mass, tuple(value.offset))
+            object.__setattr__(self, key, value)
 
     @property
     def ideal_sensing(self) -> bool:
@@ -206,19 +158,11 @@ class PlantOptions:
     @classmethod
     def from_mapping(cls, table: Mapping[str, Any], *, where: str = "plant") -> "PlantOptions":
         """The options of a ``[plant]`` table; unknown keys are refused with the known ones."""
-        if not isinstance(table, Mapping):
-            raise ConfigError(f"{where}: expected a table, got {table!r}")
-        for key in table:
-            if key not in KEYS:
-                raise ConfigError(f"{where}.{key}: unknown key; expected one of: {', '.join(KEYS)}")
-        values = dict(table)
-        if "payload" in values:
-            values["payload"] = Payload.from_mapping(values["payload"], where=f"{where}.payload")
-        try:
-            return cls(**values)
-        except ConfigError as exc:
-            msg = str(exc)
-            raise ConfigError(msg.replace("plant.", f"{where}.", 1) if where != "plant" else msg) from None
+        from jointlab.schema.core import validate
+        from jointlab.schema.sections import Plant
+
+        checked = validate(Plant, table, where=where)
+        return cls(**{k: getattr(checked, k) for k in checked.given()})
 
     def apply(self, spec: mujoco.MjSpec) -> None:
         """Set the physics step and the integrator on a model's spec."""

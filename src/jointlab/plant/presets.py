@@ -278,32 +278,26 @@ def preset(name: Any, *, arm: Any = None, mjcf: str | Path | None = None, where:
 def resolve(value: Any, *, arm: Any = None, mjcf: str | Path | None = None, where: str = "plant") -> dict[str, Any]:
     """A ``[plant]`` value (a preset name or a table, maybe with ``preset`` and ``preset_keys``) as a
     plain ``[plant]`` table: the preset's keys (those of ``preset_keys`` when given), then the
-    table's own keys over them."""
-    if isinstance(value, str):
-        return preset(value, arm=arm, mjcf=mjcf, where=where).table()
-    if not isinstance(value, Mapping):
-        raise ConfigError(f"{where}: expected a table or a preset name ({', '.join(NAMES)}), got {value!r}")
-    for key in value:
-        if key not in KEYS and key not in PRESET_KEYS:
-            raise ConfigError(f"{where}.{key}: unknown key; expected one of: {', '.join(KEYS + PRESET_KEYS)}")
-    own = {k: v for k, v in value.items() if k not in PRESET_KEYS}
-    if "preset" not in value:
-        if "preset_keys" in value:
-            raise ConfigError(f"{where}.preset_keys: chooses keys of a preset; give {where}.preset too")
+    table's own keys over them. Shapes and types are the schema's
+    (:class:`jointlab.schema.sections.PlantTable`); which keys a preset has is checked here."""
+    from jointlab.schema.core import validate_value
+    from jointlab.schema.sections import PlantValue
+
+    table = validate_value(PlantValue, value, where=where)
+    if isinstance(table, str):
+        return preset(table, arm=arm, mjcf=mjcf, where=where).table()
+    own = table.own()
+    if table.preset is None:
         return own
-    chosen = preset(value["preset"], arm=arm, mjcf=mjcf, where=f"{where}.preset")
-    keys = None
-    if "preset_keys" in value:
-        keys = value["preset_keys"]
-        if isinstance(keys, str) or not isinstance(keys, list) or not keys:
-            raise ConfigError(f"{where}.preset_keys: expected a non-empty list of the preset's keys, got {keys!r}")
+    chosen = preset(table.preset, arm=arm, mjcf=mjcf, where=f"{where}.preset")
+    keys = table.preset_keys
+    if keys is not None:
         for i, key in enumerate(keys):
             if key not in chosen.values:
                 raise ConfigError(f"{where}.preset_keys[{i}]: {key!r} is not a key of preset {chosen.name!r} "
                                   f"({chosen.arm}); it has: {', '.join(chosen.values)}")
             if key in keys[:i]:
                 raise ConfigError(f"{where}.preset_keys[{i}]: {key!r} is given twice")
-        keys = tuple(keys)
     return {**chosen.table(keys), **own}
 
 

@@ -52,32 +52,28 @@ from jointlab.plant.options import PlantOptions
 from jointlab.plant.presets import plant_options
 from jointlab.errors import ConfigError, ModelError
 from jointlab.experiments.files import Experiment, Mismatch, load_experiment
-from jointlab.io.validate import check_name, read_toml
-from jointlab.io.validate import keys as _keys
-from jointlab.io.validate import number as _number
+from jointlab.io.validate import read_toml
+from jointlab.schema.core import validate
+from jointlab.schema.kinds import MAX_AXIS, MAX_PLANTS, GearRange, Grid, SweepFile  # noqa: F401 - the sweep's bounds
+from jointlab.schema.sections import check_horizon
 
 #: A sweep with more runs than this needs ``--yes`` (about 3 h of 2 s runs on 2 cores).
 MAX_RUNS_WITHOUT_YES = 100_000
 #: No sweep may have more runs than this.
 MAX_RUNS = 100_000_000
-#: Most values of one axis.
-MAX_AXIS = 100_000
 #: Runs per chunk when --chunk-size is not given.
 DEFAULT_CHUNK_SIZE = 64
 #: Default tolerance on the final |e| for "missed" [rad].
 DEFAULT_TOLERANCE = 1e-2
 
-TOP_KEYS = ("name", "description", "experiments", "controllers", "duration", "tolerance", "per_link", "grid", "plant", "plants")
-GRID_KEYS = ("n_r", "seeds", "gear_ratios")
-GEAR_KEYS = ("min", "max", "count", "spacing")
+TOP_KEYS = tuple(SweepFile.model_fields)
+GRID_KEYS = tuple(Grid.model_fields)
+GEAR_KEYS = tuple(GearRange.model_fields)
 #: The plant name of the table's rows when the sweep has no [[plants]] (each base file's own
 #: [plant], or the sweep's [plant]).
 BASE_PLANT = "base"
-#: Most entries of [[plants]].
-MAX_PLANTS = 1000
 #: [plant] keys whose chain uses the plant model's own gear, so that they cannot follow a gear grid.
 GEAR_BOUND_KEYS = ("encoder_counts", "speed_limit", "joint_stiffness")
-SPACINGS = ("log", "linear")
 
 
 @dataclass(frozen=True)
@@ -167,63 +163,14 @@ class RunSpec:
 
 
 # --- parsing ----------------------------------------------------------------------------------
-def _axis(where: str, values: list[Any], parse) -> tuple[Any, ...]:
-    if not isinstance(values, list) or not values:
-        raise ConfigError(f"{where}: expected a non-empty list, got {values!r}")
-    if len(values) > MAX_AXIS:
-        raise ConfigError(f"{where}: expected at most {MAX_AXIS} values, got {len(values)}")
-    out = [parse(f"{where}[{i}]", v) for i, v in enumerate(values)]
-    if len(set(out)) != len(out):
-        dup = next(v for v in out if out.count(v) > 1)
-        raise ConfigError(f"{where}: {dup!r} is given twice; each value once")
-    return tuple(sorted(out))
-
-
-def _seed(where: str, value: Any) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value < 2**63:
-        raise ConfigError(f"{where}: expected a whole number >= 0, got {value!r}")
-    return value
-
-
-def _gears(where: str, value: Any) -> tuple[float, ...]:
-    if isinstance(value, list):
-        return _axis(where, value, lambda w, v: _number(w, v, minimum=0, strict=True, maximum=1e6))
-    if not isinstance(value, dict):
-        raise ConfigError(f"{where}: expected a list of K_r or a table {{min, max, count, spacing}}, got {value!r}")
-    _keys(where, value, GEAR_KEYS, ("min", "max", "count"))
-    lo = _number(f"{where}.min", value["min"], minimum=0, strict=True, maximum=1e6)
-    hi = _number(f"{where}.max", value["max"], minimum=lo, maximum=1e6)
-    count = value["count"]
-    if isinstance(count, bool) or not isinstance(count, int) or not 1 <= count <= MAX_AXIS:
-        raise ConfigError(f"{where}.count: expected a whole number from 1 to {MAX_AXIS}, got {count!r}")
-    spacing = value.get("spacing", "log")
-    if spacing not in SPACINGS:
-        raise ConfigError(f"{where}.spacing: expected one of: {', '.join(SPACINGS)}, got {spacing!r}")
-    if count > 1 and hi == lo:
-        raise ConfigError(f"{where}: count = {count} needs max > min, got min = max = {lo!r}")
-    grid = np.geomspace(lo, hi, count) if spacing == "log" else np.linspace(lo, hi, count)
-    # round to 12 significant digits so that the grid reads the same on every machine and in a CSV
-    return tuple(float(f"{g:.12g}") for g in grid)
-
-
 def parse_sweep(data: Mapping[str, Any], *, source: Path | None = None, fingerprint: str = "") -> Sweep:
-    """Validate a parsed sweep document; base experiment files are loaded relative to ``source``."""
-    _keys("", data, TOP_KEYS, ("name", "experiments"))
-    name = check_name("name", data["name"])
-    description = data.get("description", "")
-    if not isinstance(description, str):
-        raise ConfigError(f"description: expected a string, got {description!r}")
-    files = data["experiments"]
-    if isinstance(files, str) or not isinstance(files, list) or not files:
-        raise ConfigError(f"experiments: expected a non-empty list of experiment files, got {files!r}")
-    base = source.parent if source is not None else Path.cwd()
+    """Validate a parsed sweep document through the schema (:class:`jointlab.schema.kinds.SweepFile`);
+    base experiment files are loaded relative to ``source``, and every (experiment, plant) pair's
+    horizon is checked against that plant's control period."""
+    base = source.parent if source is not None else None
+    doc = validate(SweepFile, data, base=base)
     exps: list[Experiment] = []
-    for i, f in enumerate(files):
-        if not isinstance(f, str) or not f:
-            raise ConfigError(f"experiments[{i}]: expected a path to an experiment file, got {f!r}")
-        path = Path(f) if Path(f).is_absolute() else base / f
-        if not path.is_file():
-            raise ConfigError(f"experiments[{i}]: no such experiment file {str(path)!r}")
+    for i, path in enumerate(doc.experiments):
         try:
             exp = load_experiment(path)
         except ConfigError as exc:
@@ -234,62 +181,33 @@ def parse_sweep(data: Mapping[str, Any], *, source: Path | None = None, fingerpr
         if exp.name in (e.name for e in exps):
             raise ConfigError(f"experiments[{i}]: experiment name {exp.name!r} is used twice")
         exps.append(exp)
-    if "plant" in data:  # the sweep's [plant] (a table or a preset) replaces the base files' own
-        if "plants" in data:
-            raise ConfigError("plants: give either [plant] (one plant for every run) or [[plants]] (a plant axis), not both")
+    if doc.plant is not None:  # the sweep's [plant] (a table or a preset) replaces the base files' own
         exps = [dataclasses.replace(e, plant=_plant_of(data["plant"], e, "plant")) for e in exps]
     plant_names: tuple[str, ...] = (BASE_PLANT,)
     options = tuple((e.plant,) for e in exps)
-    if "plants" in data:
-        plant_names, options = _plants(data["plants"], exps)
+    if doc.plants is not None:
+        plant_names = tuple(p.name for p in doc.plants)
+        tables = [{k: v for k, v in entry.items() if k != "name"} for entry in data["plants"]]
+        options = tuple(tuple(_plant_of(t, e, f"plants[{i}]") for i, t in enumerate(tables)) for e in exps)
 
-    if "controllers" in data:
-        wanted = data["controllers"]
-        if isinstance(wanted, str) or not isinstance(wanted, list) or not wanted:
-            raise ConfigError(f"controllers: expected a non-empty list of controller names, got {wanted!r}")
-        for i, label in enumerate(wanted):
-            if not isinstance(label, str):
-                raise ConfigError(f"controllers[{i}]: expected a controller name, got {label!r}")
-            if wanted.count(label) > 1:
-                raise ConfigError(f"controllers[{i}]: {label!r} is given twice")
-            known = {c.label for e in exps for c in e.controllers}
+    labels = tuple(tuple(c.label for c in e.controllers) for e in exps)
+    if doc.controllers is not None:
+        known = {c.label for e in exps for c in e.controllers}
+        for i, label in enumerate(doc.controllers):
             if label not in known:
                 raise ConfigError(f"controllers[{i}]: unknown controller {label!r}; the base files have: {', '.join(sorted(known))}")
-        labels = tuple(tuple(c.label for c in e.controllers if c.label in wanted) for e in exps)
-    else:
-        labels = tuple(tuple(c.label for c in e.controllers) for e in exps)
+        labels = tuple(tuple(c.label for c in e.controllers if c.label in doc.controllers) for e in exps)
+    for e, per_plant in zip(exps, options):
+        for name, o in zip(plant_names, per_plant):
+            where = "duration" if doc.duration is not None else f"plant {name!r} of {e.name}"
+            check_horizon(doc.duration if doc.duration is not None else e.duration, o.control_period, where=where)
 
-    duration = None
-    if "duration" in data:
-        from jointlab.experiments.files import MAX_DURATION
-
-        duration = _number("duration", data["duration"], minimum=0, strict=True, maximum=MAX_DURATION)
-    tolerance = _number("tolerance", data.get("tolerance", DEFAULT_TOLERANCE), minimum=0, strict=True)
-    per_link = data.get("per_link", False)
-    if not isinstance(per_link, bool):
-        raise ConfigError(f"per_link: expected true or false, got {per_link!r}")
-
-    grid = data.get("grid", {})
-    if not isinstance(grid, dict):
-        raise ConfigError(f"grid: expected a table, got {grid!r}")
-    _keys("grid", grid, GRID_KEYS)
-    n_r = seeds = gears = None
-    if "n_r" in grid:
-        n_r = _axis("grid.n_r", grid["n_r"], lambda w, v: _number(w, v, minimum=0, maximum=10.0))
-    if "seeds" in grid:
-        if n_r is None:
-            raise ConfigError("grid.seeds: seeds choose mismatch draws; give grid.n_r too")
-        value = grid["seeds"]
-        if isinstance(value, int) and not isinstance(value, bool):
-            if not 1 <= value <= MAX_AXIS:
-                raise ConfigError(f"grid.seeds: expected a count from 1 to {MAX_AXIS} or a list of seeds, got {value!r}")
-            seeds = tuple(range(value))
-        else:
-            seeds = _axis("grid.seeds", value, _seed)
-    elif n_r is not None:
-        seeds = (0,)
-    if "gear_ratios" in grid:
-        gears = _gears("grid.gear_ratios", grid["gear_ratios"])
+    grid = doc.grid
+    n_r, gears = grid.n_r, grid.gear_ratios
+    seeds = grid.seeds if grid.seeds is not None else ((0,) if n_r is not None else None)
+    if isinstance(gears, GearRange):
+        gears = gears.values()
+    if gears is not None:
         for e in exps:
             if e.arm is None:
                 raise ConfigError(f"grid.gear_ratios: {e.name} is a [robot] (model files); gear ratios are swept on planar [arm] experiments only")
@@ -299,15 +217,15 @@ def parse_sweep(data: Mapping[str, Any], *, source: Path | None = None, fingerpr
                 if bound:
                     raise ConfigError(f"grid.gear_ratios: plant {name!r} of {e.name} has {', '.join(bound)}, which "
                                       "read the plant model's own gear; sweep gear ratios on plants without them")
-        for i, e in enumerate(exps):
+        for e in exps:
             for g in gears:
                 try:
                     e.arm.replace(gear_ratios=(g,) * e.n)
                 except ConfigError as exc:
                     raise ConfigError(f"grid.gear_ratios: K_r = {g!r} on {e.name}: {exc}") from None
 
-    sweep = Sweep(name, description, tuple(exps), labels, n_r, seeds, gears, duration, tolerance, per_link, fingerprint, source,
-                  plant_names, options)
+    sweep = Sweep(doc.name, doc.description, tuple(exps), labels, n_r, seeds, gears, doc.duration, doc.tolerance, doc.per_link,
+                  fingerprint, source, plant_names, options)
     if sweep.total > MAX_RUNS:
         raise ConfigError(f"grid: the sweep has {sweep.total} runs; at most {MAX_RUNS} are allowed")
     if sweep.total == 0:
@@ -322,29 +240,6 @@ def _plant_of(value: Any, exp: Experiment, where: str) -> PlantOptions:
                              n=exp.n, where=where)
     except ConfigError as exc:
         raise ConfigError(f"{exc} (on {exp.name})") from None
-
-
-def _plants(entries: Any, exps: list[Experiment]) -> tuple[tuple[str, ...], tuple[tuple[PlantOptions, ...], ...]]:
-    """The ``[[plants]]`` axis: names, and per experiment the options of each entry."""
-    if not isinstance(entries, list) or not entries:
-        raise ConfigError(f"plants: expected a non-empty array of tables ([[plants]] with a name each), got {entries!r}")
-    if len(entries) > MAX_PLANTS:
-        raise ConfigError(f"plants: expected at most {MAX_PLANTS} entries, got {len(entries)}")
-    names: list[str] = []
-    tables: list[Any] = []
-    for i, entry in enumerate(entries):
-        where = f"plants[{i}]"
-        if not isinstance(entry, dict):
-            raise ConfigError(f"{where}: expected a table with a name and [plant] keys or a preset, got {entry!r}")
-        if "name" not in entry:
-            raise ConfigError(f"{where}.name: missing; each plant needs a name (the table's plant column)")
-        name = check_name(f"{where}.name", entry["name"])
-        if name in names:
-            raise ConfigError(f"{where}.name: {name!r} is used twice; each plant needs its own name")
-        names.append(name)
-        tables.append({k: v for k, v in entry.items() if k != "name"})
-    per_exp = tuple(tuple(_plant_of(t, e, f"plants[{i}]") for i, t in enumerate(tables)) for e in exps)
-    return tuple(names), per_exp
 
 
 def load_sweep(path: str | Path) -> Sweep:

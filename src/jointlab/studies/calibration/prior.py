@@ -12,11 +12,9 @@ from jointlab.studies.calibration.spec import CalibrationConfig
 
 def prior_of(cfg: CalibrationConfig) -> ArmParams:
     """The model one starts from: the plant's parameters, perturbed when [mismatch] is given."""
-    from jointlab.experiments.files import Mismatch
     from jointlab.experiments.models import mismatched_arm
 
-    mismatch = None if cfg.mismatch is None else Mismatch(cfg.mismatch[0], cfg.mismatch[1])
-    return mismatched_arm(cfg.arm, mismatch)[0]
+    return mismatched_arm(cfg.arm, cfg.mismatch)[0]
 
 
 def prior_urdf(cfg: CalibrationConfig) -> str:
@@ -26,7 +24,7 @@ def prior_urdf(cfg: CalibrationConfig) -> str:
     text = Path(cfg.robot.urdf).read_text()
     if cfg.mismatch is None:
         return text
-    return perturb_urdf(text, cfg.mismatch[0], cfg.mismatch[1])[0]
+    return perturb_urdf(text, cfg.mismatch.n_r, cfg.mismatch.seed, per_link=cfg.mismatch.per_link)[0]
 
 
 def prior_model(text: str):
