@@ -49,6 +49,9 @@ FEATURES: dict[str, Feature] = {f.name: f for f in (
 #: Fewest control periods a measuring run lasts (a long period stretches its duration).
 MIN_PERIODS = 200
 
+#: Largest excursion from the rest point, in perturbations, of a measuring run judged stable.
+EXCURSION = 10.0
+
 #: Gain fields :data:`FEATURES`' gain_scale multiplies, where the gains have them.
 SCALED_GAINS = ("kp", "kd", "ki")
 
@@ -241,18 +244,26 @@ def run_row(controller: Controller, plant: Plant, *, q_d: Sequence[float], durat
             perturbation: float = 0.02, transient: float = 0.5) -> tuple[Any, Stability]:
     """One short MuJoCo run of a row from its rest point moved by ``perturbation`` [rad] on every
     joint (at rest), judged by :func:`stability`: (trajectory, verdict). The run lasts
-    ``duration`` [s], or :data:`MIN_PERIODS` control periods when that is longer."""
+    ``duration`` [s], or :data:`MIN_PERIODS` control periods when that is longer. A run whose
+    excursion from the rest point exceeds :data:`EXCURSION` times the perturbation is not stable
+    (kind "growing") even when its late envelope decays: the small start grew out of the linear
+    region (pp_dr's measured-q̈ loop past its cutoff bursts into large motions that calm down far
+    from the linear regime and grow again)."""
     from jointlab.sim.loop import simulate
     from jointlab.sim.references import Constant
 
     try:
-        q0 = rest_point(controller, plant, q_d).q + perturbation
-    except ConfigError:
-        q0 = np.asarray(q_d, float) + perturbation
+        rest = rest_point(controller, plant, q_d).q
+    except ConfigError:  # no equilibrium: the run shows what happens instead
+        rest = np.asarray(q_d, float)
     duration = max(float(duration), MIN_PERIODS * plant.control_period)
-    traj = simulate(plant, controller, Constant(tuple(float(v) for v in q_d)), duration=duration, q0=q0,
-                    dq0=np.zeros(plant.n))
+    traj = simulate(plant, controller, Constant(tuple(float(v) for v in q_d)), duration=duration,
+                    q0=rest + perturbation, dq0=np.zeros(plant.n))
     verdict = stability(traj.t, traj.e, traj.dq, dt=plant.control_period, complete=traj.complete, transient=transient)
+    if verdict.stable and perturbation > 0:
+        excursion = float(np.max(np.abs(traj.q - rest))) if traj.q.size else math.inf
+        if excursion > EXCURSION * abs(perturbation):  # it swelled out of the linear region, then calmed
+            verdict = dataclasses.replace(verdict, stable=False, kind="growing")
     return traj, verdict
 
 

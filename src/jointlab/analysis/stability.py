@@ -58,29 +58,36 @@ class Stability:
 
 
 def _segment_length(x: np.ndarray, minimum: int) -> int:
-    """Samples per segment: the window/SEGMENTS, stretched to two periods of the dominant
-    oscillation (from the mean crossings of the largest channel)."""
+    """Samples per segment: about the window/SEGMENTS, in whole periods of the dominant oscillation
+    (from the mean crossings of the largest channel), at least two of them unless the window holds
+    fewer than three segments of two."""
+    size = x.shape[0]
     dev = x - x.mean(axis=0)
     col = int(np.argmax(np.ptp(dev, axis=0))) if dev.size else 0
     s = np.signbit(dev[:, col])
-    crossings = int(np.count_nonzero(s[1:] != s[:-1]))
-    length = max(minimum, x.shape[0] // SEGMENTS)
-    if crossings >= 2:
-        period = 2.0 * x.shape[0] / crossings
-        length = max(length, int(math.ceil(2.0 * period)))
+    where = np.flatnonzero(s[1:] != s[:-1])
+    crossings = where.size
+    length = max(minimum, size // SEGMENTS)
+    if crossings >= 3:
+        period = 2.0 * (where[-1] - where[0]) / (crossings - 1)  # mean spacing of the crossings
+        k = max(2, int(round(length / period)))
+        while k > 1 and size // int(round(k * period)) < 3:
+            k -= 1
+        length = max(minimum, int(round(k * period)))
     return length
 
 
-def _rate(t: np.ndarray, amp: np.ndarray, floor: float) -> float | None:
-    """Least-squares slope of ln(amplitude) [1/s] over the segments above the floor; the late
-    slope (last three segments) when it is the larger. None when fewer than two are above."""
-    keep = amp > floor
-    if np.count_nonzero(keep) < 2:
+def _rate(t: np.ndarray, env: np.ndarray, floor: float) -> float | None:
+    """Least-squares slope of ln(envelope) [1/s] over the samples above the floor, or that of the
+    last third of them when larger. None when fewer than eight samples are above."""
+    keep = env > floor
+    if np.count_nonzero(keep) < 8:
         return None
-    tt, la = t[keep], np.log(amp[keep])
+    tt, la = t[keep], np.log(env[keep])
     slope = float(np.polyfit(tt, la, 1)[0])
-    if tt.size >= 4:
-        slope = max(slope, float(np.polyfit(tt[-3:], la[-3:], 1)[0]))
+    tail = tt >= tt[0] + (2.0 / 3.0) * (tt[-1] - tt[0])
+    if np.count_nonzero(tail) >= 8:
+        slope = max(slope, float(np.polyfit(tt[tail], la[tail], 1)[0]))
     return slope
 
 
@@ -89,19 +96,22 @@ def stability(t, e, dq, *, dt: float, dqd=None, complete: bool = True, transient
               min_decay: float = MIN_DECAY) -> Stability:
     """Classify a run from its error e = q_d − q [rad] and speed q̇ [rad/s] (each (N, n)).
 
-    The window is the run after its first ``transient`` fraction. Two envelopes are measured on
-    it, segment by segment (each segment at least two periods of the dominant oscillation): the
-    RMS of the error about its mean over the last segment (so a constant offset, pd's gravity
-    offset, is rest, not motion) and the RMS of the speed (of q̇ − q̇_d when ``dqd`` is given, for
-    tracking). The rate is the least-squares slope of ln(envelope) over the segments, or that of
-    the last three when larger (an envelope whose decay stops, approaching a limit cycle, is
-    judged by where it ends up); the larger of the two envelopes' rates counts.
+    The window is the run after its first ``transient`` fraction; it should hold at least two
+    periods of the slowest oscillation. On it the envelope is, sample by sample,
+    sqrt(ω²|e − e*|² + |q̇|²): e* the error's mean over whole periods at the end (so a constant
+    offset, pd's gravity offset, is rest, not motion), q̇ the speed (q̇ − q̇_d when ``dqd`` is given,
+    for tracking) and ω the dominant frequency (RMS speed over RMS deviation), which makes the
+    envelope of one mode nearly constant over its cycle. The rate is the least-squares slope of
+    ln(envelope) over the window, or over its last third when larger (an envelope whose decay
+    stops, approaching a limit cycle, is judged by where it ends up).
 
     Stable means: complete and finite, and either both envelopes end below their floors
     (``error_floor`` [rad], ``speed_floor`` [rad/s]: at rest) or the envelope decays by at least
     ``min_decay`` (a fraction) over the window. A bounded oscillation that neither decays nor
     grows ("sustained") is not stable (see the module docstring); a rate above
-    ln(1/(1 − min_decay)) over the window is "growing".
+    ln(1/(1 − min_decay)) over the window is "growing", and so is a run whose speed envelope ends
+    larger than it was over the run's first segment (by more than 1/(1 − min_decay)) (a small start that swelled into a large
+    nonlinear motion, whose late envelope may decay for a while without coming to rest).
 
     Args:
         t: times [s], (N,). e, dq: (N, n) or (N,). dt: the control period [s] (for the rate per
@@ -142,27 +152,32 @@ def stability(t, e, dq, *, dt: float, dqd=None, complete: bool = True, transient
     t0 = t[0] + transient * (t[-1] - t[0])
     w = t >= t0
     tw, ew, vw = t[w], e[w], dq[w]
-    length = _segment_length(np.hstack([ew, vw]), minimum=4)
-    count = tw.size // length
-    if count < 3:  # a window too short for its oscillation: three segments regardless
-        count, length = 3, max(1, tw.size // 3)
-    tw, ew, vw = tw[-count * length:], ew[-count * length:], vw[-count * length:]
-    centre = ew[-length:].mean(axis=0)
-    seg_t = tw.reshape(count, length).mean(axis=1)
-    amp_e = np.sqrt(((ew - centre) ** 2).reshape(count, length, -1).mean(axis=(1, 2)))
-    amp_v = np.sqrt((vw ** 2).reshape(count, length, -1).mean(axis=(1, 2)))
+    length = min(_segment_length(np.hstack([ew, vw]), minimum=4), tw.size)
+    centre = ew[-length:].mean(axis=0)  # the rest value: the mean over whole periods at the end
+    x = ew - centre
     window = (float(tw[0]), float(tw[-1]))
-    amplitude = (float(amp_e[-1]), float(amp_v[-1]))
-    rates = [r for r in (_rate(seg_t, amp_e, error_floor), _rate(seg_t, amp_v, speed_floor)) if r is not None]
-    at_rest = amp_e[-1] <= error_floor and amp_v[-1] <= speed_floor
-    rate = max(rates) if rates else nan
-    span = max(seg_t[-1] - seg_t[0], dt)
+    amplitude = (float(np.sqrt((x[-length:] ** 2).mean())), float(np.sqrt((vw[-length:] ** 2).mean())))
+    # the envelope, sample by sample: sqrt(ω²|e − e*|² + |q̇|²) with ω the dominant frequency
+    # (RMS speed over RMS deviation), nearly constant over one cycle of a single mode
+    mx, mv = float((x ** 2).mean()), float((vw ** 2).mean())
+    omega2 = mv / mx if mx > 0 else 0.0
+    env = np.sqrt(omega2 * (x ** 2).sum(axis=1) + (vw ** 2).sum(axis=1))
+    floor = math.sqrt(omega2 * error_floor ** 2 + speed_floor ** 2)
+    rate = _rate(tw, env, floor)
+    rates = [] if rate is None else [rate]
+    rate = nan if rate is None else rate
+    at_rest = amplitude[0] <= error_floor and amplitude[1] <= speed_floor
+    # the speed envelope over the run's first stretch (transient included): a run that ends
+    # moving faster than it started has grown, whatever its late envelope does
+    first = dq[: min(length, dq.shape[0])]
+    grew = amplitude[1] > max(float(np.sqrt((first ** 2).mean())) / (1.0 - min_decay), speed_floor)
+    span = max(window[1] - window[0], dt)
     decay = math.log(1.0 - min_decay) / span  # the slowest decay that counts [1/s], negative
-    if at_rest and (not rates or rate <= 0.0 or amp_e.max() <= error_floor and amp_v.max() <= speed_floor):
+    if at_rest and (not rates or rate <= 0.0 or env.max() <= floor):
         kind = "settled"
-    elif rates and rate <= decay:
+    elif rates and rate <= decay and not grew:
         kind = "decaying"
-    elif rates and rate >= -decay:
+    elif grew or (rates and rate >= -decay):
         kind = "growing"
     else:
         kind = "sustained"
