@@ -200,6 +200,31 @@ def test_pp_feeds_the_wrong_scaling_so_its_poles_are_not_the_placed_ones():
     assert np.prod(theirs[0]).real == pytest.approx(np.prod(consistent[0]).real / 16, rel=1e-12)
 
 
+def _semi_implicit_radius(pair) -> float:
+    """Spectral radius of q̈ = −b q − a q̇ stepped as the port does (q̇ += q̈ dt, q += q̇ dt, dt = 1 ms),
+    for the continuous pair s² + a s + b = (s − p1)(s − p2)."""
+    a, b = -(pair[0] + pair[1]).real, (pair[0] * pair[1]).real
+    step = np.array([[1 - b, 1 - a], [-b, 1 - a]])  # (q, q̇) → (q + q̇⁺, q̇⁺), q̇⁺ = q̇ − a q̇ − b q
+    return float(np.abs(np.linalg.eigvals(step)).max())
+
+
+def test_their_scaling_is_what_keeps_pp_and_lqr_stable_at_their_step():
+    """At dt = 1 ms pp's placed poles (|s| dt up to 1.8) and lqr's (up to 3.2) are beyond what the sampled loop holds: with
+    the K_r-consistent scaling the sampled pair's spectral radius is above 1, the port's loop
+    without clamps diverges within a few rows, and with the clamps u sits on ±5 for most rows;
+    their N⁻¹ scaling divides the gain by N² = 16 and keeps every radius below 1."""
+    consistent = witness.Corrections(kr_consistent_pp=True)
+    unclamped = witness.Corrections(kr_consistent_pp=True, no_clamps=True)
+    for controller in ("pp", "lqr"):
+        theirs = witness.run(controller)
+        assert theirs.diverged_row is None
+        assert max(_semi_implicit_radius(p) for p in loop_poles(controller)) < 1
+        assert max(_semi_implicit_radius(p) for p in loop_poles(controller, corrections=consistent)) > 1
+        assert witness.run(controller, corrections=unclamped).diverged_row is not None
+        clamped = witness.run(controller, corrections=consistent).clamped.any(axis=1).mean()
+        assert clamped > 0.5 > theirs.clamped.any(axis=1).mean()
+
+
 def test_pp_er_compensates_the_coupling_terms_by_one_quarter():
     """pp_er's d uses q̇ and q̈ where eq. 12 has q̇_m = K_r q̇, q̈_m = K_r q̈: its coupling part
     (d minus the gravity term) is exactly 1/K_r = ¼ of eq. 12's."""
@@ -291,6 +316,8 @@ def test_the_mismatch_ladder_marks_what_the_logs_cannot_decide():
     cut = names.index("corrected gravity coefficient")
     assert all(r.run is not None and r.why == "" for r in rungs[:cut])
     assert all(r.run is None and "rng(42)" in r.why for r in rungs[cut:])
+    # pp's design reads a1 and a3 only, which the gravity form leaves alone: its ladder is whole
+    assert all(r.run is not None for r in witness.ladder("pp", mismatch=True, steps=50))
     perturbed = witness.AuthorsArm(m=(10.3, 9.6), l=(1.1, 0.9), d=(0.45, 0.55))
     assert all(r.run is not None for r in witness.ladder("fbl", mismatch=True, real_arm=perturbed, steps=50))
 

@@ -286,7 +286,8 @@ def _setup(controller: str, experiment: str, mismatch: bool, gains: AuthorsGains
         if a_real is None:
             raise ConfigError("mismatch: the controller's coefficients a_r are needed (a_real)")
         a_ctrl = np.array(a_real, dtype=float)
-        if a_ctrl.shape != (5,) or not np.all(np.isfinite(a_ctrl)):
+        needed = a_ctrl[:3] if controller in ("pp", "lqr") else a_ctrl  # their design reads a1..a3 only
+        if a_ctrl.shape != (5,) or not np.all(np.isfinite(needed)):
             raise ConfigError(f"a_real: expected 5 finite coefficients, got {a_real!r}")
     N = np.diag(arm.N)
     K = None
@@ -394,16 +395,25 @@ def _a_real(controller: str, mismatch: bool, corrections: Corrections,
     g0 = model.G0_SI if corrections.si_gravity else model.G0_AUTHORS
     if real_arm is not None:
         return model.coefficients(real_arm, g0, corrected_gravity=corrections.corrected_gravity)
+    if corrections.corrected_gravity and controller in ("pp", "lqr"):
+        # their design reads only a1 and a3 (M̄), which the gravity form does not change
+        a_r = _identified_a_real()
+        a_r[3:] = np.nan
+        return a_r
     if corrections.corrected_gravity:
         raise ConfigError(
             "mismatch with corrected_gravity: the authors' perturbed (m, l, d) come from MATLAB's rng(42) "
             "normrnd draw, which their logs determine only through a_r (5 coefficients for 6 parameters); "
             "pass real_arm=AuthorsArm(...) to choose one")
-    from jointlab.witness.logs import mismatch_coefficients
-
-    a_r = mismatch_coefficients().copy()
+    a_r = _identified_a_real()
     a_r[3:] *= g0 / model.G0_AUTHORS
     return a_r
+
+
+def _identified_a_real() -> np.ndarray:
+    from jointlab.witness.logs import mismatch_coefficients  # logs imports this module
+
+    return mismatch_coefficients().copy()
 
 
 def run(controller: str, *, experiment: str = "regulation", mismatch: bool = False,
