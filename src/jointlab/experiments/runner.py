@@ -182,6 +182,9 @@ def check_reference(exp: Experiment) -> None:
             row, joint = (int(v) for v in np.argwhere(bad)[0])
             raise ConfigError(f"reference: {what} is not finite at t = {t[row]:.6g} s, joint {joint + 1} (the "
                               f"{exp.reference_table.get('kind', 'reference')} overflows); expected numbers a double can hold")
+    from jointlab.schema.sections import reference_rate
+
+    reference_rate(exp.reference, dt)  # no faster than the loop samples (the schema's stated bound)
 
 
 def check_comparisons(exp: Experiment) -> None:

@@ -17,6 +17,7 @@ import mujoco
 import numpy as np
 
 from jointlab.errors import ConfigError
+from jointlab.plant.options import MAX_SUBSTEPS
 
 #: ω·h beyond which each integrator is unstable on an undamped spring (semi-implicit Euler: 2;
 #: RK4: 2√2; the implicit ones are stable but damp the spring away).
@@ -79,7 +80,11 @@ def _spring_findings(plant, q: np.ndarray) -> list[str]:
     stable = STABLE_OMEGA_H[opts.integrator]
     figure = (f"joint {j + 1}'s spring (k = {k[j]:.4g} N·m/rad) swings at {omega[j] / (2 * math.pi):.4g} Hz "
               f"(ω = {omega[j]:.4g} rad/s) against a physics step of {h:.3g} s: ω·h = {wh:.3g}")
-    need = math.ceil(omega[j] * opts.control_period / ACCURATE_OMEGA_H)
+    periods = omega[j] * opts.control_period / ACCURATE_OMEGA_H
+    if not math.isfinite(periods) or periods > MAX_SUBSTEPS:  # no substep count resolves this spring
+        raise ConfigError(f"plant.joint_stiffness: {figure}; resolving it would take more than {MAX_SUBSTEPS} substeps "
+                          f"a period (plant.substeps' bound); expected a softer spring or a shorter control_period")
+    need = math.ceil(periods)
     if wh >= stable:
         raise ConfigError(f"plant.substeps: {figure}, past {opts.integrator}'s stability bound {stable:.3g}; "
                           f"use substeps >= {need} (ω·h <= {ACCURATE_OMEGA_H})")

@@ -35,17 +35,20 @@ MAX_POSITION_NOISE = 1.0
 MAX_ROWS = 1_000_000
 #: Longest horizon a file may ask for [s] (a million control steps at 1 ms).
 MAX_DURATION = 1000.0
-#: Largest gravity [m/s²] of a controller model: 100 g, past any planet's surface.
-MAX_GRAVITY = 1000.0
+#: Largest gravity [m/s²] of a [robot]'s controller model: the planar arm's own bound
+#: (``jointlab.arm.params.LIMITS``), so that both arms take the same values.
+MAX_GRAVITY = 1e9
 
 # ---- [arm] ----------------------------------------------------------------------------------------
 
 
 def _arm_values(value: Any) -> Any:
     """An [arm] entry: a list of numbers (the arm's own checks give the bounds and lengths)."""
-    if isinstance(value, (str, bytes, dict)) or not isinstance(value, (list, tuple)) and not is_number(value):
+    import numpy as np
+
+    if isinstance(value, (str, bytes, dict)) or not isinstance(value, (list, tuple, np.ndarray)) and not is_number(value):
         fail(f"expected a list of numbers (one per link), got {shown(value)}")
-    if isinstance(value, (list, tuple)):
+    if isinstance(value, (list, tuple, np.ndarray)):
         if len(value) > 100_000:
             fail(f"expected at most 100 links, got {len(value)} values")
         for i, item in enumerate(value):
@@ -60,7 +63,7 @@ def _arm_number(value: Any) -> Any:
     return value
 
 
-ArmValues = Annotated[Any, BeforeValidator(_arm_values), Doc("one number per link", "", "jointlab.arm.params.LIMITS")]
+ArmValues = Annotated[Any, BeforeValidator(_arm_values), Doc("one number per link")]
 
 
 class Arm(Section):
@@ -75,7 +78,7 @@ class Arm(Section):
     gear_ratios: Optional[ArmValues] = Field(None, description="K_r per joint (default 4)")
     viscous_friction: Optional[ArmValues] = Field(None, description="F_v per joint [N·m·s/rad] (default 1)")
     rotor_inertias: Optional[ArmValues] = Field(None, description="J_m per joint [kg·m²], motor side (default 1e-2)")
-    gravity: Optional[Annotated[Any, BeforeValidator(_arm_number), Doc("number", "m/s²", "0 to 1000")]] = Field(
+    gravity: Optional[Annotated[Any, BeforeValidator(_arm_number), Doc("number", "m/s²")]] = Field(
         None, description="gravity along -z of the vertical plane [m/s²] (default 9.81)")
 
     def params(self, where: str = "arm"):
@@ -389,3 +392,6 @@ __all__ = ["Arm", "Robot", "Mismatch", "Initial", "Reference", "REFERENCES", "Co
            "PlantTable", "PlantEntry", "PlantValue", "Payload", "PLANT_KEYS", "PLANT_BOUNDS", "check_horizon", "horizon_problem",
            "reference_rate", "MAX_POSITION", "MAX_VELOCITY", "MAX_POSITION_NOISE", "MAX_ROWS", "MAX_DURATION", "Path",
            "Numbers", "check_number", "is_whole"]
+
+#: Reference section class name -> its kind (for docs/files.md).
+REFERENCES_BY_CLASS = {m.__name__: k for k, m in REFERENCES.items()}
