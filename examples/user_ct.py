@@ -39,6 +39,7 @@ class ComputedTorque(Controller):
     name = "user_ct"
     gains_type = CtGains
     per_row = ("y_ref",)  # one row per control step
+    setup_keys = ("kp", "kd", "y_ref", "fv", "inv_gear", "y", "tmp", "tau_model")  # what setup returns
 
     def __init__(self, gains, model, *, dt):
         super().__init__(gains, model, dt=dt)  # checks the gains' type and dt
@@ -57,7 +58,7 @@ class ComputedTorque(Controller):
             "inv_gear": 1.0 / self.gear,
             "y": np.zeros(n),  # work buffers, (B, n) once stacked
             "tmp": np.zeros(n),
-            "tau": np.zeros(n),
+            "tau_model": np.zeros(n),  # (names of the loop's own, such as tau or dt, are refused)
         }
 
     @staticmethod
@@ -67,7 +68,7 @@ class ComputedTorque(Controller):
     @staticmethod
     def law(p, k, x, out):
         """Motor torque of every simulation of the batch into ``out`` (B, n) at control step ``k``."""
-        y, tmp, tau = p.y, p.tmp, p.tau
+        y, tmp, tau = p.y, p.tmp, p.tau_model
         np.multiply(p.kp, p.q, out=y)
         np.multiply(p.kd, p.dq, out=tmp)
         y += tmp

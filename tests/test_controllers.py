@@ -353,3 +353,112 @@ def test_measured_acceleration_loop_is_stable_below_the_cutoff_its_eigenvalues_a
                    ref, duration=1.0, q0=q0)
     assert ok.complete and np.abs(ok.e[-1]).max() < 0.1
     assert not bad.complete and bad.t[-1] < 0.1
+
+
+# --- what a setup holds: declared, named apart from the loop's own ------------------------------------
+def _pd_variant(**attrs):
+    """A subclass of PD with the class attributes (and methods) given."""
+    from jointlab.control.pd import PD
+
+    return type("Variant", (PD,), {"name": "variant", **attrs})
+
+
+def _setup_with(extra):
+    from jointlab.control.pd import PD
+
+    def setup(self, ref):
+        return {**PD.setup(self, ref), **extra}
+
+    return setup
+
+
+@pytest.mark.parametrize("attrs, message", [
+    ({"setup_keys": ("G", "ff", "dt")}, r"^variant: setup key 'dt' is reserved \(LawParams' own attribute\); expected another name, none of: .*\blive\b"),
+    ({"setup_keys": ("G", "ff", "tau")}, r"^variant: setup key 'tau' is reserved \(a column of the run's CSV\); expected another name"),
+    ({"setup_keys": ("G", "ff", "1x")}, r"^variant: setup key '1x' is not a Python name; expected an identifier"),
+    ({"setup_keys": ("G", "ff", "lambda")}, r"^variant: setup key 'lambda' is not a Python name"),
+    ({"internal_names": ("q",)}, r"^variant: internal 'q' is reserved \(LawParams' own attribute\)"),
+    ({"internal_names": ("e",)}, r"^variant: internal 'e' is reserved \(a column of the run's CSV\)"),
+    ({"per_row": ("ff", "gain")}, r"^variant: per_row key 'gain' is not a setup key; expected one of: G, ff$"),
+])
+def test_a_reserved_or_invalid_name_is_refused_when_the_controller_is_built(attrs, message, model):
+    with pytest.raises(ConfigError, match=message) as info:
+        _pd_variant(**attrs)(make_controller("pd", None, model, dt=1e-3).gains, model, dt=1e-3)
+    assert "\n" not in str(info.value)
+
+
+def test_a_named_class_with_a_reserved_key_is_refused_where_the_file_names_it():
+    from jointlab.control import check_controller_class
+
+    with pytest.raises(ConfigError, match=r"^controllers\[1\]\.type: variant: setup key 'live' is reserved"):
+        check_controller_class(_pd_variant(setup_keys=("G", "ff", "live")), where="controllers[1].type")
+
+
+@pytest.mark.parametrize("attrs, message", [
+    ({"setup": _setup_with({"gain": np.zeros(2)})},
+     r"^variant: setup of simulation 0 returned keys \['G', 'ff', 'gain'\]; expected its setup_keys \['G', 'ff'\]$"),
+    ({"setup_keys": None, "setup": _setup_with({"errors": np.zeros(2)})},
+     r"^variant: setup key 'errors' is reserved \(LawParams' own attribute\)"),
+    ({"setup_keys": None, "setup": _setup_with({"x": np.zeros(2)})}, r"^variant: setup key 'x' is reserved"),
+    ({"prepare": staticmethod(lambda p: setattr(p, "dt", 0.5))},
+     r"^variant: prepare rebound 'dt', LawParams' own attribute; expected a new name for what it derives$"),
+])
+def test_a_setup_or_prepare_that_would_overwrite_the_loops_own_names_is_refused(attrs, message, plant, model):
+    cls = _pd_variant(**attrs)
+    ctrl = cls(make_controller("pd", None, model, dt=1e-3).gains, model, dt=1e-3)
+    with pytest.raises(ConfigError, match=message):
+        simulate(plant, ctrl, Constant(Q_GOAL), duration=0.01, q0=np.zeros(2))
+
+
+def test_undeclared_setup_keys_that_are_valid_names_run(plant, model):
+    """A user's class that does not declare setup_keys runs with the keys its setup returns."""
+    cls = _pd_variant(setup_keys=None, setup=_setup_with({"gain": np.ones(2)}))
+    ctrl = cls(make_controller("pd", None, model, dt=1e-3).gains, model, dt=1e-3)
+    mine = simulate(plant, ctrl, Constant(Q_GOAL), duration=0.05, q0=np.zeros(2))
+    theirs = simulate(plant, make_controller("pd", None, model, dt=1e-3), Constant(Q_GOAL), duration=0.05, q0=np.zeros(2))
+    np.testing.assert_array_equal(mine.u, theirs.u)
+
+
+@pytest.mark.parametrize("name", sorted(REGISTRY))
+def test_every_builtin_declares_exactly_what_its_setup_returns(name, model):
+    from jointlab.control.base import RESERVED_NAMES
+
+    ctrl = make_controller(name, None, model, dt=1e-3)
+    ref = Constant(Q_GOAL).sample(np.arange(3) * 1e-3)
+    keys = set(ctrl.setup(ref))
+    assert ctrl.setup_keys is not None and keys == set(ctrl.setup_keys)
+    assert not keys & RESERVED_NAMES and not set(ctrl.internal_names) & RESERVED_NAMES
+
+
+# --- PID's anti-windup sees the drive's saturation, in a batch whose PID runs are scattered ----------------
+def test_pid_anti_windup_holds_the_integral_while_saturated_in_a_scattered_batch(arm, model):
+    """pid, pd, pid on a torque-limited plant: each PID member is its single run bit for bit, and
+    its integral (recovered from the command: u_cmd = PD part + K_i/K_r ∫e) is held on every row
+    after a saturated one where e has the command's sign, and advanced by e·dt on the others."""
+    from jointlab.plant.mujoco_plant import Plant
+    from jointlab.plant.options import PlantOptions
+    from jointlab.sim.batch import simulate_batch
+
+    limited = Plant.from_params(arm, options=PlantOptions(torque_limit=60.0))
+    gains = {"kp": 500.0, "ki": 800.0, "kd": 100.0}
+    pids = [make_controller("pid", gains, model, dt=1e-3) for _ in range(2)]
+    pd = make_controller("pd", {"kp": 500.0, "kd": 100.0}, model, dt=1e-3)
+    ref, args = Constant(Q_GOAL), dict(duration=0.6, q0=np.zeros(2))
+    batch = simulate_batch(limited, [pids[0], pd, pids[1]], ref, **args)
+    alone = simulate(Plant.from_params(arm, options=PlantOptions(torque_limit=60.0)), pids[0], ref, **args)
+    assert alone.saturated[:, 0].any() and not alone.saturated[:, 0].all()
+    for i in (0, 2):
+        member = batch.trajectory(i)
+        for name in ("q", "dq", "u", "u_cmd", "saturated"):
+            np.testing.assert_array_equal(getattr(member, name), getattr(alone, name), err_msg=f"member {i}: {name}")
+    ki_m, dt = 800.0 / model.gear_ratios, 1e-3
+    zero = np.zeros(2)
+    pd_part = np.array([pd.compute(alone.t[k], alone.q[k], alone.dq[k], alone.qd[k], alone.dqd[k], zero)
+                        for k in range(alone.t.size)])
+    integral = (alone.u_cmd - pd_part) / ki_m  # ∫e dt used at each row [rad·s]
+    step = np.diff(integral, axis=0)  # row k -> k+1
+    inc = alone.qd[1:-1] * dt - alone.q[1:-1] * dt  # e·dt of rows 1..N-2
+    held = alone.saturated[:-2] & (inc * alone.u_cmd[1:-1] > 0)  # saturated on the row before, e pushing further out
+    assert held.sum() > 10 and (~held).sum() > 10
+    np.testing.assert_allclose(step[1:][held], 0.0, atol=1e-9)
+    np.testing.assert_allclose(step[1:][~held], inc[~held], rtol=1e-6, atol=1e-9)

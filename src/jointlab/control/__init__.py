@@ -29,7 +29,7 @@ import sys
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-from jointlab.control.base import Controller, Gains, per_joint
+from jointlab.control.base import Controller, Gains, check_names, gives_law, per_joint
 from jointlab.control.fbl import FeedbackLinearization
 from jointlab.control.lqr import LQR
 from jointlab.control.open_loop import ModelCompensation, ZeroTorque
@@ -112,12 +112,18 @@ def check_controller_class(obj: Any, *, where: str = "controller", what: str | N
     if inspect.isabstract(obj):
         missing = ", ".join(sorted(obj.__abstractmethods__))
         raise ConfigError(f"{where}: {what} does not implement {missing} (a static law(p, k, x, out))")
+    if not gives_law(obj):
+        raise ConfigError(f"{where}: {what} does not implement law (a kernel with kernel_args(p), or a static law(p, k, x, out))")
     name = getattr(obj, "name", None)
     if not isinstance(name, str) or not name:
         raise ConfigError(f"{where}: {what} has no name; set the class attribute name = \"...\"")
     gains = getattr(obj, "gains_type", None)
     if not (isinstance(gains, type) and issubclass(gains, Gains) and dataclasses.is_dataclass(gains)):
         raise ConfigError(f"{where}: {what}.gains_type must be a Gains dataclass, got {gains!r}")
+    try:
+        check_names(obj)
+    except ConfigError as exc:
+        raise ConfigError(f"{where}: {exc}") from None
     return obj
 
 

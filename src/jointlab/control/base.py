@@ -51,6 +51,7 @@ A law that is more than one kernel (a model call, a branch) overrides ``law`` in
 
 from __future__ import annotations
 
+import keyword
 import math
 from abc import ABC
 from dataclasses import asdict, dataclass, fields
@@ -61,6 +62,15 @@ import numpy as np
 from jointlab.control import kernels
 from jointlab.errors import ConfigError
 from jointlab.model.pinocchio_model import ControllerModel
+
+#: LawParams' own attributes (what the loop gives every law): no setup key may take these names.
+LAW_PARAMS_NAMES = ("size", "n", "dt", "t", "models", "pairs", "qd", "dqd", "ddqd", "internals", "x", "u", "q", "dq",
+                    "q_rows", "dq_rows", "saturated", "saturating", "live", "active", "errors", "rows", "set_live")
+#: The CSV's own column prefixes (:meth:`jointlab.sim.loop.Trajectory.columns`): an internal ``s`` is
+#: logged as ``s1..sn``, so none may take these names.
+CSV_NAMES = ("t", "q", "dq", "qd", "dqd", "e", "u", "tau", "q_meas", "dq_meas", "u_cmd", "q_motor", "dq_motor", "saturated")
+#: Names a setup key or an internal may not take.
+RESERVED_NAMES = frozenset(LAW_PARAMS_NAMES) | frozenset(CSV_NAMES)
 
 #: What a law or a model call may raise that ends only the runs it was computing.
 CONTROLLER_ERRORS = (ArithmeticError, np.linalg.LinAlgError, ValueError, RuntimeError)
@@ -133,8 +143,11 @@ class LawParams:
             an integrator, which hold it there: no wind-up).
         live: (B,) bool, which simulations still run (model loops skip the others).
         errors: simulation index -> message, for model calls that raised (filled by :func:`each_model`).
-        <key>: every array :meth:`Controller.setup` returned, stacked over the batch: (B, ...) for
-            constants, (rows, B, ...) for the keys the class lists in ``per_row``.
+        <key>: every array :meth:`Controller.setup` returned (the class's ``setup_keys``), stacked
+            over the batch: (B, ...) for constants, (rows, B, ...) for the keys it lists in ``per_row``.
+
+    ``prepare`` may add attributes of its own (views, flags); neither it nor a setup key may take one
+    of the names above (:data:`RESERVED_NAMES`).
     """
 
     def __init__(self, *, size: int, n: int, dt: float, models: Sequence[ControllerModel]):
@@ -175,6 +188,9 @@ class Controller(ABC):
     internal_names: ClassVar[tuple[str, ...]] = ()
     #: Keys of :meth:`setup`'s result that hold one row per control step.
     per_row: ClassVar[tuple[str, ...]] = ()
+    #: The keys :meth:`setup` returns (each becomes an attribute of :class:`LawParams`): identifiers
+    #: outside :data:`RESERVED_NAMES`. None (undeclared) takes the keys setup returns, checked the same way.
+    setup_keys: ClassVar[tuple[str, ...] | None] = None
 
     #: The law's Numba kernel (:mod:`jointlab.control.kernels`), called as
     #: ``kernel(k, x, out, *kernel_args(p))``; None for a class that writes its own :meth:`law`.
@@ -192,6 +208,7 @@ class Controller(ABC):
 
     def __init__(self, gains: Gains, model: ControllerModel, *, dt: float):
         check_law(type(self))
+        check_names(type(self))
         if not isinstance(gains, self.gains_type):
             raise ConfigError(f"{self.name}: expected gains of type {self.gains_type.__name__}, got {type(gains).__name__}")
         if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
@@ -252,11 +269,59 @@ class Controller(ABC):
         return {"controller": self.name, "gains": self.gains.to_dict()}
 
 
+def gives_law(cls: type) -> bool:
+    """Whether a controller class gives its law: a ``kernel``, or a ``law`` of its own."""
+    return cls.kernel is not None or getattr(cls.law, "__func__", None) is not Controller.law.__func__
+
+
 def check_law(cls: type) -> None:
     """A controller class must give its law: a ``kernel`` or a ``law`` of its own; ConfigError otherwise."""
-    if cls.kernel is None and getattr(cls.law, "__func__", None) is Controller.law.__func__:
+    if not gives_law(cls):
         raise ConfigError(f"{getattr(cls, 'name', cls.__name__)}: {cls.__qualname__} gives no law; expected a kernel "
                           "(kernel = a Numba function, with kernel_args(p)) or a static law(p, k, x, out)")
+
+
+def _check_name(cls: type, what: str, key: Any) -> None:
+    name = getattr(cls, "name", cls.__name__)
+    if not isinstance(key, str) or not key.isidentifier() or keyword.iskeyword(key):
+        raise ConfigError(f"{name}: {what} {key!r} is not a Python name; expected an identifier such as 'gain'")
+    if key in RESERVED_NAMES:
+        owner = "LawParams' own attribute" if key in LAW_PARAMS_NAMES else "a column of the run's CSV"
+        raise ConfigError(f"{name}: {what} {key!r} is reserved ({owner}); expected another name, none of: "
+                          f"{', '.join(sorted(RESERVED_NAMES))}")
+
+
+def check_names(cls: type) -> None:
+    """The class's declared setup keys, per-row keys and internals are Python names outside
+    :data:`RESERVED_NAMES` (per-row keys among the setup keys); one-line ConfigError otherwise."""
+    name = getattr(cls, "name", cls.__name__)
+    for key in cls.setup_keys or ():
+        _check_name(cls, "setup key", key)
+    for key in cls.internal_names:
+        _check_name(cls, "internal", key)
+    if cls.setup_keys is not None:
+        for key in cls.per_row:
+            if key not in cls.setup_keys:
+                raise ConfigError(f"{name}: per_row key {key!r} is not a setup key; expected one of: "
+                                  f"{', '.join(cls.setup_keys) or 'none (setup_keys is empty)'}")
+
+
+def _check_setup(cls: type, i: int, keys: list[str]) -> None:
+    """Simulation ``i``'s setup returned ``keys``: the declared ones, or (undeclared) valid names."""
+    if cls.setup_keys is None:
+        for key in keys:
+            _check_name(cls, "setup key", key)
+    elif sorted(keys) != sorted(cls.setup_keys):
+        raise ConfigError(f"{cls.name}: setup of simulation {i} returned keys {sorted(keys)}; expected its setup_keys "
+                          f"{sorted(cls.setup_keys)}")
+
+
+def _check_prepare(cls: type, p: "LawParams", before: dict[str, Any]) -> None:
+    """``prepare`` may add attributes to ``p`` but not rebind the loop's own."""
+    for key, value in before.items():
+        if getattr(p, key, None) is not value:
+            raise ConfigError(f"{cls.name}: prepare rebound {key!r}, LawParams' own attribute; expected a new name "
+                              "for what it derives")
 
 
 def stack_setups(controllers: Sequence[Controller], refs: Sequence[Any], *, rows: int,
@@ -276,6 +341,7 @@ def stack_setups(controllers: Sequence[Controller], refs: Sequence[Any], *, rows
     setups = [c.setup(refs[0] if shared else refs[i]) for i, c in enumerate(controllers)]
     keys = list(setups[0])
     for i, s in enumerate(setups):
+        _check_setup(cls, i, list(s))
         if list(s) != keys:
             raise ConfigError(f"{cls.name}: setup of simulation {i} gave keys {sorted(s)}, the first gave {sorted(keys)}")
     for key in keys:
@@ -295,7 +361,9 @@ def stack_setups(controllers: Sequence[Controller], refs: Sequence[Any], *, rows
     p.u = np.zeros((size, n)) if u is None else u
     p.q, p.dq = p.x[:, :n], p.x[:, n:]
     p.q_rows, p.dq_rows = p.rows(p.q), p.rows(p.dq)
+    before = {key: getattr(p, key) for key in LAW_PARAMS_NAMES if key in vars(p)}
     cls.prepare(p)
+    _check_prepare(cls, p, before)
     return p
 
 

@@ -28,6 +28,7 @@ class FeedbackLinearization(Controller):
     name = "fbl"
     gains_type = FblGains
     per_row = ("y_ref",)
+    setup_keys = ("kp", "kd", "y_ref", "fv", "inv_gear", "y", "tau_model")
 
     def __init__(self, gains, model, *, dt):
         super().__init__(gains, model, dt=dt)
@@ -41,7 +42,7 @@ class FeedbackLinearization(Controller):
             "y_ref": ref.ddq + self.kd * ref.dq + self.kp * ref.q,  # the reference part of y [rad/s²]
             "fv": np.asarray(self.model.drives.viscous_friction, dtype=float),
             "inv_gear": 1.0 / self.gear,
-            "y": np.zeros(n), "tau": np.zeros(n),
+            "y": np.zeros(n), "tau_model": np.zeros(n),
         }
 
     @staticmethod
@@ -51,5 +52,5 @@ class FeedbackLinearization(Controller):
     @staticmethod
     def law(p, k, x, out):
         kernels.outer_loop(k, x, p.y, p.kp, p.kd, p.y_ref)  # y = q̈_d + K_d ė + K_p e
-        each_model(p, pin.rnea, p.tau, p.q_rows, p.dq_rows, p.y_rows)  # M(q) y + C q̇ + g
-        kernels.joint_to_motor(x, p.tau, p.fv, p.inv_gear, out)  # K_r⁻¹(tau + F_v q̇)
+        each_model(p, pin.rnea, p.tau_model, p.q_rows, p.dq_rows, p.y_rows)  # M(q) y + C q̇ + g
+        kernels.joint_to_motor(x, p.tau_model, p.fv, p.inv_gear, out)  # K_r⁻¹(tau + F_v q̇)

@@ -50,6 +50,7 @@ class LQR(PolePlacementDR):
     name = "lqr"
     gains_type = LqrGains
     internal_names = ("d",)
+    setup_keys = PolePlacementDR.setup_keys + ("reject",)
 
     def __init__(self, gains, model, *, dt):
         if not isinstance(gains.disturbance_rejection, bool):

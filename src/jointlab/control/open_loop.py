@@ -21,6 +21,7 @@ class NoGains(Gains):
 class ZeroTorque(Controller):
     name = "zero"
     gains_type = NoGains
+    setup_keys = ()
 
     @staticmethod
     def law(p, k, x, out):
@@ -32,6 +33,7 @@ class ModelCompensation(Controller):
 
     name = "model_comp"
     gains_type = NoGains
+    setup_keys = ("fv", "inv_gear", "nle")
 
     def setup(self, ref):
         return {"fv": np.asarray(self.model.drives.viscous_friction, dtype=float), "inv_gear": 1.0 / self.gear,

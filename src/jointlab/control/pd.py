@@ -24,6 +24,7 @@ class PD(Controller):
     name = "pd"
     gains_type = PdGains
     per_row = ("ff",)
+    setup_keys = ("G", "ff")
     kernel = kernels.affine  # ff[k] − G x
 
     def __init__(self, gains, model, *, dt):

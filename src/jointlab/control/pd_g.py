@@ -13,6 +13,7 @@ from jointlab.control.pd import PD, PdGains
 class PDGravity(PD):
     name = "pd_g"
     gains_type = PdGains
+    setup_keys = PD.setup_keys + ("inv_gear", "g")
 
     def setup(self, ref):
         return {**super().setup(ref), "inv_gear": 1.0 / self.gear, "g": np.zeros(self.n)}

@@ -30,6 +30,7 @@ class PID(Controller):
     name = "pid"
     gains_type = PidGains
     per_row = ("ff", "dt_qd")
+    setup_keys = ("G", "ff", "ki", "dt_qd", "limit", "integral")
     kernel = kernels.pid
 
     def __init__(self, gains, model, *, dt):

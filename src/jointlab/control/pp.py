@@ -75,6 +75,7 @@ class PolePlacement(Controller):
     name = "pp"
     gains_type = PpGains
     per_row = ("ff",)
+    setup_keys = ("G", "ff")
     kernel = kernels.affine  # ff[k] − G x
 
     def __init__(self, gains, model, *, dt):

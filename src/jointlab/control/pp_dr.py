@@ -67,6 +67,8 @@ class PolePlacementDR(PolePlacement):
     gains_type = PpDrGains
     internal_names = ("d",)
     per_row = ("ff", "inertial")
+    setup_keys = PolePlacement.setup_keys + ("inv_gear", "inertial", "tau_model", "measured", "m_bar_gear", "alpha",
+                                             "inv_dt", "dq_prev", "acc", "acc_used", "diff")
 
     def __init__(self, gains, model, *, dt):
         super().__init__(gains, model, dt=dt)
@@ -81,7 +83,7 @@ class PolePlacementDR(PolePlacement):
         measured-acceleration filter: its flag, weights and state (previous q̇, estimate â)."""
         n = self.n
         return {"inv_gear": 1.0 / self.gear, "inertial": ref.ddq * self.m_bar_total / self.gear,
-                "tau": np.zeros(n),
+                "tau_model": np.zeros(n),
                 "measured": np.array(self.acceleration == "measured"),
                 "m_bar_gear": self.m_bar_total / self.gear,
                 "alpha": np.full(n, self.alpha), "inv_dt": np.full(n, 1.0 / self.dt),
@@ -132,8 +134,8 @@ def affine_with_disturbance(p, k: int, x: np.ndarray, out: np.ndarray) -> None:
         affine(p, k, x, out)
         add_measured_disturbance(p, k, out)
     else:  # q̈_d: the model call first, then the rest in one kernel
-        each_model(p, pin.rnea, p.tau, p.q_rows, p.dq_rows, p.ddqd[k])
-        kernels.affine_disturbance(k, x, out, p.G, p.ff, p.internals["d"], p.tau, p.inv_gear, p.inertial, p.reject_mask)
+        each_model(p, pin.rnea, p.tau_model, p.q_rows, p.dq_rows, p.ddqd[k])
+        kernels.affine_disturbance(k, x, out, p.G, p.ff, p.internals["d"], p.tau_model, p.inv_gear, p.inertial, p.reject_mask)
 
 
 def add_measured_disturbance(p, k: int, out: np.ndarray) -> None:
@@ -148,8 +150,8 @@ def add_measured_disturbance(p, k: int, out: np.ndarray) -> None:
         reference = ~p.measured
         a[reference] = p.ddqd[k][reference]
         m_a[reference] = p.inertial[k][reference]
-    each_model(p, pin.rnea, p.tau, p.q_rows, p.dq_rows, p.acc_rows)
-    kernels.disturbance_term(out, p.internals["d"], p.tau, p.inv_gear, m_a, p.reject_mask)
+    each_model(p, pin.rnea, p.tau_model, p.q_rows, p.dq_rows, p.acc_rows)
+    kernels.disturbance_term(out, p.internals["d"], p.tau_model, p.inv_gear, m_a, p.reject_mask)
 
 
 def prepare_rejection(p) -> None:

@@ -33,6 +33,7 @@ class PolePlacementSM(PolePlacementDR):
     name = "pp_sm"
     gains_type = PpSmGains
     internal_names = ("s", "d")
+    setup_keys = PolePlacementDR.setup_keys + ("both", "ks", "ks_phi", "reject")
 
     def __init__(self, gains, model, *, dt):
         super().__init__(gains, model, dt=dt)
@@ -60,9 +61,9 @@ class PolePlacementSM(PolePlacementDR):
     def law(p, k, x, out):
         # K(x_d − x) + ks·sat(S/φ) = K(x_d − x) + clip(S·ks/φ, −ks, ks) for ks >= 0
         if p.reject_any and not p.measured_any:  # eq. 23 on q̈_d: the model call, then one kernel
-            each_model(p, pin.rnea, p.tau, p.q_rows, p.dq_rows, p.ddqd[k])
+            each_model(p, pin.rnea, p.tau_model, p.q_rows, p.dq_rows, p.ddqd[k])
             kernels.sliding_disturbance(k, x, out, p.G, p.ff, p.both, p.ks_phi, p.ks, p.internals["s"], p.internals["d"],
-                                  p.tau, p.inv_gear, p.inertial, p.reject_mask)
+                                  p.tau_model, p.inv_gear, p.inertial, p.reject_mask)
             return
         kernels.sliding_mode(k, x, out, p.G, p.ff, p.both, p.ks_phi, p.ks, p.internals["s"])
         if p.reject_any:  # on the measured acceleration (d̂ stays zero without rejection)
