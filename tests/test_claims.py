@@ -1,53 +1,65 @@
-"""The report's findings (Figs. 1 and 6, C1-C9) on the real experiments: the shipped experiment
-files run against the MuJoCo plant.
+"""The report's claims on the real experiments: claims.json as data, and the figures behind it.
 
-Each test measures its figures on the runs (the extra runs a claim needs, a K_r series or mismatch
-draws, come from :mod:`jointlab.experiments.reproduction`'s figures) and asserts them against
-thresholds written here, each with its reason: a static balance, a linear response, the plant's
-integration bound, or the report's own statement. Where a claim does not hold as printed, the test
-asserts what does hold. The table's yes/no column is checked last, against the verdicts these
-tests establish, so that reproduction.md cannot say what the tests contradict.
+The records (:mod:`jointlab.experiments.claims`) are checked as data: at least 18, unique ids, the
+four labels only, every quote found in the report's text, reproduction.md rendered from the same
+records. The figures are checked as physics: each test measures on the runs (or takes a figure of
+an extra run from the records' ``measured``) and asserts it against a threshold written here, with
+its reason: a static balance, a linear response, a sampled-data root, the plant's integration bound,
+or the report's own statement. No test copies a verdict label from the output.
+
+One set of runs (the shipped report experiments and the records' extra runs, about a minute on
+two cores) is shared by the whole file.
 """
 
 from __future__ import annotations
 
+import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy.optimize import brentq, fsolve
 
+from jointlab.experiments import REPORT_EXPERIMENTS, units
 from jointlab.experiments import reproduction as rp
-from jointlab.experiments import REPORT_EXPERIMENTS
-from jointlab.control import make_controller
-from jointlab.experiments import models
+from jointlab.experiments.claims import LABELS, ClaimSpec, Record, evaluate
+from jointlab.experiments.claims import sliding as sm
+from jointlab.experiments.claims.common import drive_limit
 from jointlab.experiments.files import load_experiment
-from jointlab.sim.metrics import overshoot, settling_time
-from jointlab.model.pinocchio_model import ControllerModel
 from jointlab.experiments.runner import run_experiment
-from jointlab.sim.loop import simulate
+from jointlab.model.pinocchio_model import ControllerModel
+from jointlab.sim.metrics import overshoot, rise_time, settling_time
 
-from conftest import EXPERIMENTS
+from conftest import EXPERIMENTS, REPO
 
-pytestmark = pytest.mark.slow
-
-#: [rad] the band in which the report's "reaches q_d" is judged (C1's 1 mrad, as sim.metrics.SETTLING_BAND)
+#: [rad] the band in which "stays at q_d" is judged (sim.metrics.SETTLING_BAND)
 BAND = 1e-3
-#: [rad] what the plant's integration may differ from a converged one (issue 12): motion below it is
-#: not physics
+#: [rad] what the plant's integration may differ from a converged one: motion below it is not physics
 INTEGRATION_BOUND = 1e-6
 #: the report's "large factor" (Fig. 15: 0.5 -> 0.09 rad, 5.5x); 3x is taken as large
 LARGE_FACTOR = 3.0
+#: "almost the same behaviour": a relative change of the error figure up to this
+SAME = 0.2
+#: the report's text, where the shared work tree keeps it (not shipped with jointlab)
+REPORT_TEXT = sorted((REPO.parent / "shared" / "seed").glob("*.txt"))
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def results():
     return {name: run_experiment(load_experiment(EXPERIMENTS / f"{name}.toml")) for name in REPORT_EXPERIMENTS}
 
 
-@pytest.fixture(scope="module")
-def claims(results):
-    return {c.key: c for c in rp.evaluate(results)}
+@pytest.fixture(scope="session")
+def written(results, tmp_path_factory):
+    out = tmp_path_factory.mktemp("repro")
+    md = rp.write_reproduction(results, out)
+    return json.loads((out / "claims.json").read_text()), md.read_text()
+
+
+@pytest.fixture(scope="session")
+def records(written):
+    return {c["id"]: c for c in written[0]["claims"]}
 
 
 def traj(results, exp, label):
@@ -63,10 +75,74 @@ def rms(tr):
 
 
 def rerun(results, exp_name, ctrl_type, gains, model):
-    exp = results[exp_name].experiment
-    plant = models.plant(exp)
-    ctrl = make_controller(ctrl_type, gains, model, dt=plant.control_period)
-    return ctrl, simulate(plant, ctrl, exp.reference, duration=exp.duration, q0=np.array(exp.q0))
+    from jointlab.experiments.claims.common import simulate_extra
+
+    return simulate_extra(results[exp_name].experiment, ctrl_type, gains, model)
+
+
+# --- the records as data ----------------------------------------------------------------------------
+FIELDS = ("id", "quote", "claim", "measured", "threshold", "threshold_why", "verdict", "why", "kind", "gains",
+          "figure", "authors", "authors_why")
+
+
+def test_claims_json_has_every_field_and_one_claim_per_row(written):
+    doc, _ = written
+    claims = doc["claims"]
+    assert len(claims) >= 18
+    ids = [c["id"] for c in claims]
+    assert len(set(ids)) == len(ids)
+    for c in claims:
+        assert set(FIELDS) <= set(c), c["id"]
+        assert c["verdict"] in LABELS, c
+        assert len(" ".join(c["quote"].split())) >= 25, c["id"]
+        assert c["claim"] and c["why"] and c["kind"], c["id"]
+        assert c["verdict"] == "not decidable" or (c["threshold"] and c["threshold_why"] and c["measured"]), c["id"]
+        assert c["authors"] is not None or c["authors_why"], c["id"]
+    assert sum(doc["counts"].values()) == len(claims)
+
+
+@pytest.mark.skipif(not REPORT_TEXT, reason="the report's text (../shared/seed/*.txt) is not beside this work tree")
+def test_every_quote_is_the_report_s_words():
+    text = " ".join(REPORT_TEXT[0].read_text().split())
+    from jointlab.experiments.claims import CLAIMS
+
+    for spec in CLAIMS:
+        assert " ".join(spec.quote.split()) in text, (spec.id, spec.quote)
+
+
+def test_the_table_is_rendered_from_the_records(written):
+    doc, md = written
+    for c in doc["claims"]:
+        row = next(line for line in md.splitlines() if line.startswith(f"| {c['id']} |"))
+        cells = [x.strip() for x in row.split(" | ")]
+        assert cells[3].strip("*") == c["verdict"], row
+
+
+def test_a_claim_whose_figure_cannot_be_computed_is_a_marked_row():
+    def broken(ctx):
+        return {"measured": ctx.traj("regulation", "no_such_run")}
+
+    spec = ClaimSpec("X1", "the report's words, long enough to quote", "a claim", "measured comparison", broken)
+    (rec,) = evaluate({}, claims=(spec,))
+    assert rec.verdict == "not decidable"
+    assert "could not be computed" in rec.why and "KeyError" in rec.why
+    json.loads(rp.claims_json([rec]))  # and it is valid JSON
+
+
+def test_a_record_takes_only_the_four_labels():
+    with pytest.raises(ValueError, match="verdict 'holds'"):
+        Record("X", "a quote long enough to pass the check", "c", {}, "", "", "holds", "", "", "")
+    with pytest.raises(ValueError, match="shorter than 25"):
+        Record("X", "too short", "c", {}, "", "", "reproduced", "", "", "")
+
+
+def test_the_unit_rule_maps_by_time_dimension():
+    g = units.REPORT_GAINS
+    assert g["pp_er"].si == (-500.0, -400.0, -200.0, -600.0)
+    assert g["fbl_code"].si == (5e4, 1e3) and g["fbl_table2"].si == (1e6, 3e3)
+    assert g["phi"].si == (1e3, 1e3)
+    assert units.si_pd(1.0, 3.0) == (1e6, 3e3)  # torque/rad x 1e6 N m; torque ms/rad x 1e6 x 1e-3
+    assert units.si_pd(1.0, 3.0, torque=units.TORQUE_ALTERNATIVE) == (1e3, 3.0)
 
 
 def test_every_report_run_completes(results):
@@ -75,6 +151,7 @@ def test_every_report_run_completes(results):
             assert run.trajectory.complete, (name, run.label, run.trajectory.failure)
 
 
+# --- Figs. 6 and 1 ----------------------------------------------------------------------------------
 def test_f6_free_evolution_swings_about_hanging(results):
     """The hanging pose q1 = -π/2 is the only stable equilibrium; with light friction the arm swings
     about it, losing amplitude."""
@@ -82,65 +159,115 @@ def test_f6_free_evolution_swings_about_hanging(results):
     tail = tr.q[tr.t >= tr.t[-1] - 5.0, 0]
     head = tr.q[tr.t <= 5.0, 0]
     assert tail.min() < -np.pi / 2 < tail.max()
-    assert abs(0.5 * (tail.min() + tail.max()) + np.pi / 2) < 0.25  # centred on it within a quarter rad
-    assert np.ptp(tail) < np.ptp(head)  # friction takes energy out
+    assert abs(0.5 * (tail.min() + tail.max()) + np.pi / 2) < 0.25
+    assert np.ptp(tail) < np.ptp(head)
 
 
 def test_f1_model_compensation_holds_only_with_the_exact_model(results):
-    """u = n(q, q̇) with the exact model balances the arm at rest: it may move only by the plant's
-    integration error. With mismatch the residual gravity makes it fall (Fig. 1)."""
     ok = traj(results, "model_compensation", "model_comp")
     bad = traj(results, "model_compensation_mismatch", "model_comp")
     assert np.abs(ok.q - ok.q[0]).max() < INTEGRATION_BOUND
     assert np.abs(bad.q - bad.q[0]).max() > 0.1
 
 
-def test_c1_fbl_settles_as_its_linear_error_dynamics_predict_within_100_ms(results):
-    """With the exact model fbl's error obeys ë + k_d ė + k_p e = 0: critically damped at ω = 150
-    rad/s from e0 = π/2, |e| = e0 (1 + ωt) e^{-ωt}, which enters 1 mrad at t*; the torque held over
-    each 1 ms period delays that by a few ms. The report: within 100 iterations."""
-    tr = traj(results, "regulation", "fbl")
-    ctrl = results["regulation"].by_label()["fbl"].controller
-    w = math.sqrt(ctrl.kp[0])
-    assert ctrl.kd[0] == pytest.approx(2 * w)  # the file's gains are the critically damped pair
-    e0 = np.abs(tr.e[0]).max()
-    t_star = brentq(lambda t: e0 * (1 + w * t) * math.exp(-w * t) - BAND, 1e-6, 1.0)
-    ts = settling_time(tr.t, tr.e, BAND)
-    assert t_star <= ts <= t_star + 0.005
-    assert ts <= 0.1
-    assert final(tr).max() < INTEGRATION_BOUND
+# --- C1: fbl at the report's gains by the unit rule -------------------------------------------------------
+def _zoh_double_integrator_roots(kp, kd, dt):
+    """Roots of the sampled loop ë = u, u = -kp e - kd ė held over dt: z² + (kp dt²/2 + kd dt - 2) z + (kp dt²/2 - kd dt + 1)."""
+    return np.roots([1.0, kp * dt**2 / 2 + kd * dt - 2.0, kp * dt**2 / 2 - kd * dt + 1.0])
 
 
-def test_c2_pd_offset_is_the_static_gravity_balance_and_a_stiffer_gain_shrinks_it(results):
-    """At rest the PD torque K_p e balances gravity g(q) (joint side), so the offset is g/K_p: 4x K_p
-    shrinks it; with the same K_d, 4x K_p halves the damping ratio: it overshoots (and is still
-    ringing at 2 s, so only pd's balance is checked)."""
+def test_c1_fbl_at_the_authors_gains_reaches_as_its_linear_error_dynamics_predict(records):
+    """With the exact model fbl's error obeys ë + k_d ė + k_p e = 0. At the code's (0.05, 1) per ms =
+    (5e4 1/s², 1e3 1/s) the poles are real, p1,2 = -k_d/2 ± √(k_d²/4 - k_p); from e0 the error is
+    e0 (p2 e^{p1 t} - p1 e^{p2 t})/(p2 - p1), which enters 2 % of e0 at t*; the torque held over each
+    1 ms period shifts that by a few ms. The report: within 100 iterations."""
+    kp, kd = units.REPORT_GAINS["fbl_code"].si
+    r = math.sqrt(kd**2 / 4 - kp)
+    p1, p2 = -kd / 2 + r, -kd / 2 - r
+    t_star = brentq(lambda t: (p2 * math.exp(p1 * t) - p1 * math.exp(p2 * t)) / (p2 - p1) - 0.02, 1e-4, 1.0)
+    m = records["C1"]["measured"]
+    assert t_star - 0.005 <= m["reach_time_code_gains"] <= t_star + 0.005
+    assert m["reach_time_code_gains"] <= 0.1
+
+
+def test_c1_the_table_2_fbl_pair_is_unstable_when_sampled_and_diverges(records):
+    """Table 2's FBL (1, 3) per ms = (1e6 1/s², 3e3 1/s): the sampled loop has a root outside the unit
+    circle, so the run must leave the bounded region within a few periods."""
+    kp, kd = units.REPORT_GAINS["fbl_table2"].si
+    assert np.abs(_zoh_double_integrator_roots(kp, kd, 1e-3)).max() > 1.0
+    assert np.abs(_zoh_double_integrator_roots(*units.REPORT_GAINS["fbl_code"].si, 1e-3)).max() < 1.0
+    run = records["C1"]["measured"]["table2_gains_run"]
+    assert not run["complete"] and run["rows"] <= 10
+    assert records["C1"]["measured"]["peak_tau_m_code_gains"] > 100 * drive_limit()  # no drive gives it
+
+
+# --- C2: PD ------------------------------------------------------------------------------------------
+def test_c2a_pd_offset_is_the_static_gravity_balance(results):
     exp = results["regulation"].experiment
     truth = ControllerModel.from_params(exp.arm)
+    run = results["regulation"].by_label()["pd"]
+    pd = run.trajectory
+    np.testing.assert_allclose(run.controller.kp * pd.e[-1], truth.gravity(pd.q[-1]), rtol=0.02)
+    assert final(pd).min() > BAND
+
+
+def test_c2b_a_stiffer_pd_oscillates_but_its_ringing_decays(results):
+    """4x K_p with the same K_d halves the damping ratio: more overshoot, a smaller offset, and a
+    ringing that decays (a stable loop), not a loss of stability."""
     by = results["regulation"].by_label()
     pd, stiff = by["pd"].trajectory, by["pd_stiff"].trajectory
-    np.testing.assert_allclose(by["pd"].controller.kp * pd.e[-1], truth.gravity(pd.q[-1]), rtol=0.02)  # settled
-    assert final(pd).min() > BAND
     assert np.all(final(stiff) < final(pd))
-    assert overshoot(stiff.e).max() > overshoot(pd.e).max()
+    assert overshoot(stiff.e).max() > overshoot(pd.e).max() + BAND
+    t = stiff.t
+    assert np.all(np.ptp(stiff.e[t >= 1.5], axis=0) < 0.5 * np.ptp(stiff.e[(t >= 0.5) & (t < 1.0)], axis=0))
 
 
-def test_c3_pp_offset_falls_with_gear_ratio_only_when_the_rotor_has_inertia(results, claims):
-    """Seen from the motor, M_m = J_m + M̄/K_r² and d ∝ 1/K_r: with J_m = 0 both scale alike, so
-    the same poles give the same joint-side loop and offset at every K_r; with J_m > 0 a larger K_r
-    makes the rotor dominate and the offset falls (section 4.2)."""
-    pp = traj(results, "regulation", "pp")
-    assert final(pp).max() > BAND
-    fig = claims["C3"].figures
-    assert np.all(np.diff(fig["offset_with_jm"]) < 0)
-    assert np.ptp(fig["offset_no_jm"]) <= 0.01 * fig["offset_no_jm"].max()
-    # the series starts at the file's run (4 s instead of 2 s: the same offset to well within 0.1 %)
-    assert fig["offset_with_jm"][0] == pytest.approx(final(pp).max(), rel=1e-3)
+def test_c2c_pid_removes_the_offset_given_time(results, records):
+    m = records["C2c"]["measured"]
+    assert max(m["pid_error_at_10s"]) < BAND < min(m["pd_offset"])
+    at_2 = np.abs(traj(results, "regulation", "pid").e[-1])
+    np.testing.assert_allclose(m["pid_error_at_2s"], at_2, rtol=1e-9, atol=1e-12)  # the same run, longer
 
 
-def test_c4_pp_dr_removes_the_offset_in_either_form(results):
-    """With the exact model d̂ is the exact gravity at rest (both forms: q̈ = q̈_d = 0 there), so the
-    offset goes; pp without it keeps one."""
+# --- C3, C17, C19: pp -------------------------------------------------------------------------------
+def test_c3a_pp_offset_is_the_static_balance_of_its_joint_stiffness(results):
+    exp = results["regulation"].experiment
+    truth = ControllerModel.from_params(exp.arm)
+    run = results["regulation"].by_label()["pp"]
+    c, t = run.controller, run.trajectory
+    stiffness = c.K[np.arange(c.n), np.arange(c.n)] * c.gear**2
+    np.testing.assert_allclose(stiffness * t.e[-1], truth.gravity(t.q[-1]), rtol=0.02)
+    assert final(t).max() > BAND
+
+
+def test_c3b_pp_offset_falls_with_gear_ratio_only_when_the_rotor_has_inertia(results, records):
+    """Seen from the motor, M_m = J_m + M̄/K_r² and d ∝ 1/K_r: with J_m = 0 the same poles give the
+    same joint-side loop and offset at every K_r; with J_m > 0 the rotor dominates and it falls."""
+    m = records["C3b"]["measured"]
+    assert np.all(np.diff(m["offset_with_jm"]) < 0)
+    assert np.ptp(m["offset_no_jm"]) <= 0.01 * max(m["offset_no_jm"])
+    assert m["offset_with_jm"][0] == pytest.approx(final(traj(results, "regulation", "pp")).max(), rel=1e-3)
+
+
+def test_c17_at_the_same_poles_a_higher_gear_does_not_slow_the_loop(records):
+    """The loop's speed is its poles': the time to 10 % error does not grow with K_r (it may shrink,
+    the disturbance d ∝ 1/K_r being smaller)."""
+    t10 = np.array(records["C17"]["measured"]["time_to_10pct"])
+    assert t10[-1] <= 1.1 * t10[0]
+    ceiling = np.array(records["C17"]["measured"]["joint_speed_ceiling"])
+    np.testing.assert_allclose(ceiling * np.array(records["C17"]["measured"]["gears"]), ceiling[0] * 4.0)
+
+
+def test_c19_the_report_s_pp_poles_cannot_be_sampled_at_its_dt(records):
+    m = records["C19"]["measured"]
+    assert m["max_abs_s_dt"] > 1.0
+    for key in ("regulation_run", "tracking_run"):
+        assert not m[key]["complete"] and m[key]["rows"] <= 10, m[key]
+    assert m["file_poles_complete"]
+
+
+# --- C4: pp_dr ---------------------------------------------------------------------------------------
+def test_c4a_pp_dr_removes_the_offset_in_either_form(results):
     by = results["regulation"].by_label()
     assert by["pp_dr"].controller.acceleration == "reference"
     assert by[rp.PP_DR_MEASURED].controller.acceleration == "measured"
@@ -149,28 +276,26 @@ def test_c4_pp_dr_removes_the_offset_in_either_form(results):
     assert final(by["pp"].trajectory).max() > BAND
 
 
-def test_c4_timing_is_set_by_the_poles_and_100_ms_needs_faster_ones(results):
+def test_c4b_at_the_report_s_pp_er_poles_pp_dr_leaves_the_bounded_region(records):
+    m = records["C4b"]["measured"]
+    assert m["report_poles"] == [-500.0, -400.0, -200.0, -600.0]
+    assert not m["report_poles_run"]["complete"] and m["report_poles_run"]["rows"] <= 5
+    assert 0.5 <= m["largest_running_scale"] < 1.0  # half of them runs (measured below), all of them does not
+    assert m["reach_time_half_poles"] <= 0.1
+    assert m["peak_tau_m_half_poles"] > 100 * drive_limit()
+
+
+def test_c4b_the_file_s_poles_are_set_by_the_slowest_mode(results):
     """pp_dr shares pp's poles (slowest -11 1/s: a mode from π/2 needs ln(π/2 / 1e-3)/11 = 0.67 s to
-    reach 1 mrad), in both forms far from the report's 100 ms; with poles 10x faster it is there."""
-    by = results["regulation"].by_label()
-    slowest = 11.0
-    t_mode = math.log((np.pi / 2) / BAND) / slowest
-    for label in ("pp_dr", rp.PP_DR_MEASURED):
-        tr = by[label].trajectory
-        assert settling_time(tr.t, tr.e, BAND) > 0.5 * t_mode > 0.15
-    exp = results["regulation"].experiment
-    _, fast_tr = rerun(results, "regulation", "pp_dr", {"poles": [-130.0, -150.0, -110.0, -180.0]},
-                       ControllerModel.from_params(exp.arm))
-    assert settling_time(fast_tr.t, fast_tr.e, BAND) <= 0.15
+    reach 1 mrad), far from 100 ms."""
+    tr = traj(results, "regulation", "pp_dr")
+    assert settling_time(tr.t, tr.e, BAND) > 0.5 * math.log((np.pi / 2) / BAND) / 11.0 > 0.15
 
 
+# --- C5: LQR ----------------------------------------------------------------------------------------
 def test_c5_lqr_weights_trade_speed_for_torque(results):
-    """The report's Figs. 9-10: more weight on Q is quicker with larger torque, more on R the
-    opposite; without d none reaches the pose, with it the offset goes."""
     by = results["lqr_study"].by_label()
     a, b, c = (by[k].trajectory for k in ("lqr_q1_r2", "lqr_q1_r1", "lqr_q1.5_r1"))
-    from jointlab.sim.metrics import rise_time
-
     t10 = [rise_time(t.t, t.e, 0.9) for t in (a, b, c)]
     peak = [np.abs(t.u).max() for t in (a, b, c)]
     assert t10[2] < t10[1] < t10[0]
@@ -179,8 +304,8 @@ def test_c5_lqr_weights_trade_speed_for_torque(results):
     assert final(by["lqr_q1_r1_dr"].trajectory).max() < BAND
 
 
+# --- C6: nominal tracking ---------------------------------------------------------------------------
 def test_c6_nominal_tracking(results):
-    """Fig. 11: fbl tracks with the smallest error; under pp q2's error exceeds q1's."""
     by = results["tracking"].by_label()
     errs = {k: rms(r.trajectory).max() for k, r in by.items()}
     assert min(errs, key=errs.get) == "fbl"
@@ -188,10 +313,11 @@ def test_c6_nominal_tracking(results):
     assert pp[1] > pp[0]
 
 
-def test_c7_fbl_misses_by_the_static_balance_of_its_model_error_without_oscillating(results):
+# --- C7: mismatched regulation ----------------------------------------------------------------------
+def test_c7ab_fbl_misses_by_the_static_balance_of_its_model_error_without_oscillating(results, records):
     """At rest fbl applies M̂(q)K_p e + ĝ(q) and the arm needs g(q): the steady error solves that
-    balance (computed here from the controller's own law at rest). It is a steady offset far above
-    the integration bound, yet inside the 1 mrad band, and nothing oscillates in the last second."""
+    balance (from the controller's own law at rest). It is far above the integration bound yet
+    inside 1 mrad, and nothing moves in the last second."""
     res = results["regulation_mismatch"]
     exp, run = res.experiment, res.by_label()["fbl"]
     truth = ControllerModel.from_params(exp.arm)
@@ -208,91 +334,109 @@ def test_c7_fbl_misses_by_the_static_balance_of_its_model_error_without_oscillat
     assert 100 * INTEGRATION_BOUND < np.abs(tr.e[-1]).max() < BAND
     tail = tr.t >= tr.t[-1] - 1.0
     assert np.ptp(tr.e[tail], axis=0).max() < INTEGRATION_BOUND
-    assert np.abs(tr.dq[tail]).max() < INTEGRATION_BOUND
-    np.testing.assert_allclose(rp.fbl_predicted_steady_error(results), qd - q_eq, rtol=1e-3, atol=INTEGRATION_BOUND)
+    np.testing.assert_allclose(records["C7a"]["measured"]["predicted_static_error"], qd - q_eq, rtol=1e-3,
+                               atol=INTEGRATION_BOUND)
+    # the offset scales as 1/K_p: at the rule's gains (5e4 against the file's 22500) it is smaller
+    assert np.abs(records["C7a"]["measured"]["final_error_rule_gains"]).max() < np.abs(tr.e[-1]).max()
 
 
-def test_c7_pd_and_pp_laws_do_not_see_the_mismatch_only_pp_s_design_does(results):
-    """pd reads no model; pp's law reads only its gains, so pp designed on the nominal model runs
-    the nominal trajectory bit for bit on the same plant. pp designed on the believed M̄ has other
-    gains, and its offset is the static balance of those: stiffness K_r² K_p,m e = g(q)."""
+def test_c7c_pd_does_not_see_the_mismatch(results):
+    np.testing.assert_array_equal(traj(results, "regulation", "pd").q, traj(results, "regulation_mismatch", "pd").q)
+
+
+def test_c7d_pp_designed_on_the_belief_changes_only_through_its_gains(results):
+    """pp's law reads only its gains: designed on the nominal model it runs the nominal trajectory
+    bit for bit on the same plant. Designed on the believed M̄ (as the report's code does) its
+    stiffer gains move the offset by more than "almost the same"."""
     nom, mis = results["regulation"].by_label(), results["regulation_mismatch"].by_label()
-    np.testing.assert_array_equal(nom["pd"].trajectory.q, mis["pd"].trajectory.q)
     exp_m = results["regulation_mismatch"].experiment
     spec = next(s for s in exp_m.controllers if s.label == "pp")
     _, tr = rerun(results, "regulation_mismatch", "pp", spec.gains, ControllerModel.from_params(exp_m.arm))
     np.testing.assert_array_equal(tr.q, nom["pp"].trajectory.q)
-    truth = ControllerModel.from_params(exp_m.arm)
-    for run in (nom["pp"], mis["pp"]):
-        c, t = run.controller, run.trajectory
-        stiffness = c.K[np.arange(c.n), np.arange(c.n)] * c.gear**2
-        np.testing.assert_allclose(stiffness * t.e[-1], truth.gravity(t.q[-1]), rtol=0.02)
-    assert np.all(final(mis["pp"].trajectory) < final(nom["pp"].trajectory))  # the heavier belief, stiffer gains
+    a, b = final(nom["pp"].trajectory).max(), final(mis["pp"].trajectory).max()
+    assert abs(b - a) / a > SAME
 
 
-def test_c7_the_d_term_from_a_wrong_model_can_make_pp_worse(claims):
-    """The report: with a model "far" from the nominal one the d term may enlarge the error. At least
-    one of the draws at n_r = 0.5 or 1 ends pp_dr (either form) worse than pp."""
-    draws = claims["C7"].figures["draws"]
-    assert sum(d[label] for d in draws.values() for label in ("pp_dr", rp.PP_DR_MEASURED)) >= 1
+def test_c7ef_the_d_term_from_a_wrong_model_helps_in_the_file_s_draw_and_can_hurt_in_others(results, records):
+    pp = final(traj(results, "regulation_mismatch", "pp")).max()
+    for label in ("pp_dr", rp.PP_DR_MEASURED):
+        assert final(traj(results, "regulation_mismatch", label)).max() < pp
+    d = records["C7f"]["measured"]["n_r_0.5"]
+    assert max(d["pp_dr"], d[rp.PP_DR_MEASURED]) >= 1
 
 
-def test_c8_the_sliding_term_is_bandwidth_and_matched_pp_does_as_well(results, claims):
+# --- C10-C15: mismatched tracking and the conclusion ----------------------------------------------------
+def test_c10_fbl_s_early_error_is_smaller_with_the_heavier_belief(results):
+    early = lambda tr: np.abs(tr.e[tr.t < 0.2]).max()  # noqa: E731
+    assert early(traj(results, "tracking_mismatch", "fbl")) < early(traj(results, "tracking", "fbl"))
+
+
+def test_c11_pd_tracks_the_same_pp_does_not(results):
+    np.testing.assert_array_equal(traj(results, "tracking", "pd").q, traj(results, "tracking_mismatch", "pd").q)
+    a, b = rms(traj(results, "tracking", "pp")).max(), rms(traj(results, "tracking_mismatch", "pp")).max()
+    assert abs(b - a) / a > SAME
+
+
+def test_c12_pd_s_error_does_not_grow_along_the_chain(results):
+    e = rms(traj(results, "tracking_mismatch", "pd"))
+    assert e[0] > e[1]
+
+
+def test_c14_c15_fbl_deteriorates_yet_tracks_best_with_mismatch(results):
+    by = results["tracking_mismatch"].by_label()
+    fbl = rms(by["fbl"].trajectory).max()
+    assert fbl < min(rms(by[k].trajectory).max() for k in ("pp", "pp_dr", "pp_sm", "lqr"))
+    assert fbl >= 2.0 * rms(traj(results, "tracking", "fbl")).max()
+
+
+# --- C8, C9, C13: sliding mode ----------------------------------------------------------------------
+def test_c8_the_sliding_term_is_bandwidth_and_matched_pp_does_as_well(results, records):
     """Inside the layer K_s sat(S, φ) = (K_s/φ)(γe + ė): extra linear gain. With φ = 1000 rad/s S
     never leaves it, so pp_sm is pp_dr at the in-layer poles (to rounding), and pp at those poles
-    is not beaten by a large factor: the report's factor (reproduced against pp's own poles) is
-    bandwidth."""
+    is not beaten by a large factor."""
     by = results["tracking_mismatch"].by_label()
-    pp, sm = by["pp"].trajectory, by["pp_sm"].trajectory
+    pp, smr = by["pp"].trajectory, by["pp_sm"].trajectory
     ctrl = by["pp_sm"].controller
-    assert np.all(np.abs(sm.extras["s"]) < ctrl.phi)
+    assert np.all(np.abs(smr.extras["s"]) < ctrl.phi)
     peak = lambda t: np.abs(t.e[:, 1]).max()  # noqa: E731
-    assert peak(pp) / peak(sm) >= LARGE_FACTOR  # Fig. 15 as printed
-    poles = rp.in_layer_poles(ctrl)
+    assert peak(pp) / peak(smr) >= LARGE_FACTOR  # the printed factor, at the file's gains
+    assert abs(peak(pp) - 0.5) < 0.15 and abs(peak(smr) - 0.09) < 0.03
+    poles = sm.in_layer_poles(ctrl)
     names = ("poles", "design", "reference_scaling", "structure", "feedforward")
     base = {k: v for k, v in next(s for s in results["tracking_mismatch"].experiment.controllers
                                    if s.label == "pp_sm").gains.items() if k in names}
-    matched_pp, tr_pp = rerun(results, "tracking_mismatch", "pp", {**base, "poles": poles}, results["tracking_mismatch"].model)
-    np.testing.assert_allclose(matched_pp.K, rp.in_layer_gain(ctrl), rtol=1e-9, atol=1e-9)
-    _, tr_dr = rerun(results, "tracking_mismatch", "pp_dr", {**base, "poles": poles}, results["tracking_mismatch"].model)
-    np.testing.assert_allclose(tr_dr.q, sm.q, rtol=0, atol=1e-9)
-    assert peak(tr_pp) / peak(sm) < LARGE_FACTOR
-    m = claims["C8"].figures["matched"]
-    assert m["pp"] == pytest.approx(peak(tr_pp)) and m["pp_dr"] == pytest.approx(peak(tr_dr))
+    model = results["tracking_mismatch"].model
+    matched_pp, tr_pp = rerun(results, "tracking_mismatch", "pp", {**base, "poles": poles}, model)
+    np.testing.assert_allclose(matched_pp.K, sm.in_layer_gain(ctrl), rtol=1e-9, atol=1e-9)
+    _, tr_dr = rerun(results, "tracking_mismatch", "pp_dr", {**base, "poles": poles}, model)
+    np.testing.assert_allclose(tr_dr.q, smr.q, rtol=0, atol=1e-9)
+    assert peak(tr_pp) / peak(smr) < LARGE_FACTOR
+    assert records["C8b"]["measured"]["peak_e2_pp_matched"] == pytest.approx(peak(tr_pp))
 
 
-def test_c9_with_phi_in_the_report_s_units_the_layer_is_never_left(results, claims):
+def test_c8a_the_report_s_pp_sm_poles_do_not_run_and_the_ratio_follows_k_s(records):
+    m = records["C8a"]["measured"]
+    assert not m["report_poles_run"]["complete"] and m["report_poles_run"]["rows"] <= 10
+    ratios = [r for _, r in m["ratio_by_ks"]]
+    assert max(ratios) / min(ratios) > 3.0  # the figure depends on a gain the report does not give
+
+
+def test_c9_with_phi_in_the_report_s_units_the_layer_is_never_left(results, records):
     """φ = 1 rad/ms = 1000 rad/s. S = γe + ė starts at q̇_d(0) - q̇(0) = (10, 0) rad/s (eq. 27) and
-    stays far inside for every (γ, K_s) tried: the robust term never saturates, no discontinuous
-    phase exists. The logged S is the definition γe + ė."""
+    stays far inside for every (γ, K_s) tried."""
     run = results["tracking_mismatch"].by_label()["pp_sm"]
     tr, ctrl = run.trajectory, run.controller
     np.testing.assert_allclose(ctrl.phi, 1000.0)
     np.testing.assert_allclose(tr.extras["s"], ctrl.gamma * tr.e + (tr.dqd - tr.dq), rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(tr.extras["s"][0], [10.0, 0.0], atol=1e-9)
     assert np.abs(tr.extras["s"]).max() < 0.1 * ctrl.phi.min()
-    grid = claims["C9"].figures["grid"]
-    assert len(grid) == len(rp.SLIDING_GAMMAS) * len(rp.SLIDING_KS)
-    for (gamma, ks), g in grid.items():
-        assert g["complete"], (gamma, ks)
-        assert g["max_s"].max() < ctrl.phi.min(), (gamma, ks)
+    m = records["C9"]["measured"]
+    assert m["grid_max_s"] < ctrl.phi.min() and m["grid_largest_fraction_outside"] == 0.0
+    assert m["phi_1_rad_per_s_outside_first_150ms"][0] > 0.5 and max(m["phi_1_rad_per_s_outside_after"]) > 0.05
 
 
-def test_c9_a_layer_of_1_rad_per_s_is_left_throughout(claims):
-    """The former reading (φ = 1 rad/s, K_s = 300 N m): with mismatch and eq. 27's fast reference S
-    keeps leaving the layer after the first 150 ms, so there is no clean split into phases either."""
-    fig = claims["C9"].figures
-    assert fig["si_number_before"][0] > 0.5  # joint 1 starts 10 rad/s behind: saturated
-    assert fig["si_number_after"].max() > 0.05
-
-
-def test_reproduction_table_says_what_the_tests_find(results, claims, tmp_path):
-    """yes/no per claim as established above: F6-C3, C5, C6 hold; C4 (100 ms) needs faster poles; C7's
-    fbl stays within 1 mrad without oscillating; C8's factor is bandwidth; C9's layer is never left."""
-    expected = {"F6": True, "F1": True, "C1": True, "C2": True, "C3": True, "C4": False, "C5": True,
-                "C6": True, "C7": False, "C8": False, "C9": False}
-    assert {k: c.holds for k, c in claims.items()} == expected
-    text = rp.write_reproduction(results, tmp_path).read_text()
-    for key, holds in expected.items():
-        row = next(line for line in text.splitlines() if line.startswith(f"| {key} |"))
-        assert ("| yes |" in row) == holds, row
+def test_c13_pp_sm_s_torque_does_not_chatter_inside_the_layer(results):
+    c = sm.chatter(traj(results, "tracking_mismatch", "pp_sm").u)
+    assert c.max() < 0.2
+    flip = np.tile([1.0, -1.0], 50)[:, None]  # a torque that reverses every period: the index's top
+    assert sm.chatter(flip)[0] == 1.0

@@ -1,0 +1,58 @@
+"""The report's claims, one per record, each judged on the runs of ``jointlab reproduce``.
+
+A claim is data (:class:`ClaimSpec`: id, the report's words verbatim, what is tested, what kind of
+verdict) plus the function that measures it; :func:`evaluate` turns each into a :class:`Record`
+(measured figures, threshold and why, one of the four :data:`LABELS`, why). A claim whose figure
+cannot be computed (an error in its runs or its arithmetic) becomes a "not decidable" record that
+says why, never a traceback or a missing row. The report's numbers enter through the one unit rule
+of :mod:`jointlab.experiments.units`.
+
+Modules: :mod:`.nominal` (Figs. 1, 6-11), :mod:`.mismatch` (Figs. 12-14, the conclusion),
+:mod:`.sliding` (Figs. 15-16), :mod:`.common` (the record, figures, extra runs).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from jointlab.experiments.claims import authors, mismatch, nominal, sliding
+from jointlab.experiments.claims.common import LABELS, ClaimSpec, Context, Record, Results
+
+__all__ = ["CLAIMS", "LABELS", "ClaimSpec", "Context", "Record", "authors_figure", "evaluate"]
+
+#: Every claim, in the order of the report.
+CLAIMS: tuple[ClaimSpec, ...] = nominal.CLAIMS + mismatch.CLAIMS + sliding.CLAIMS
+
+
+def authors_figure(spec: ClaimSpec, cache: dict) -> tuple[Any, str]:
+    """The same figure from the authors' own loop (:mod:`.authors`), or (None, why)."""
+    try:
+        import jointlab.witness  # noqa: F401
+    except Exception as exc:  # noqa: BLE001  - absent, or not importable: the field says which
+        return None, f"jointlab.witness (the authors' loop) is not usable in this tree ({type(exc).__name__}: {exc})"
+    figure = authors.FIGURES.get(spec.id)
+    if figure is None:
+        return None, ("not computed on the authors' loop: it has no run for this claim (its exp_main.m has one "
+                      "gain set per controller, no K_r series, seeds, LQR weights or sliding surface log)")
+    try:
+        return figure(cache), authors.WHERE
+    except Exception as exc:  # noqa: BLE001  - a witness that cannot compute is a marked field
+        return None, f"the authors' loop could not compute it: {type(exc).__name__}: {exc}"
+
+
+def evaluate(results: Results, *, claims: tuple[ClaimSpec, ...] = CLAIMS) -> list[Record]:
+    """One :class:`Record` per claim, in order; a claim that raises is a "not decidable" record."""
+    ctx, witness_runs = Context(results), {}
+    out = []
+    for spec in claims:
+        figure, figure_why = authors_figure(spec, witness_runs)
+        base = dict(id=spec.id, quote=spec.quote, claim=spec.claim, kind=spec.kind, authors=figure,
+                    authors_why=figure_why)
+        try:
+            fields = spec.judge(ctx)
+            out.append(Record(**base, **fields))
+        except Exception as exc:  # noqa: BLE001  - every claim gets its row, with the reason it has no figure
+            out.append(Record(**base, measured={}, threshold="", threshold_why="", verdict="not decidable",
+                              why=f"its figure could not be computed: {type(exc).__name__}: {exc}", gains="",
+                              figure=""))
+    return out

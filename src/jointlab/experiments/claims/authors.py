@@ -1,0 +1,167 @@
+"""The same figures on the authors' own loop (:mod:`jointlab.witness`), for the ``authors`` field.
+
+Each function takes a cache (one dict per :func:`~jointlab.experiments.claims.evaluate`) and returns
+the figure a claim measures, computed on the authors' MATLAB loop as ported (their map: ms units,
+g0 = 0.00981, their clamps and gains, their ``place``), in SI, with the same thresholds' quantity.
+Claims with no entry here get ``authors = None`` and say why.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable
+
+import numpy as np
+
+from jointlab.experiments.claims.common import REACH_FRACTION
+
+#: What every figure here is computed on.
+WHERE = ("the authors' loop as ported in jointlab.witness (their units, g0, clamps, gains and place), "
+         "figures in SI")
+
+
+def _run(cache: dict, controller: str, experiment: str, mismatch: bool = False, steps: int = 2000):
+    key = ("witness", controller, experiment, mismatch, steps)
+    if key not in cache:
+        from jointlab import witness
+
+        cache[key] = witness.run(controller, experiment=experiment, mismatch=mismatch, steps=steps)
+    return cache[key]
+
+
+def _e(r) -> np.ndarray:
+    return r.qd - r.q
+
+
+def _final(r) -> list[float]:
+    return np.abs(_e(r)[-1]).tolist()
+
+
+def _rms(r) -> list[float]:
+    return np.sqrt(np.mean(_e(r) ** 2, axis=0)).tolist()
+
+
+def _reach(r) -> float | None:
+    """Time from which every joint stays within REACH_FRACTION of the initial error [s]; None if never."""
+    if r.diverged_row is not None:
+        return None
+    e = np.abs(_e(r)).max(axis=1)
+    outside = np.flatnonzero(e > REACH_FRACTION * e[0])
+    if not len(outside):
+        return 0.0
+    return None if outside[-1] + 1 >= len(e) else float(r.t[outside[-1] + 1])
+
+
+def _status(r) -> dict[str, Any]:
+    return {"diverged_row": r.diverged_row, "first_clamped_row": r.first_clamped_row()}
+
+
+def f6(c):
+    r = _run(c, "free", "regulation", steps=10000)
+    tail = r.q[r.t >= r.t[-1] - 5.0, 0]
+    return {"q1_low": float(tail.min()), "q1_high": float(tail.max()), "q1_centre": float(0.5 * (tail.min() + tail.max()))}
+
+
+def c1(c):
+    r = _run(c, "fbl", "regulation")
+    return {"reach_time": _reach(r), **_status(r)}
+
+
+def c2a(c):
+    r = _run(c, "pd", "regulation")
+    return {"offset": _final(r), **_status(r)}
+
+
+def c3a(c):
+    r = _run(c, "pp", "regulation")
+    return {"offset_pp": _final(r), "offset_pd": _final(_run(c, "pd", "regulation")), **_status(r)}
+
+
+def c4a(c):
+    return {"final_pp": _final(_run(c, "pp", "regulation")), "final_pp_er": _final(_run(c, "pp_er", "regulation"))}
+
+
+def c4b(c):
+    r = _run(c, "pp_er", "regulation")
+    return {"reach_time_pp_er": _reach(r), **_status(r)}
+
+
+def c6a(c):
+    return {"rms_pp": _rms(_run(c, "pp", "tracking"))}
+
+
+def _tracking_rms(c, mismatch: bool) -> dict[str, float]:
+    return {k: float(max(_rms(_run(c, k, "tracking", mismatch)))) for k in ("fbl", "pd", "pp", "pp_er", "pp_sm", "lqr")}
+
+
+def c6b(c):
+    return {"rms_max_joint": _tracking_rms(c, False)}
+
+
+def c7a(c):
+    r = _run(c, "fbl", "regulation", True)
+    return {"final_error": _final(r), **_status(r)}
+
+
+def c7b(c):
+    r = _run(c, "fbl", "regulation", True)
+    tail = r.t >= r.t[-1] - 1.0
+    return {"ripple_last_1s": np.ptp(_e(r)[tail], axis=0).tolist()}
+
+
+def c7c(c):
+    a, b = _run(c, "pd", "regulation"), _run(c, "pd", "regulation", True)
+    return {"trajectory_change": float(np.abs(a.q - b.q).max())}
+
+
+def c7d(c):
+    a, b = _final(_run(c, "pp", "regulation")), _final(_run(c, "pp", "regulation", True))
+    return {"offset_nominal": a, "offset_mismatch": b, "relative_change": abs(max(b) - max(a)) / max(a)}
+
+
+def c7e(c):
+    return {"final_pp": _final(_run(c, "pp", "regulation", True)), "final_pp_er": _final(_run(c, "pp_er", "regulation", True))}
+
+
+def c8a(c):
+    pp, sm = _run(c, "pp", "tracking", True), _run(c, "pp_sm", "tracking", True)
+    a, b = float(np.abs(_e(pp)[:, 1]).max()), float(np.abs(_e(sm)[:, 1]).max())
+    return {"peak_e2_pp": a, "peak_e2_pp_sm": b, "ratio": a / b}
+
+
+def c10(c):
+    early = lambda r: float(np.abs(_e(r)[r.t < 0.2]).max())  # noqa: E731
+    return {"peak_error_first_0.2s_nominal": early(_run(c, "fbl", "tracking")),
+            "peak_error_first_0.2s_mismatch": early(_run(c, "fbl", "tracking", True))}
+
+
+def _same(c, k):
+    a, b = _rms(_run(c, k, "tracking")), _rms(_run(c, k, "tracking", True))
+    return {"rms_nominal": a, "rms_mismatch": b, "relative_change": abs(max(b) - max(a)) / max(a)}
+
+
+def c12(c):
+    return {"rms_per_joint": {k: _rms(_run(c, k, "tracking", True)) for k in ("fbl", "pd", "pp")}}
+
+
+def c14(c):
+    return {"rms_max_joint_nominal": _tracking_rms(c, False), "rms_max_joint_mismatch": _tracking_rms(c, True)}
+
+
+def c15(c):
+    a, b = max(_rms(_run(c, "fbl", "tracking"))), max(_rms(_run(c, "fbl", "tracking", True)))
+    return {"rms_nominal": a, "rms_mismatch": b, "ratio": b / a}
+
+
+def c13(c):
+    from jointlab.experiments.claims.sliding import chatter
+
+    return {"chatter_pp_sm": chatter(_run(c, "pp_sm", "tracking", True).u).tolist(),
+            "chatter_pp": chatter(_run(c, "pp", "tracking", True).u).tolist()}
+
+
+#: Claim id -> its figure on the authors' loop.
+FIGURES: dict[str, Callable[[dict], dict[str, Any]]] = {
+    "F6": f6, "C1": c1, "C2a": c2a, "C3a": c3a, "C4a": c4a, "C4b": c4b, "C6a": c6a, "C6b": c6b, "C7a": c7a,
+    "C7b": c7b, "C7c": c7c, "C7d": c7d, "C7e": c7e, "C8a": c8a, "C10": c10, "C11a": lambda c: _same(c, "pd"),
+    "C11b": lambda c: _same(c, "pp"), "C12": c12, "C13": c13, "C14": c14, "C15": c15,
+}
