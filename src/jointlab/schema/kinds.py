@@ -349,6 +349,13 @@ class Step(Section):
     q_start: Optional[Vector(unit="rad")] = Field(None, description="[rad] (default 0)")
     size: Vector(scalar=True, unit="rad") = Field(description="the step per joint [rad], nonzero")
 
+    @model_validator(mode="after")
+    def _nonzero(self) -> "Step":
+        for i, s in enumerate(self.size):
+            if s == 0:
+                fail(f"expected a nonzero step [rad], got {s!r}", key=f"size[{i}]")
+        return self
+
 
 class Spec(Section):
     """What the step response must meet."""
@@ -367,6 +374,12 @@ class Search(Section):
     grid: Whole(2, 200) = Field(29, description="grid points per scale")
     horizon: Optional[Number(gt=0, le=100.0, unit="s")] = Field(None, description="[s] (default max(2, 3·settling_time))")
     refine: Flag = Field(True, description="refine the best grid point")
+
+    @model_validator(mode="after")
+    def _box(self) -> "Search":
+        if self.scale_min >= self.scale_max:
+            fail(f"expected 0 < scale_min < scale_max, got {self.scale_min!r}, {self.scale_max!r}", key="scale_max")
+        return self
 
 
 class Verify(Section):

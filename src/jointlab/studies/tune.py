@@ -62,22 +62,18 @@ class TuneSpec:
     peak_motor_torque: tuple[float, ...]
 
     def __post_init__(self) -> None:
-        n = len(self.step)
-        if len(self.q_start) != n or len(self.peak_motor_torque) != n:
-            raise ConfigError(f"spec: expected q_start, step and peak_motor_torque of {n} joints each")
-        for i, s in enumerate(self.step):
-            if not math.isfinite(s) or s == 0:
-                raise ConfigError(f"step.size[{i}]: expected a nonzero step [rad], got {s!r}")
-        for name, value, lo in (("settling_time", self.settling_time, 0.0), ("band", self.band, 0.0)):
-            if not (math.isfinite(value) and value > lo):
-                raise ConfigError(f"spec.{name}: expected a value > 0, got {value!r}")
-        if self.band >= 1:
-            raise ConfigError(f"spec.band: expected a fraction of the step < 1, got {self.band!r}")
-        if not (math.isfinite(self.overshoot) and self.overshoot >= 0):
-            raise ConfigError(f"spec.overshoot: expected a fraction >= 0, got {self.overshoot!r}")
-        for i, u in enumerate(self.peak_motor_torque):
-            if not (math.isfinite(u) and u > 0):
-                raise ConfigError(f"spec.peak_motor_torque[{i}]: expected a torque > 0 N·m, got {u!r}")
+        # the tune file's [step] and [spec] sections of the schema, for files and Python callers alike
+        from jointlab.schema.core import validate
+        from jointlab.schema.kinds import Spec, Step
+
+        size = validate(Step, {"size": self.step}, where="step").size  # its length is the joint count
+        n = len(size)
+        step = validate(Step, {"q_start": self.q_start, "size": size}, where="step", n=n)
+        spec = validate(Spec, {"settling_time": self.settling_time, "band": self.band, "overshoot": self.overshoot,
+                               "peak_motor_torque": self.peak_motor_torque}, where="spec", n=n)
+        for name, value in (("q_start", step.q_start), ("step", step.size), ("settling_time", spec.settling_time),
+                            ("band", spec.band), ("overshoot", spec.overshoot), ("peak_motor_torque", spec.peak_motor_torque)):
+            object.__setattr__(self, name, value)
 
     @property
     def n(self) -> int:
@@ -96,12 +92,14 @@ class SearchOptions:
     refine: bool = True
 
     def __post_init__(self) -> None:
-        if not (0 < self.scale_min < self.scale_max and math.isfinite(self.scale_max)):
-            raise ConfigError(f"search.scale_min, scale_max: expected 0 < min < max, got {self.scale_min!r}, {self.scale_max!r}")
-        if isinstance(self.grid, bool) or not isinstance(self.grid, int) or not 2 <= self.grid <= 200:
-            raise ConfigError(f"search.grid: expected a whole number from 2 to 200, got {self.grid!r}")
-        if not (math.isfinite(self.horizon) and 0 < self.horizon <= 100):
-            raise ConfigError(f"search.horizon: expected a time from 0 to 100 s, got {self.horizon!r}")
+        from dataclasses import asdict
+
+        from jointlab.schema.core import validate
+        from jointlab.schema.kinds import Search
+
+        checked = validate(Search, asdict(self), where="search")
+        for name in ("scale_min", "scale_max", "grid", "horizon", "refine"):
+            object.__setattr__(self, name, getattr(checked, name))
 
 
 @dataclass(frozen=True, eq=False)
