@@ -34,17 +34,23 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 from dataclasses import dataclass
 from typing import Any, Sequence
 
 import control
 import mujoco
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from jointlab.control.base import Controller
 from jointlab.errors import ConfigError
 from jointlab.plant.mujoco_plant import Plant
 from jointlab.plant.options import PlantOptions
+
+#: BLAS threads for the loop's eigenvalues: a delayed loop's matrix is a few hundred states, where
+#: threads only contend (on a shared 2-core machine a 400-state eig took 8 s on 2+ threads, 0.2 s on 1).
+EIG_THREADS = 1
 
 #: Relative step of the central differences (positions [rad], velocities [rad/s]).
 FD_STEP = 1e-6
@@ -79,13 +85,19 @@ class Margins:
     """Loop-at-a-time margins at the plant input (each joint's loop broken, the others closed).
 
     Attributes:
-        gain: gain margin per joint (python-control's ``stability_margins``, a factor; inf if the
-            phase never crosses −180°). phase: phase margin [deg]. crossover: gain-crossover
-            frequency [rad/s]. delay: delay margin, phase / crossover [s]; delay_periods: the same
-            in control periods. The ``min_*`` values are the smallest over the joints.
+        gain: upper gain margin per joint, the smallest factor > 1 at a phase crossover of
+            python-control's ``stability_margins`` (``returnall``); inf if none. gain_lower: the
+            largest factor < 1 (a loop that gravity makes open-loop unstable needs at least that
+            much gain), 0 if none. phase: phase margin [deg] and crossover: its gain-crossover
+            frequency [rad/s], at the crossover with the shortest delay margin; delay: that delay
+            margin, phase / crossover [s] (negative: the loop is unstable already);
+            delay_periods: the same in control periods. The ``min_*`` values are the smallest
+            over the joints. Classical margins judge the closed loop only when the broken loop is
+            itself stable; the spectral radius of :class:`LinearLoop` always does.
     """
 
     gain: tuple[float, ...]
+    gain_lower: tuple[float, ...]
     phase: tuple[float, ...]
     crossover: tuple[float, ...]
     delay: tuple[float, ...]
@@ -404,23 +416,45 @@ def continuous_poles(controller: Controller, plant: Plant, qpos: np.ndarray, q_d
 def margins_of(open_loop, n: int, dt: float) -> Margins:
     """Loop-at-a-time margins of the open loop L (n×n, negative-feedback convention, D = 0)."""
     A, B, C, _ = _matrices(open_loop)
-    gains, phases, cross, delays = [], [], [], []
+    gains, lowers, phases, cross, delays = [], [], [], [], []
     for j in range(n):
         o = [i for i in range(n) if i != j]
         Aj = A - B[:, o] @ C[o, :] if o else A
         Lj = control.ss(Aj, B[:, [j]], C[[j], :], np.zeros((1, 1)), dt)
-        gm, pm, _sm, _wpc, wgc, _wms = control.stability_margins(Lj)
-        gm, pm, wgc = float(gm), float(pm), float(wgc)
-        gains.append(gm if math.isfinite(gm) else math.inf)
-        phases.append(pm)
-        cross.append(wgc)
-        delays.append(math.radians(pm) / wgc if (math.isfinite(pm) and math.isfinite(wgc) and wgc > 0) else math.inf)
-    return Margins(tuple(gains), tuple(phases), tuple(cross), tuple(delays), tuple(d / dt for d in delays))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # its note that it falls back to the 'frd' method
+            gm, pm, _sm, _wpc, wgc, _wms = control.stability_margins(Lj, returnall=True)
+        gm = np.atleast_1d(np.asarray(gm, float))
+        upper, lower = gm[gm > 1.0], gm[(gm < 1.0) & (gm > 0.0)]
+        gains.append(float(upper.min()) if upper.size else math.inf)
+        lowers.append(float(lower.max()) if lower.size else 0.0)
+        pm, wgc = np.atleast_1d(np.asarray(pm, float)), np.atleast_1d(np.asarray(wgc, float))
+        ok = np.isfinite(pm) & np.isfinite(wgc) & (wgc > 0)
+        if ok.any():  # the crossover whose phase margin lasts the shortest delay (a negative one: unstable)
+            d = np.radians(pm[ok]) / wgc[ok]
+            i = int(np.argmin(np.where(d >= 0, d, -np.inf) if (d < 0).any() else d))
+            phases.append(float(pm[ok][i]))
+            cross.append(float(wgc[ok][i]))
+            delays.append(float(d[i]))
+        else:
+            phases.append(math.inf)
+            cross.append(math.nan)
+            delays.append(math.inf)
+    return Margins(tuple(gains), tuple(lowers), tuple(phases), tuple(cross), tuple(delays), tuple(d / dt for d in delays))
+
+
+def eigenvalues(A: np.ndarray) -> np.ndarray:
+    """Eigenvalues of a loop matrix (on :data:`EIG_THREADS` BLAS threads)."""
+    A = np.asarray(A)
+    if not A.size:
+        return np.zeros(0, complex)
+    with threadpool_limits(limits=EIG_THREADS):
+        return np.linalg.eigvals(A)
 
 
 def spectral_radius(sys) -> float:
-    A = np.asarray(sys.A)
-    return float(np.max(np.abs(np.linalg.eigvals(A)))) if A.size else 0.0
+    w = eigenvalues(sys.A)
+    return float(np.max(np.abs(w))) if w.size else 0.0
 
 
 def linear_loop(controller: Controller, plant: Plant, *, q_d: Sequence[float], options: PlantOptions | None = None,
@@ -454,7 +488,7 @@ def linear_loop(controller: Controller, plant: Plant, *, q_d: Sequence[float], o
     if q_op is not None:  # linearize at the given pose instead, the rotors where the springs hold it
         rest = _at_pose(controller, plant, rest, np.asarray(q_op, float))
     closed, open_loop, _ = assemble(controller, plant, options, rest.qpos, q_d)
-    poles = np.linalg.eigvals(np.asarray(closed.A))
+    poles = eigenvalues(closed.A)
     rho = float(np.max(np.abs(poles)))
     dt = options.control_period
     out = dict(closed_loop=closed, poles=poles, spectral_radius=rho,
