@@ -74,8 +74,12 @@ def reproduction_markdown(records: list[Record], *, plant: str = "1 ms control p
         cells = [r.id, f"“{r.quote}”", r.claim, verdict, r.why, f"{r.threshold} ({r.threshold_why})", r.gains,
                  f"`{r.figure}`" if r.figure else ""]
         lines.append("| " + " | ".join(_cell(c) for c in cells) + " |")
-    lines += ["", "The authors' own loop (`authors` in claims.json): "
-              + (records[0].authors_why if records else "") + "."]
+    with_authors = [r.id for r in records if r.authors is not None]
+    reasons = sorted({r.authors_why for r in records if r.authors is None})
+    lines += ["", f"The authors' own loop: `authors` in claims.json holds the same figure for {len(with_authors)} of "
+              f"the {len(records)} claims ({', '.join(with_authors) or 'none'})"
+              + (f", computed on {next(r.authors_why for r in records if r.authors is not None)}" if with_authors else "")
+              + "; the others say why not: " + "; ".join(reasons) + "."]
     return "\n".join(lines) + "\n"
 
 
