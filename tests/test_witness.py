@@ -403,15 +403,22 @@ def test_a_damaged_identification_log_is_a_config_error_for_mismatch_runs(tmp_pa
     (lambda: witness.run("pd", experiment="circle"), r"experiment: expected one of regulation, tracking"),
     (lambda: witness.run("pd", steps=1), r"steps: expected an integer ≥ 2, got 1"),
     (lambda: witness.run("pd", mismatch="yes"), r"mismatch: expected true or false"),
+    (lambda: witness.run("pd", gains={"kp_pd": 1.0}), r"gains: expected an AuthorsGains, got dict"),
+    (lambda: witness.run("pd", real_arm=(10, 10)), r"real_arm: expected an AuthorsArm or None, got tuple"),
     (lambda: witness.Corrections(si_gravity="yes"), r"Corrections.si_gravity: expected true or false"),
     (lambda: witness.AuthorsArm(m=(10.0, -1.0)), r"AuthorsArm.m: expected two positive finite numbers"),
     (lambda: witness.AuthorsGains(poles_pp=(-1.0, -2.0)), r"AuthorsGains.poles_pp: expected 4 finite numbers"),
     (lambda: witness.AuthorsGains(phi_sm=(0.0, 1.0)), r"AuthorsGains.phi_sm: expected positive"),
     (lambda: witness.replay("exp_reg_nom_pd", mode="fast"), r"mode: expected 'free' or 'row'"),
-    (lambda: witness.run("fbl", mismatch=True, corrections=witness.Corrections(corrected_gravity=True)),
-     r"mismatch with corrected_gravity: .* pass real_arm"),
 ])
 def test_bad_arguments_are_config_errors(call, match):
     with pytest.raises(ConfigError, match=match) as info:
         call()
     assert isinstance(info.value, JointlabError)
+    assert "\n" not in str(info.value)
+
+
+def test_a_run_the_logs_cannot_determine_is_a_config_error():
+    with pytest.raises(witness.UndeterminedByLogs, match=r"mismatch with corrected_gravity: .* pass real_arm") as info:
+        witness.run("fbl", mismatch=True, corrections=witness.Corrections(corrected_gravity=True))
+    assert isinstance(info.value, ConfigError)

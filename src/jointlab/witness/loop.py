@@ -41,6 +41,7 @@ from jointlab.witness import model
 from jointlab.witness.model import AuthorsArm, Corrections
 
 __all__ = [
+    "UndeterminedByLogs",
     "CONTROLLERS",
     "EXPERIMENTS",
     "AuthorsGains",
@@ -69,6 +70,10 @@ USES_A_REAL = ("fbl", "pp", "pp_er", "lqr")
 N_R = 0.5
 Q_START = (0.0, 0.0)
 Q_GOAL = (np.pi / 2, -np.pi / 2)
+
+
+class UndeterminedByLogs(ConfigError):
+    """A run needs a quantity the authors' logs do not determine (their perturbed m, l, d)."""
 
 
 def _floats(owner: str, name: str, value, size: int) -> tuple[float, ...]:
@@ -401,7 +406,7 @@ def _a_real(controller: str, mismatch: bool, corrections: Corrections,
         a_r[3:] = np.nan
         return a_r
     if corrections.corrected_gravity:
-        raise ConfigError(
+        raise UndeterminedByLogs(
             "mismatch with corrected_gravity: the authors' perturbed (m, l, d) come from MATLAB's rng(42) "
             "normrnd draw, which their logs determine only through a_r (5 coefficients for 6 parameters); "
             "pass real_arm=AuthorsArm(...) to choose one")
@@ -428,8 +433,13 @@ def run(controller: str, *, experiment: str = "regulation", mismatch: bool = Fal
     Returns a :class:`WitnessRun` (SI properties, ``raw`` in their units)."""
     if not isinstance(steps, (int, np.integer)) or isinstance(steps, bool) or steps < 2:
         raise ConfigError(f"steps: expected an integer ≥ 2, got {steps!r}")
-    if not isinstance(corrections, Corrections):
-        raise ConfigError(f"corrections: expected a Corrections, got {type(corrections).__name__}")
+    for name, value, kind, expected in (
+            ("corrections", corrections, Corrections, "a Corrections"),
+            ("gains", gains, AuthorsGains, "an AuthorsGains"),
+            ("arm", arm, AuthorsArm, "an AuthorsArm"),
+            ("real_arm", real_arm, (AuthorsArm, type(None)), "an AuthorsArm or None")):
+        if not isinstance(value, kind):
+            raise ConfigError(f"{name}: expected {expected}, got {type(value).__name__}")
     if not isinstance(mismatch, (bool, np.bool_)):
         raise ConfigError(f"mismatch: expected true or false, got {mismatch!r}")
     s = _setup(controller, experiment, bool(mismatch), gains, arm, corrections, _a_real(controller, mismatch, corrections, real_arm))
@@ -485,9 +495,7 @@ def ladder(controller: str, *, experiment: str = "regulation", mismatch: bool = 
             previous = run(controller, experiment=experiment, mismatch=mismatch, corrections=corrections,
                            gains=gains, arm=arm, real_arm=real_arm, steps=steps)
             why = ""
-        except ConfigError as exc:
-            if flag is None or "corrected_gravity" not in str(exc):
-                raise
+        except UndeterminedByLogs as exc:
             previous, why = None, str(exc)
         rungs.append(Rung(name, corrections, previous, applies, why))
     return tuple(rungs)
