@@ -449,3 +449,47 @@ def test_a_user_module_slow_to_import_says_it_is_still_importing(tmp_path, capsy
     load_experiment(path)
     err = capsys.readouterr().err
     assert "jointlab: still importing module 'userlaw_slow_import'" in err and "Ctrl-C stops it" in err
+
+
+SWEEP_WITH_USER_LAW = '''name = "usersweep"
+experiments = ["userexp.toml"]
+controllers = ["pd", "mine"]
+duration = 0.1
+[grid]
+n_r = [0.0, 0.2]
+seeds = 2
+'''
+
+
+@pytest.mark.parametrize("what", ["TypeError", "SystemExit"])
+def test_a_user_law_that_raises_in_a_sweep_fails_its_runs_only_and_the_sweep_goes_on(tmp_path, capfd, what):
+    import csv
+
+    path = _user_case(tmp_path, what, fail_at=30, module=f"userlaw_sweep_{what.lower()}")
+    sweep = path.parent / "usersweep.toml"
+    sweep.write_text(SWEEP_WITH_USER_LAW)
+    out = tmp_path / "sweep"
+    code, err = _run_main(capfd, "sweep", str(sweep), "--out", str(out), "--workers", "2", "--chunk-size", "3")
+    assert code == 1, err  # the sweep finished, but user code crashed in some of its runs
+    with open(out / "results.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 8  # 2 n_r x 2 seeds x 2 controllers
+    for row in rows:
+        if row["controller"] == "mine":
+            assert row["failure"] == "user_code_error" and row["complete"] == "false"
+        else:
+            assert row["failure"] == "" and row["complete"] == "true", row
+    assert "Traceback" not in err and "_RemoteTraceback" not in err
+    lines = [line for line in err.splitlines() if line.startswith("jointlab: sweep: sweep runs")]
+    assert lines and all(f"userlaw_sweep_{what.lower()}:Law" in line and what in line for line in lines)
+    assert "4 runs failed in the user's controller code" in err
+
+
+def test_a_dask_executor_with_no_scheduler_fails_before_writing_anything(tmp_path, capsys):
+    sweep = tmp_path / "s.toml"
+    sweep.write_text(f'name = "s"\nexperiments = ["{EXPERIMENTS / "regulation.toml"}"]\ncontrollers = ["pd"]\nduration = 0.05\n')
+    out = tmp_path / "out"
+    code, err = _run_main(capsys, "sweep", str(sweep), "--out", str(out), "--executor", "dask://127.0.0.1:1")
+    assert code == 2 and err.count("\n") == 1, err
+    assert "--executor: no Dask scheduler at dask://127.0.0.1:1" in err
+    assert not out.exists()

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import datetime as _dt
 import os
+import sys
 from pathlib import Path
 
 from jointlab.cli.flags import PLOT_FORMATS, precheck_toml, whole_number
@@ -35,6 +36,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if args.resume and args.out is None:
         raise ConfigError("--resume: name the folder to finish with --out")
     out = args.out or Path("runs") / f"{_dt.datetime.now().strftime('%Y%m%d-%H%M%S')}-{sweep.name}"
+    check_scheduler(args.executor)  # before sweep.json or any folder exists
     args.output_folder = out
     outcome = run_sweep(sweep, out, executor=args.executor, workers=args.workers, chunk_size=args.chunk_size,
                         resume=args.resume, yes=args.yes)
@@ -46,4 +48,44 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         print(outcome.parquet)
     for path in plot_sweep(sweep, outcome.results, out / "plots", fmt=args.format):
         print(path)
+    failed = user_code_failures(outcome.results)
+    if failed:
+        print(f"jointlab: sweep: {failed} runs failed in the user's controller code (failure = user_code_error in "
+              f"{outcome.results}); the other runs are complete", file=sys.stderr)
+        return 1
     return 0
+
+
+def user_code_failures(results: Path) -> int:
+    """How many rows of a sweep's results.csv say ``failure = user_code_error``."""
+    import csv
+
+    from jointlab.studies.sweep import USER_CODE_FAILURE
+
+    with open(results, newline="", encoding="utf-8") as fh:
+        return sum(1 for row in csv.DictReader(fh) if row.get("failure") == USER_CODE_FAILURE)
+
+
+#: How long the Dask scheduler's port may take to answer before the sweep gives up [s].
+SCHEDULER_TIMEOUT = 5.0
+
+
+def check_scheduler(executor: str) -> None:
+    """For ``dask://HOST:PORT``, ConfigError unless something listens at HOST:PORT: a sweep whose
+    scheduler is not there fails before it writes anything."""
+    import socket
+
+    from jointlab.errors import ConfigError
+    from jointlab.studies.sweep import parse_executor
+
+    kind, address = parse_executor(executor)
+    if kind != "dask" or address is None:
+        return
+    host, _, port = address.removeprefix("tcp://").rpartition(":")
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=SCHEDULER_TIMEOUT):
+            pass
+    except (OSError, ValueError) as exc:
+        reason = getattr(exc, "strerror", None) or str(exc) or type(exc).__name__
+        raise ConfigError(f"--executor: no Dask scheduler at {executor} ({reason}); start one (dask scheduler) "
+                          "or use --executor local") from None

@@ -41,6 +41,7 @@ import dataclasses
 import hashlib
 import json
 import os
+import sys
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -336,6 +337,50 @@ def _row(coords: dict[str, Any], summary, n: int, tolerance: float) -> dict[str,
     return row
 
 
+#: A sweep row's ``failure`` when a user's controller code raised (its constructor or its law).
+USER_CODE_FAILURE = "user_code_error"
+
+
+def _say_user_failure(exc: BaseException, label: str, cls: type, runs: list[int], stage: str) -> None:
+    """One summary line (and the user's frames) on stderr for runs whose user code failed."""
+    from jointlab.errors import one_line
+    from jointlab.usercode import controller_label, module_roots, user_code_error
+
+    what = f"{stage} {controller_label(label, cls)}" if stage else f"the law of {controller_label(label, cls)}"
+    err = user_code_error(exc, where=f"sweep runs {', '.join(map(str, runs[:10]))}{' …' if len(runs) > 10 else ''}",
+                          what=what, roots=module_roots(cls.__module__))
+    frames = "\n" + err.frames.rstrip("\n") if err.frames else ""
+    print(f"jointlab: sweep: {one_line(str(err))}; marked failed ({USER_CODE_FAILURE}), the sweep goes on{frames}",
+          file=sys.stderr, flush=True)
+
+
+def _batch_guarded(simulate, plant, ctrls, coords, labels, reference, *, plant_fields=None, **options) -> list:
+    """``simulate(plant, ctrls, reference, ...)`` (one summary per run); if a user's controller code
+    raises, each controller class's runs are simulated again on their own, and the runs of a class
+    whose code fails get None (the row says ``user_code_error``) while the others go on."""
+    from jointlab.usercode import USER_ERRORS, is_user_class
+
+    try:
+        return simulate(plant, ctrls, reference, plant_fields=plant_fields, **options)
+    except USER_ERRORS:
+        if not any(is_user_class(type(c)) for c in ctrls):
+            raise
+    out: list = [None] * len(ctrls)
+    for cls in dict.fromkeys(type(c) for c in ctrls):
+        idx = [i for i, c in enumerate(ctrls) if type(c) is cls]
+        fields = None if plant_fields is None else {k: np.asarray(v)[idx] for k, v in plant_fields.items()}
+        try:
+            got = simulate(plant, [ctrls[i] for i in idx], reference, plant_fields=fields, **options)
+        except USER_ERRORS as exc:
+            if not is_user_class(cls):
+                raise
+            _say_user_failure(exc, labels[idx[0]], cls, [coords[i]["run"] for i in idx], "")
+            continue
+        for i, summary in zip(idx, got):
+            out[i] = summary
+    return out
+
+
 def run_chunk(task: ChunkTask) -> list[dict[str, Any]]:
     """Simulate runs [start, stop) of the sweep in batches (one per experiment and plant); one row per run.
 
@@ -343,7 +388,8 @@ def run_chunk(task: ChunkTask) -> list[dict[str, Any]]:
     gives a row with ``failure = "build_error"`` and NaN metrics; the other runs go on.
     """
     from jointlab.sim.batch import simulate_batch_summary
-    from jointlab.control import make_controller
+    from jointlab.control import controller_class, make_controller
+    from jointlab.usercode import USER_ERRORS, is_user_class
     from jointlab.model.pinocchio_model import ControllerModel
     from jointlab.experiments.models import controller_model, plant as plant_of
 
@@ -373,6 +419,12 @@ def run_chunk(task: ChunkTask) -> list[dict[str, Any]]:
                 except (ConfigError, ModelError, ValueError, ArithmeticError, np.linalg.LinAlgError):
                     rows[run.index] = _row(coord, None, sweep.n, sweep.tolerance)
                     continue
+                except USER_ERRORS as exc:  # a user's constructor or gains (anything, SystemExit included)
+                    if not is_user_class(controller_class(spec.type)):
+                        raise
+                    _say_user_failure(exc, spec.label, controller_class(spec.type), [run.index], "building")
+                    rows[run.index] = dict(_row(coord, None, sweep.n, sweep.tolerance), failure=USER_CODE_FAILURE)
+                    continue
                 ctrls.append(ctrl)
                 coords.append(coord)
                 gears.append(_arm_of(sweep, exp, run.gear))
@@ -383,12 +435,14 @@ def run_chunk(task: ChunkTask) -> list[dict[str, Any]]:
                 gear = np.repeat(plant.model.actuator_gear[None], len(ctrls), axis=0)
                 gear[:, :, 0] = [a.gear_ratios for a in gears]
                 fields = {"actuator_gear": gear, "dof_armature": np.stack([a.armature for a in gears])}
-            summaries = simulate_batch_summary(
-                plant, ctrls, exp.reference, duration=sweep.duration or exp.duration, q0=np.array(exp.q0),
+            summaries = _batch_guarded(
+                simulate_batch_summary, plant, ctrls, coords, [specs[c["controller"]].label for c in coords],
+                exp.reference, duration=sweep.duration or exp.duration, q0=np.array(exp.q0),
                 dq0=np.array(exp.dq0), plant_fields=fields, nthread=task.nthread,
             )
             for coord, summary in zip(coords, summaries):
-                rows[coord["run"]] = _row(coord, summary, sweep.n, sweep.tolerance)
+                rows[coord["run"]] = (_row(coord, summary, sweep.n, sweep.tolerance) if summary is not None else
+                                      dict(_row(coord, None, sweep.n, sweep.tolerance), failure=USER_CODE_FAILURE))
     return [rows[i] for i in range(task.start, task.stop)]
 
 
