@@ -108,3 +108,21 @@ def test_check_convergence_refuses_paths_as_experiment_names(name, capsys):
     assert main(["check", "--convergence", "--quick", "--experiments", name]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and f"--experiments: no shipped experiment {name!r}" in err and "names, not paths" in err
+
+
+@pytest.mark.parametrize("where", ["controller_model", "robot.urdf"])
+def test_urdfdom_lines_never_reach_the_terminal_before_the_one_line_error(tmp_path, capfd, where):
+    from jointlab.arm.params import ArmParams
+    from jointlab.arm.urdf import arm_urdf
+
+    (tmp_path / "bad.urdf").write_text(arm_urdf(ArmParams()).replace('<joint name="j2"', '<joint name="j1"'))
+    model = ('controller_model = "bad.urdf"\n' if where == "controller_model" else
+             f'[robot]\nmjcf = "{REPO / "models" / "arm2r.xml"}"\nurdf = "bad.urdf"\n')
+    spec = tmp_path / "exp.toml"
+    spec.write_text('name = "e"\nduration = 0.01\n' + (model if where == "controller_model" else "")
+                    + '[reference]\nkind = "constant"\nq = [0.0, 0.0]\n[[controllers]]\ntype = "pd"\n'
+                    + (model if where != "controller_model" else ""))
+    capfd.readouterr()
+    assert main(["run", str(spec), "--out", str(tmp_path / "out"), "--no-video"]) == 2
+    err = capfd.readouterr().err
+    assert err.count("\n") == 1 and err.startswith(f"jointlab: error: exp.toml: {where}: Pinocchio could not load bad.urdf"), err

@@ -251,7 +251,10 @@ def _controller_model(path: Path, n: int) -> Path:
         believed = params_from_urdf(path)
         import pinocchio as pin
 
-        pin.buildModelFromUrdf(str(path))
+        from jointlab.model.pinocchio_model import _quiet_stderr
+
+        with _quiet_stderr():  # urdfdom prints its complaints to fd 2 before Pinocchio raises
+            pin.buildModelFromUrdf(str(path))
     except ModelError as exc:
         raise ConfigError(f"controller_model: {exc}") from None
     except ConfigError as exc:
@@ -287,7 +290,10 @@ def robot_spec(section: sections.Robot) -> RobotSpec:
     except ValueError as exc:
         raise ConfigError(f"robot.mjcf: MuJoCo could not load {mjcf.name}: {str(exc).strip().splitlines()[0]}") from None
     try:
-        nv_model = pin.buildModelFromUrdf(str(urdf)).nv
+        from jointlab.model.pinocchio_model import _quiet_stderr
+
+        with _quiet_stderr():  # urdfdom prints its complaints to fd 2 before Pinocchio raises
+            nv_model = pin.buildModelFromUrdf(str(urdf)).nv
     except Exception as exc:  # Pinocchio raises plain RuntimeError/ValueError
         raise ConfigError(f"robot.urdf: Pinocchio could not load {urdf.name}: {str(exc).strip().splitlines()[0]}") from None
     if nv_plant != nv_model:
