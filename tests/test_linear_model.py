@@ -12,7 +12,8 @@ import pytest
 
 from jointlab.analysis import FEATURES, linear_loop, measure_boundary, predict_boundary, rest_point, variant
 from jointlab.analysis.linear import delay_system, law_jacobian, plant_continuous, sensor_system
-from jointlab.arm.params import ArmParams, perturb
+from jointlab.analysis.table import FAST, ROWS, compute
+from jointlab.arm.params import ArmParams
 from jointlab.control import make_controller
 from jointlab.errors import ConfigError
 from jointlab.model.pinocchio_model import ControllerModel
@@ -229,50 +230,22 @@ def test_no_boundary_in_range_is_a_marked_result(plant, model):
 
 
 # --- predicted against measured -----------------------------------------------------------------
-FAST_ROWS = [  # (controller, gains, plant, feature, lo, hi): the CI's rows, about 10 s together
-    ("pd", PD, "rigid", "delay_periods", 0, 200),
-    ("fbl", None, "rigid", "gain_scale", 0.1, 100.0),
-    ("pd", PD, "elastic", "gain_scale", 1.0, 100.0),
-]
-SLOW_ROWS = [
-    ("pd", PD, "rigid", "control_period", 1e-3, 0.2),
-    ("pd", PD, "rigid", "gain_scale", 1.0, 1000.0),
-    ("pp", None, "rigid", "control_period", 1e-3, 0.5),
-    ("pp", None, "rigid", "delay_periods", 0, 400),
-    ("fbl", None, "rigid", "delay_periods", 0, 100),
-    ("pp", None, "elastic", "control_period", 2e-4, 2e-3),
-    ("pp_dr", None, "elastic", "control_period", 2e-4, 2e-3),
-    ("pp_dr", {"acceleration": "measured"}, "rigid", "acceleration_cutoff_hz", 1.0, 1000.0),
-    ("pp_dr", {"acceleration": "measured"}, "mismatched", "acceleration_cutoff_hz", 1.0, 1000.0),
-]
-
-
-def row(arm, name, gains, where):
-    model = ControllerModel.from_params(perturb(arm, 0.5, 1) if where == "mismatched" else arm)
-    plant = Plant.from_params(arm, options=ELASTIC if where == "elastic" else None)
-    # pp_dr's measured-q̈ loop is tightest at q2 = 0 (the λ of its docstring): regulate there
-    q_d = (0.0, 0.0) if "acceleration" in (gains or {}) else UP
-    return build(name, gains, model), plant, q_d
-
-
-def check_row(arm, name, gains, where, feature, lo, hi):
-    c, plant, q_d = row(arm, name, gains, where)
-    predicted = predict_boundary(c, plant, feature, q_d=q_d, lo=lo, hi=hi)
-    measured = measure_boundary(c, plant, feature, q_d=q_d, lo=lo, hi=hi)
+def check_row(row):
+    predicted, measured = compute(row)
     assert predicted.found and measured.found
-    if FEATURES[feature].integer:
+    if FEATURES[row.feature].integer:
         assert measured.unstable_value - measured.stable_value == 1
     else:
         assert abs(measured.unstable_value / measured.stable_value - 1.0) <= 0.02 + 1e-12  # the 2 % bracket
     assert measured.contains(predicted.value, rel=0.10), (predicted, measured)
 
 
-@pytest.mark.parametrize("name, gains, where, feature, lo, hi", FAST_ROWS)
-def test_prediction_lies_within_10_percent_of_the_measured_bracket(arm, name, gains, where, feature, lo, hi):
-    check_row(arm, name, gains, where, feature, lo, hi)
+@pytest.mark.parametrize("row", ROWS[:FAST], ids=lambda r: f"{r.label}-{r.feature}")
+def test_prediction_lies_within_10_percent_of_the_measured_bracket(row):
+    check_row(row)
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name, gains, where, feature, lo, hi", SLOW_ROWS)
-def test_prediction_table(arm, name, gains, where, feature, lo, hi):
-    check_row(arm, name, gains, where, feature, lo, hi)
+@pytest.mark.parametrize("row", ROWS[FAST:], ids=lambda r: f"{r.label}-{r.feature}")
+def test_prediction_table(row):
+    check_row(row)
