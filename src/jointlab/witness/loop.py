@@ -54,6 +54,8 @@ __all__ = [
     "simulate",
     "run",
     "ladder",
+    "controller_torque",
+    "loop_poles",
 ]
 
 #: Every law of lib_ctrl/ that the authors' logs cover.
