@@ -22,13 +22,15 @@ UP = (math.pi / 2, -math.pi / 2)
 #: The 2R's elastic drive of the "realistic" preset (jointlab.plant.presets): spring [N·m/rad],
 #: damper [N·m·s/rad] (ζ = 0.05 of the rotor's critical damping), RK4 in 2 substeps.
 ELASTIC = {"joint_stiffness": (1e5,), "joint_damping": (12.6491,), "integrator": "RK4", "substeps": 2}
+#: The "realistic" preset's speed estimate: the backward difference, low-passed at 100 Hz.
+SENSING = {"velocity": "difference", "velocity_cutoff_hz": 100.0}
 PD = {"kp": 500.0, "kd": 100.0}
 MEASURED = {"acceleration": "measured"}
 
 
 @dataclass(frozen=True)
 class Row:
-    """One row: controller type and gains, plant ("rigid", "elastic") and model ("nominal",
+    """One row: controller type and gains, plant ("rigid", "elastic", "sensing") and model ("nominal",
     "mismatched": the report's n_r = 0.5, seed 1), feature and search range, the pose q_d [rad]."""
 
     controller: str
@@ -60,6 +62,7 @@ ROWS = (
     Row("pp_dr", None, "elastic", "nominal", "control_period", 2e-4, 2e-3),
     Row("pp_dr", MEASURED, "rigid", "nominal", "acceleration_cutoff_hz", 1.0, 1000.0, (0.0, 0.0)),
     Row("pp_dr", MEASURED, "rigid", "mismatched", "acceleration_cutoff_hz", 1.0, 1000.0, (0.0, 0.0)),
+    Row("fbl", None, "sensing", "nominal", "velocity_cutoff_hz", 0.5, 1000.0),
 )
 #: How many of :data:`ROWS` the fast tests check (the rest are in the slow set).
 FAST = 3
@@ -75,7 +78,8 @@ def build(row: Row):
 
     arm = ArmParams()
     model = ControllerModel.from_params(perturb(arm, 0.5, 1) if row.model == "mismatched" else arm)
-    plant = Plant.from_params(arm, options=PlantOptions(**ELASTIC) if row.plant == "elastic" else None)
+    options = {"rigid": None, "elastic": PlantOptions(**ELASTIC), "sensing": PlantOptions(**SENSING)}[row.plant]
+    plant = Plant.from_params(arm, options=options)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         return make_controller(row.controller, row.gains, model, dt=plant.control_period), plant
