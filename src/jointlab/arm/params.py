@@ -333,14 +333,13 @@ def perturbation(
     physical, which is deterministic for a given seed, and records the number of draws;
     ``"error"`` raises :class:`ConfigError` naming the parameter, its value and the seed.
     """
-    if isinstance(n_r, bool) or not isinstance(n_r, (int, float, np.number)) or not math.isfinite(n_r) or n_r < 0:
-        raise ConfigError(f"n_r: expected a finite weight >= 0, got {n_r!r}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ConfigError(f"seed: expected a whole number >= 0, got {seed!r}")
+    from jointlab.schema.core import Count, Seed, validate_value
+    from jointlab.schema.sections import AnyWeight
+
+    n_r, seed = validate_value(AnyWeight, n_r, where="n_r"), validate_value(Seed, seed, where="seed")
+    max_draws = validate_value(Count, max_draws, where="max_draws")
     if on_invalid not in ("redraw", "error"):
         raise ConfigError(f"on_invalid: expected 'redraw' or 'error', got {on_invalid!r}")
-    if isinstance(max_draws, bool) or not isinstance(max_draws, int) or max_draws < 1:
-        raise ConfigError(f"max_draws: expected a whole number >= 1, got {max_draws!r}")
     rng = np.random.default_rng(int(seed))
     m = np.asarray(params.masses)
     length = np.asarray(params.lengths)

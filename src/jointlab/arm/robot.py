@@ -110,12 +110,13 @@ def _moving_links(root: ET.Element) -> list[_Link]:
 
 
 def _check_args(n_r: Any, seed: Any, max_draws: Any) -> None:
-    if isinstance(n_r, bool) or not isinstance(n_r, (int, float, np.number)) or not math.isfinite(n_r) or n_r < 0:
-        raise ConfigError(f"n_r: expected a finite weight >= 0, got {n_r!r}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ConfigError(f"seed: expected a whole number >= 0, got {seed!r}")
-    if isinstance(max_draws, bool) or not isinstance(max_draws, int) or max_draws < 1:
-        raise ConfigError(f"max_draws: expected a whole number >= 1, got {max_draws!r}")
+    """The draw's arguments, by the schema's types (the bounds a file's [mismatch] has)."""
+    from jointlab.schema.core import Count, Seed, validate_value
+    from jointlab.schema.sections import AnyWeight
+
+    validate_value(AnyWeight, n_r, where="n_r")
+    validate_value(Seed, seed, where="seed")
+    validate_value(Count, max_draws, where="max_draws")
 
 
 def _evaluate(links: list[_Link], n_r: float, kk: np.ndarray):
@@ -155,9 +156,10 @@ def perturb_urdf(
         ConfigError: bad n_r / seed / max_draws, or no physical arm within ``max_draws`` draws.
         ModelError: the text is not a URDF with actuated joints and inertials.
     """
+    from jointlab.schema.core import Flag, validate_value
+
     _check_args(n_r, seed, max_draws)
-    if not isinstance(per_link, bool):
-        raise ConfigError(f"per_link: expected true or false, got {per_link!r}")
+    per_link = validate_value(Flag, per_link, where="per_link")
     root = parse_urdf(urdf_text, "URDF")
     links = _moving_links(root)
     n = len(links)

@@ -143,6 +143,9 @@ def check_flag(value: Any) -> bool:
 
 Flag = Annotated[bool, BeforeValidator(check_flag), Doc("true or false")]
 
+#: A count of at least one (draws, states, harmonics): the type Python arguments are checked with.
+Count = Whole(1)
+
 
 def check_text(value: Any) -> str:
     if not isinstance(value, str):

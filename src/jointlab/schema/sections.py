@@ -99,10 +99,17 @@ class Robot(Section):
 
 
 # ---- [mismatch] -----------------------------------------------------------------------------------
+#: The nominal-real weight n_r of eq. 29 [-] in files ([mismatch], a sweep's grid).
+Weight = Number(ge=0, le=10.0)
+#: n_r in a Python call (``perturbation``, ``perturb_urdf``): finite and >= 0, unbounded above (a
+#: study may push a draw past any physical arm to see the redraw policy give up).
+AnyWeight = Number(ge=0)
+
+
 class Mismatch(Section):
     """The controller's model perturbed by the report's eq. 28-29."""
 
-    n_r: Number(ge=0, le=10.0) = Field(description="the nominal-real weight of eq. 29 [-]")
+    n_r: Weight = Field(description="the nominal-real weight of eq. 29 [-]")
     seed: Seed = Field(description="seed of the draw")
     per_link: Flag = Field(False, description="one k per link and kind (else one per kind, as eq. 29)")
 

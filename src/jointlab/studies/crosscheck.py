@@ -99,10 +99,9 @@ def cross_check(arms, *, states: int, seed: int) -> list[CheckRow]:
     else "arm<i>". Each arm draws its states from its own ``numpy.random.default_rng(seed)``:
     q ~ U[-pi, pi], q̇ ~ U[-10, 10] rad/s, ctrl ~ U[-50, 50] N·m.
     """
-    if isinstance(states, bool) or not isinstance(states, (int, np.integer)) or states < 1:
-        raise ConfigError(f"states: expected a whole number >= 1, got {states!r}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ConfigError(f"seed: expected a whole number >= 0, got {seed!r}")
+    from jointlab.schema.core import Count, Seed, validate_value
+
+    states, seed = validate_value(Count, states, where="states"), validate_value(Seed, seed, where="seed")
     rows: list[CheckRow] = []
     for label, params in _labelled(arms):
         plant = Plant.from_params(params)

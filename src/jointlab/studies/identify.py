@@ -129,8 +129,9 @@ def fourier_excitation(
     then scaled per joint so that |q_i − c_i| ≤ amplitude_i [rad], |q̇_i| ≤ max_speed_i [rad/s] and
     |q̈_i| ≤ max_acceleration_i [rad/s²] over a period (the binding limit is met with equality).
     A zero amplitude leaves joint i still (a degenerate excitation, for tests)."""
-    if isinstance(harmonics, bool) or not isinstance(harmonics, int) or harmonics < 1:
-        raise ConfigError(f"excitation.harmonics: expected a whole number >= 1, got {harmonics!r}")
+    from jointlab.schema.core import Count, validate_value
+
+    harmonics = validate_value(Count, harmonics, where="excitation.harmonics")
     rng = np.random.default_rng(seed)
     a = rng.uniform(-1.0, 1.0, (n, harmonics))
     b = rng.uniform(-1.0, 1.0, (n, harmonics))
@@ -315,16 +316,14 @@ class NoiseModel:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        if isinstance(self.std, bool) or not isinstance(self.std, (int, float)) or not math.isfinite(self.std) or self.std < 0:
-            raise ConfigError(f"noise.std: expected a standard deviation >= 0 rad, got {self.std!r}")
-        if isinstance(self.counts_per_rev, bool) or not isinstance(self.counts_per_rev, int) or self.counts_per_rev < 0:
-            raise ConfigError(f"noise.counts_per_rev: expected a whole number >= 0 (0: no quantization), got {self.counts_per_rev!r}")
-        if isinstance(self.window, bool) or not isinstance(self.window, (int, float)) or not math.isfinite(self.window) or self.window <= 0:
-            raise ConfigError(f"noise.window: expected a filter window > 0 s, got {self.window!r}")
-        if isinstance(self.polyorder, bool) or not isinstance(self.polyorder, int) or not 2 <= self.polyorder <= 10:
-            raise ConfigError(f"noise.polyorder: expected a whole number from 2 to 10, got {self.polyorder!r}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise ConfigError(f"noise.seed: expected a whole number >= 0, got {self.seed!r}")
+        # the calibration file's [noise] section of the schema, for files and Python callers alike
+        from jointlab.schema.core import validate
+        from jointlab.schema.kinds import Noise
+
+        names = ("std", "counts_per_rev", "window", "polyorder", "seed")
+        checked = validate(Noise, {k: getattr(self, k) for k in names}, where="noise")
+        for k in names:
+            object.__setattr__(self, k, getattr(checked, k))
 
     def describe(self) -> str:
         parts = []

@@ -96,6 +96,9 @@ def parse_calibration(data: Mapping[str, Any], *, source: Path | None = None) ->
 
     base = source.parent if source is not None else None
     arm, robot, n = arm_of(CalibrationFile, data, base)
+    section = data.get("controller")
+    if isinstance(section, dict) and isinstance(section.get("type"), str):  # the class before the files it runs
+        controller_class(controller_type(section["type"], beside=base), where="controller.type")
     doc = validate(CalibrationFile, data, base=base, n=n)
 
     e = doc.excitation
