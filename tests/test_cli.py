@@ -126,3 +126,15 @@ def test_urdfdom_lines_never_reach_the_terminal_before_the_one_line_error(tmp_pa
     assert main(["run", str(spec), "--out", str(tmp_path / "out"), "--no-video"]) == 2
     err = capfd.readouterr().err
     assert err.count("\n") == 1 and err.startswith(f"jointlab: error: exp.toml: {where}: Pinocchio could not load bad.urdf"), err
+
+
+def test_numbers_that_overflow_in_a_law_stop_its_run_without_raw_numpy_warnings(tmp_path, capfd):
+    spec = tmp_path / "sm.toml"
+    spec.write_text('name = "e"\nduration = 0.05\n[reference]\nkind = "constant"\nq = [0.5, 0.0]\n'
+                    '[[controllers]]\ntype = "pd"\n[[controllers]]\ntype = "pp_sm"\nks = 1e308\nphi = 1e-300\n')
+    proc = run_cli("run", str(spec), "--out", str(tmp_path / "out"), "--no-video")  # a process: pytest keeps warnings
+    code, err = proc.returncode, proc.stderr
+    assert code in (0, 2) and "Warning" not in err and "Traceback" not in err, err
+    if code == 0:  # the pp_sm run stopped, classified; the pd run is whole
+        meta = json.loads((tmp_path / "out" / "e" / "pp_sm.json").read_text())
+        assert meta["complete"] is False and meta["failure_kind"] in ("nonfinite_torque", "mujoco_badctrl")

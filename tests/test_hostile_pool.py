@@ -20,6 +20,7 @@ import random
 import shutil
 import tempfile
 import time
+import warnings
 from pathlib import Path
 
 import pytest
@@ -252,7 +253,11 @@ def run_case(kind: str, seed: int, root: Path) -> dict:
     out = folder / "out"
     err, stdout = io.StringIO(), io.StringIO()
     start = time.perf_counter()
-    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(stdout):
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(stdout), warnings.catch_warnings():
+        # a warning reaches stderr as it would in a terminal (pytest would otherwise keep it)
+        warnings.simplefilter("default")
+        warnings.showwarning = lambda message, category, filename, lineno, file=None, line=None: err.write(
+            warnings.formatwarning(message, category, filename, lineno, line))
         try:
             code = cli.main(COMMANDS[kind](spec, out))
         except SystemExit as exc:  # the flags are valid, so nothing may exit past main's own handling

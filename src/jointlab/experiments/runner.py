@@ -240,7 +240,10 @@ def run_experiment(
     runs = []
     for i, (label, ctrl, warns) in enumerate(built):
         try:
-            traj = simulate(plant, ctrl, exp.reference, duration=exp.duration, q0=np.array(exp.q0), dq0=np.array(exp.dq0))
+            # a law or setup whose numbers overflow stops its run, classified (non-finite torque,
+            # MuJoCo's bound): NumPy's RuntimeWarnings on the way say nothing more to the user
+            with np.errstate(over="ignore", invalid="ignore", divide="ignore", under="ignore"):
+                traj = simulate(plant, ctrl, exp.reference, duration=exp.duration, q0=np.array(exp.q0), dq0=np.array(exp.dq0))
         except USER_ERRORS as exc:
             cls = type(ctrl)
             if not is_user_class(cls):

@@ -361,7 +361,8 @@ def _batch_guarded(simulate, plant, ctrls, coords, labels, reference, *, plant_f
     from jointlab.usercode import USER_ERRORS, is_user_class
 
     try:
-        return simulate(plant, ctrls, reference, plant_fields=plant_fields, **options)
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore", under="ignore"):  # overflow: a classified stop
+            return simulate(plant, ctrls, reference, plant_fields=plant_fields, **options)
     except USER_ERRORS:
         if not any(is_user_class(type(c)) for c in ctrls):
             raise
@@ -370,7 +371,8 @@ def _batch_guarded(simulate, plant, ctrls, coords, labels, reference, *, plant_f
         idx = [i for i, c in enumerate(ctrls) if type(c) is cls]
         fields = None if plant_fields is None else {k: np.asarray(v)[idx] for k, v in plant_fields.items()}
         try:
-            got = simulate(plant, [ctrls[i] for i in idx], reference, plant_fields=fields, **options)
+            with np.errstate(over="ignore", invalid="ignore", divide="ignore", under="ignore"):
+                got = simulate(plant, [ctrls[i] for i in idx], reference, plant_fields=fields, **options)
         except USER_ERRORS as exc:
             if not is_user_class(cls):
                 raise
