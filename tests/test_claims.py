@@ -211,6 +211,14 @@ def test_c2a_pd_offset_is_the_static_gravity_balance(results):
     assert final(pd).min() > BAND
 
 
+def test_c20_pd_does_not_converge_under_gravity_pd_g_does(results):
+    """PD's convergence needs gravity compensation: pd_g (the same gains plus ĝ) ends at least ten
+    times closer than pd's offset (it is still closing at 2 s)."""
+    by = results["regulation"].by_label()
+    assert final(by["pd"].trajectory).max() > BAND
+    assert final(by["pd_g"].trajectory).max() < 0.1 * final(by["pd"].trajectory).min()
+
+
 def test_c2b_a_stiffer_pd_oscillates_but_its_ringing_decays(results):
     """4x K_p with the same K_d halves the damping ratio: more overshoot, a smaller offset, and a
     ringing that decays (a stable loop), not a loss of stability."""
@@ -363,6 +371,13 @@ def test_c7ef_the_d_term_from_a_wrong_model_helps_in_the_file_s_draw_and_can_hur
         assert final(traj(results, "regulation_mismatch", label)).max() < pp
     d = records["C7f"]["measured"]["n_r_0.5"]
     assert max(d["pp_dr"], d[rp.PP_DR_MEASURED]) >= 1
+
+
+def test_c7h_under_mismatch_pp_s_offset_also_falls_with_gear_ratio(results, records):
+    m = records["C7h"]["measured"]
+    assert np.all(np.diff(m["offset"]) < 0)
+    # the series starts at the file's own run (4 s instead of 2 s: the same offset to 0.1 %)
+    assert m["offset"][0] == pytest.approx(final(traj(results, "regulation_mismatch", "pp")).max(), rel=1e-3)
 
 
 # --- C10-C15: mismatched tracking and the conclusion ----------------------------------------------------

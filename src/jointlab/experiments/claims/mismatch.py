@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 
 from jointlab.arm.params import perturb
-from jointlab.experiments import units
+from jointlab.experiments import models, units
 from jointlab.experiments.claims.common import (BAND, FILE_GAINS, FINE_SUBSTEPS, INTEGRATION_BOUND, PP_DR_MEASURED,
                                                 ClaimSpec, Context, final_error, fmt, rms, simulate_extra, spec, verdict)
 from jointlab.model.pinocchio_model import ControllerModel
@@ -117,6 +117,45 @@ def judge_c7_dr_file(ctx: Context) -> dict[str, Any]:
                 why=f"final |e| pp {fmt(pp)}, pp_dr {fmt(dr)} (q̈_d), {fmt(dm)} rad (measured q̈): in this draw the d term "
                     "from the wrong model still helps",
                 gains=FILE_GAINS, figure="regulation_mismatch/pp_vs_pp_dr.png")
+
+
+def judge_c7_dr_helps(ctx: Context) -> dict[str, Any]:
+    pp = final_error(ctx.traj("regulation_mismatch", "pp"))
+    dr = final_error(ctx.traj("regulation_mismatch", "pp_dr"))
+    ok = bool(dr.max() < pp.max())
+    return dict(measured={"final_pp": pp, "final_pp_dr": dr},
+                threshold="in the file's draw pp_dr's final max |e| < pp's (same poles)",
+                threshold_why="'applying error rejection further reduces offset errors', under mismatch",
+                verdict=verdict(ok),
+                why=f"final |e| pp {fmt(pp)}, pp_dr {fmt(dr)} rad: the report says this and, two sentences on, that the "
+                    "d term 'produces undesirable effects' in the same experiment (C7e): the file's draw agrees with this one",
+                gains=FILE_GAINS, figure="regulation_mismatch/pp_vs_pp_dr.png")
+
+
+#: The gear ratios of C7h.
+MISMATCH_GEARS = (4.0, 8.0, 16.0, 32.0)
+
+
+def judge_c7_gear_mismatch(ctx: Context) -> dict[str, Any]:
+    def make():
+        res = ctx.results["regulation_mismatch"]
+        exp = res.experiment
+        s = spec(exp, "pp")
+        offs = []
+        for g in MISMATCH_GEARS:
+            arm = exp.arm.replace(gear_ratios=(g,) * exp.arm.n)
+            model = ControllerModel.from_params(models.mismatched_arm(arm, exp.mismatch)[0])  # the file's draw
+            offs.append(float(final_error(simulate_extra(exp, s.type, s.gains, model, arm=arm, duration=4.0)[1]).max()))
+        return offs
+    offs = np.array(ctx.once("gear_series_mismatch", make))
+    falls = bool(np.all(np.diff(offs) < 0))
+    return dict(measured={"gears": list(MISMATCH_GEARS), "offset": offs},
+                threshold="under mismatch pp's max final |e| falls at every step K_r = 4, 8, 16, 32 (same poles, 4 s)",
+                threshold_why="'Choosing higher gear ratios K_r ... further reduces offset errors', with model mismatch",
+                verdict=verdict(falls),
+                why=f"pp designed on the believed model (n_r = 0.5, seed 1, each K_r on both sides): offsets {fmt(offs)} "
+                    "rad; as in the nominal case (C3b) the fall comes from the rotor inertia J_m",
+                gains=FILE_GAINS + "; extra runs of 4 s", figure="regulation_mismatch/positions.png")
 
 
 def draws(ctx: Context, n_r: float) -> dict[str, int]:
@@ -246,6 +285,10 @@ CLAIMS = (
     ClaimSpec("C7d", "This reasoning also applies to the PP controller's case.",
               "pp (designed on the believed model) regulates almost as in the nominal case", "measured comparison",
               judge_c7_pp),
+    ClaimSpec("C7g", "applying error rejection further reduces offset errors",
+              "mismatched regulation: pp_dr ends closer to q_d than pp", "measured comparison", judge_c7_dr_helps),
+    ClaimSpec("C7h", "Choosing higher gear ratios K_r for the robot manipulator",
+              "mismatched regulation: pp's offset falls as K_r grows", "measured trend", judge_c7_gear_mismatch),
     ClaimSpec("C7e", "Figure 13 shows this exact behavior in which adding the error rejection term d produces "
               "undesirable effects", "in the file's draw pp_dr ends worse than pp", "measured comparison",
               judge_c7_dr_file),

@@ -140,6 +140,20 @@ def judge_c2_offset(ctx: Context) -> dict[str, Any]:
                 gains=FILE_GAINS, figure="regulation/pd_vs_pd_stiff.png")
 
 
+def judge_c20_pd_converges(ctx: Context) -> dict[str, Any]:
+    by = ctx.results["regulation"].by_label()
+    pd, pd_g = by["pd"].trajectory, by["pd_g"].trajectory
+    ok = bool(final_error(pd).max() < BAND)
+    return dict(measured={"final_pd": final_error(pd), "final_pd_g": final_error(pd_g)},
+                threshold=f"pd's final |e| < {BAND:g} rad on both joints (convergence to q_d)",
+                threshold_why="'the convergence of an output signal to a desired one': the error goes to the lab's band",
+                verdict=verdict(ok),
+                why=f"under gravity pd settles where K_p e = g(q), {fmt(final_error(pd))} rad from q_d (C2a); with "
+                    f"gravity compensation (pd_g, beyond the report) the error is {fmt(final_error(pd_g))} rad at 2 s and "
+                    "still closing (docs/errata.md, 18)",
+                gains=FILE_GAINS, figure="regulation/positions.png")
+
+
 def judge_c2_stiffer(ctx: Context) -> dict[str, Any]:
     by = ctx.results["regulation"].by_label()
     pd, stiff = by["pd"].trajectory, by["pd_stiff"].trajectory
@@ -430,6 +444,8 @@ CLAIMS = (
               "nominal regulation: fbl is within 2 % of the step within 100 ms", "time spec at the report's gains", judge_c1),
     ClaimSpec("C2a", "in the case of PD control, the robot reaches a stable pose characterized by an offset error",
               "pd settles with a steady gravity offset", "static balance", judge_c2_offset),
+    ClaimSpec("C20", "PD control guarantees global stability and so the convergence of an output signal to a desired one",
+              "pd converges to q_d", "measured comparison", judge_c20_pd_converges),
     ClaimSpec("C2b", "implies a loss of stability, thus producing oscillatory behaviors at joint levels",
               "a larger K_p makes pd oscillate (and, by the report, lose stability)", "measured comparison",
               judge_c2_stiffer),
