@@ -15,6 +15,7 @@ from typing import Any, Literal, Mapping
 
 import numpy as np
 
+from jointlab.schema.core import Numbers
 from jointlab.errors import ConfigError
 
 #: Moment of inertia about a link's own long axis, as a fraction of the transverse one. It plays
@@ -59,17 +60,15 @@ def _check_range(name: str, values: tuple[float, ...]) -> None:
                               f"(outside it the models refuse or overflow), got {v!r}")
 
 
+_FLOATS = Numbers()
+
+
 def _as_float_tuple(name: str, value: Any, n: int | None) -> tuple[float, ...]:
-    if isinstance(value, (str, bytes)) or not hasattr(value, "__len__"):
-        raise ConfigError(f"{name}: expected a sequence of numbers, got {value!r}")
-    out = []
-    for i, item in enumerate(value):
-        if isinstance(item, bool) or not isinstance(item, (int, float, np.integer, np.floating)):
-            raise ConfigError(f"{name}[{i}]: expected a number, got {item!r}")
-        item = float(item)
-        if not math.isfinite(item):
-            raise ConfigError(f"{name}[{i}]: expected a finite number, got {item!r}")
-        out.append(item)
+    """``value`` as finite floats by the schema's list-of-numbers type (a Python or NumPy number
+    each, not a bool), ``n`` of them when given."""
+    from jointlab.schema.core import validate_value
+
+    out = validate_value(_FLOATS, value, where=name)
     if n is not None and len(out) != n:
         raise ConfigError(f"{name}: expected {n} values (one per joint), got {len(out)}: {tuple(out)}")
     return tuple(out)
@@ -228,8 +227,9 @@ class ArmParams:
 
         Any field may be overridden with a per-joint sequence.
         """
-        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-            raise ConfigError(f"n: expected a whole number of joints >= 1, got {n!r}")
+        from jointlab.schema.core import Count, validate_value
+
+        n = validate_value(Count, n, where="n")
         base = dict(
             masses=(10.0,) * n,
             lengths=(1.0,) * n,
