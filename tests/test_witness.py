@@ -21,7 +21,7 @@ from jointlab.witness.loop import controller_torque, loop_poles
 REPLAY_TOL = 3e-13
 
 #: Nominal logs (and fbl's mismatch regulation) that the whole free run reproduces to REPLAY_TOL.
-FREE_RUN_LOGS = ["exp_free", "exp_reg_nom_pd", "exp_reg_nom_fbl", "exp_reg_nom_pp", "exp_reg_nom_pp_er",
+FREE_RUN_LOGS = ["exp_free", "exp_gravity_nom", "exp_reg_nom_pd", "exp_reg_nom_fbl", "exp_reg_nom_pp", "exp_reg_nom_pp_er",
                  "exp_reg_nom_pp_sm", "exp_reg_nom_lqr", "exp_reg_real_fbl"]
 
 
@@ -32,9 +32,11 @@ def _first_clamped_row(table) -> int:
 # ---------------------------------------------------------------------------------------------
 # Replaying the authors' logs
 # ---------------------------------------------------------------------------------------------
+SHIPPED = sorted(set(FREE_RUN_LOGS) | {"exp_reg_real_pp_sm", "exp_track_real_fbl", "exp_gravity_real"})
+
+
 def test_the_shipped_logs_are_the_expected_ones():
-    shipped = set(witness.shipped_logs())
-    assert set(FREE_RUN_LOGS) | {"exp_reg_real_pp_sm", "exp_track_real_fbl"} == shipped
+    assert set(witness.shipped_logs()) == set(SHIPPED)
 
 
 def test_the_licence_and_attribution_ship_with_the_logs():
@@ -51,7 +53,7 @@ def test_the_port_replays_a_whole_log_from_rest(name):
     assert r.max_q <= REPLAY_TOL, f"{name}: max |Δq| {r.max_q:.2e} rad at row {r.worst_row}"
 
 
-@pytest.mark.parametrize("name", sorted(set(FREE_RUN_LOGS) | {"exp_reg_real_pp_sm", "exp_track_real_fbl"}))
+@pytest.mark.parametrize("name", SHIPPED)
 def test_the_port_replays_every_row_of_every_shipped_log(name):
     """One iteration from each logged row reproduces the next row: this holds even where the
     whole run is too sensitive to replay from rest (the pp_sm mismatch regulation)."""
@@ -66,6 +68,18 @@ def test_fbl_mismatch_tracking_replays_to_the_precision_of_the_identified_a_r():
     run replays to 1e-9 rad, not 3e-13."""
     r = witness.replay("exp_track_real_fbl", mode="free")
     assert r.max_q <= 1e-9
+
+
+def test_gravity_compensation_holds_only_on_the_exact_model():
+    """The report's Fig. 1 (exp_gravity_nom_real.m, u = n(q, q̇) at q_d = 0): on the exact model the
+    arm stays at q = 0; with their small mismatch (n_r = 0.001; the coefficients the log's
+    compensation used are identified from it) it drifts away, and the port follows the whole log."""
+    held = witness.run("gravity", experiment="hold")
+    assert np.abs(held.q).max() <= 1e-15
+    assert np.abs(witness.load_log("exp_gravity_nom").q).max() == 0.0
+    drift = witness.replay("exp_gravity_real", mode="free")
+    assert drift.max_q <= 1e-10
+    assert np.abs(witness.load_log("exp_gravity_real").q).max() > 1.0
 
 
 def test_the_pp_sm_mismatch_run_is_too_sensitive_to_replay_from_rest():
@@ -399,8 +413,8 @@ def test_a_damaged_identification_log_is_a_config_error_for_mismatch_runs(tmp_pa
 
 
 @pytest.mark.parametrize("call, match", [
-    (lambda: witness.run("pid"), r"controller: expected one of free, pd, fbl, pp, pp_er, pp_sm, lqr, got 'pid'"),
-    (lambda: witness.run("pd", experiment="circle"), r"experiment: expected one of regulation, tracking"),
+    (lambda: witness.run("pid"), r"controller: expected one of free, pd, fbl, pp, pp_er, pp_sm, lqr, gravity, got 'pid'"),
+    (lambda: witness.run("pd", experiment="circle"), r"experiment: expected one of regulation, tracking, hold"),
     (lambda: witness.run("pd", steps=1), r"steps: expected an integer ≥ 2, got 1"),
     (lambda: witness.run("pd", mismatch="yes"), r"mismatch: expected true or false"),
     (lambda: witness.run("pd", gains={"kp_pd": 1.0}), r"gains: expected an AuthorsGains, got dict"),

@@ -1,9 +1,9 @@
 """``python -m jointlab.witness``: the replay of the shipped logs and the difference ladder's figures.
 
 Prints two markdown tables: each shipped log replayed from rest and row by row (max |Δq| [rad]),
-and, for every controller and experiment (nominal and mismatch), one figure per ladder rung: the
-largest |q_d − q| [rad] over the run's second half (regulation: the settled offset; tracking: the
-tracking error), with "div@k" where the run diverged at row k and "n/d" where the rung cannot be
+and, for every controller and experiment the authors' scripts pair (nominal and mismatch), one
+figure per ladder rung: the largest |q_d − q| [rad] over the run's second half (regulation and
+hold: the settled offset; tracking: the tracking error), with "div@k" where the run diverged at row k and "n/d" where the rung cannot be
 computed (the mismatch's perturbed masses and lengths are not in the logs).
 """
 
@@ -36,7 +36,9 @@ def main() -> None:
     for mismatch in (False, True):
         for experiment in EXPERIMENTS:
             for controller in CONTROLLERS:
-                if controller == "free" and (mismatch or experiment == "tracking"):
+                if controller == "free" and (mismatch or experiment != "regulation"):
+                    continue
+                if (controller == "gravity") != (experiment == "hold"):  # the scripts' pairings
                     continue
                 rungs = ladder(controller, experiment=experiment, mismatch=mismatch)
                 cells = [_figure(r) if r.applies or k == 0 else "=" for k, r in enumerate(rungs)]

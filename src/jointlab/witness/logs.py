@@ -46,13 +46,14 @@ _GAINS = {
 
 @dataclass(frozen=True)
 class LogSpec:
-    """What wrote a log: the controller, experiment, mismatch and gains of exp_main.m."""
+    """What wrote a log: the controller, experiment, mismatch (and its factor n_r) and gains."""
 
     name: str
     controller: str
     experiment: str
     mismatch: bool
     gains: AuthorsGains
+    n_r: float = _loop.N_R
 
 
 @dataclass(frozen=True)
@@ -95,14 +96,17 @@ def _stem(source) -> str:
 
 def log_spec(source) -> LogSpec:
     """The configuration that wrote the log named like ``source`` (their file-name scheme
-    ``exp_<reg|track>_<nom|real>_<controller>[extra]``, or ``exp_free``)."""
+    ``exp_<reg|track>_<nom|real>_<controller>[extra]``, ``exp_free`` or ``exp_gravity_<nom|real>``)."""
     name = _stem(source)
     if name == "exp_free":
         return LogSpec(name, "free", "regulation", False, AuthorsGains())
+    if name in ("exp_gravity_nom", "exp_gravity_real"):  # exp_gravity_nom_real.m
+        # exp_gravity_nom_real.m as it wrote exp_gravity_real.csv (commit 2863d70): n_r = 0.001
+        return LogSpec(name, "gravity", "hold", name.endswith("real"), AuthorsGains(), 0.001)
     match = _NAME.match(name)
     if match is None:
         raise ConfigError(f"{source}: not one of the authors' log names (exp_<reg|track>_<nom|real>_<controller>, "
-                          f"or exp_free); shipped: {', '.join(shipped_logs())}")
+                          f"exp_free or exp_gravity_<nom|real>); shipped: {', '.join(shipped_logs())}")
     kind, cond, controller, _extra = match.groups()
     gains = AuthorsGains(**_GAINS.get(name, {}))
     return LogSpec(name, controller, "regulation" if kind == "reg" else "tracking", cond == "real", gains)
@@ -213,6 +217,23 @@ def identification_residual() -> float:
     return _identified()[1]
 
 
+def gravity_log_coefficients(table: AuthorsTable) -> np.ndarray:
+    """The (a2, a4, a5) that exp_gravity_real.csv's compensation u = C q̇ + D q̇ + g used, identified
+    from that log itself (a1, a3 NaN: the law does not read them). That run's perturbation is not
+    exp_main.m's n_r = 0.5 draw but n_r = 0.001 (a2 = 5.00008, not a_r's 3.70): the report's Fig. 1."""
+    q, dq, u = table.q[:-1], table.dq[:-1], table.u[1:]
+    s2, c1, c12 = np.sin(q[:, 1]), np.cos(q[:, 0]), np.cos(q[:, 0] + q[:, 1])
+    zero = np.zeros_like(s2)
+    row1 = np.column_stack([-s2 * dq[:, 1] * dq[:, 0] - s2 * (dq[:, 0] + dq[:, 1]) * dq[:, 1], c1, c12])
+    row2 = np.column_stack([s2 * dq[:, 0] ** 2, zero, c12])
+    free = np.all(np.abs(u) < 5.0, axis=1)
+    D = np.array(AuthorsArm().D)
+    Phi = np.vstack([row1[free], row2[free]])
+    rhs = np.concatenate([(u[:, 0] - D[0] * dq[:, 0])[free], (u[:, 1] - D[1] * dq[:, 1])[free]])
+    x, *_ = np.linalg.lstsq(Phi, rhs, rcond=None)
+    return np.array([np.nan, x[0], np.nan, x[1], x[2]])
+
+
 def replay(source, *, mode: str = "free", spec: LogSpec | None = None) -> Replay:
     """The port on one of the authors' logs (a shipped name or a path), compared row by row.
 
@@ -224,8 +245,12 @@ def replay(source, *, mode: str = "free", spec: LogSpec | None = None) -> Replay
         raise ConfigError(f"mode: expected 'free' or 'row', got {mode!r}")
     spec = spec or log_spec(source)
     table = load_log(source)
-    a_real = _loop._a_real(spec.controller, spec.mismatch, Corrections(), None)
-    s = _loop._setup(spec.controller, spec.experiment, spec.mismatch, spec.gains, AuthorsArm(), Corrections(), a_real)
+    if spec.name == "exp_gravity_real":
+        a_real = gravity_log_coefficients(table)
+    else:
+        a_real = _loop._a_real(spec.controller, spec.mismatch, Corrections(), None)
+    s = _loop._setup(spec.controller, spec.experiment, spec.mismatch, spec.gains, AuthorsArm(), Corrections(),
+                     a_real, spec.n_r)
     logged = table.matrix()
     if mode == "free":
         ours, _, _ = _loop.simulate(s, len(table))

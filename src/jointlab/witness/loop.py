@@ -58,20 +58,23 @@ __all__ = [
     "loop_poles",
 ]
 
-#: Every law of lib_ctrl/ that the authors' logs cover.
-CONTROLLERS = ("free", "pd", "fbl", "pp", "pp_er", "pp_sm", "lqr")
-#: The experiments of exp_main.m: regulation to q_d = (π/2, −π/2), or its tracking reference.
-EXPERIMENTS = ("regulation", "tracking")
+#: Every law of lib_ctrl/ that the authors' logs cover (``gravity``: controller_gravity.m, the
+#: compensation u = n(q, q̇) of the report's Fig. 1, run by exp_gravity_nom_real.m).
+CONTROLLERS = ("free", "pd", "fbl", "pp", "pp_er", "pp_sm", "lqr", "gravity")
+#: The experiments: exp_main.m's regulation to q_d = (π/2, −π/2) and its tracking reference, and
+#: exp_gravity_nom_real.m's hold at q_d = (0, 0) from rest there.
+EXPERIMENTS = ("regulation", "tracking", "hold")
 #: The pole-placement family: the laws that feed x = N⁻¹(q − q_d).
 PP_FAMILY = ("pp", "pp_er", "pp_sm", "lqr")
 #: A logged magnitude above this [their units] counts as diverged (the run stops there).
 DIVERGED = 1e12
 #: The laws that see the mismatched coefficients a_r (pd and free use none; pp_sm is designed on a).
-USES_A_REAL = ("fbl", "pp", "pp_er", "lqr")
+USES_A_REAL = ("fbl", "pp", "pp_er", "lqr", "gravity")
 #: The mismatch factor n_r of exp_main.m line 64.
 N_R = 0.5
 Q_START = (0.0, 0.0)
 Q_GOAL = (np.pi / 2, -np.pi / 2)
+Q_HOLD = (0.0, 0.0)
 
 
 class UndeterminedByLogs(ConfigError):
@@ -274,10 +277,11 @@ class _Setup:
     D: np.ndarray          # controller friction
     Dr: np.ndarray         # plant friction
     K: np.ndarray | None = field(default=None)
+    goal: tuple[float, float] = Q_GOAL
 
 
 def _setup(controller: str, experiment: str, mismatch: bool, gains: AuthorsGains, arm: AuthorsArm,
-           corrections: Corrections, a_real: np.ndarray | None) -> _Setup:
+           corrections: Corrections, a_real: np.ndarray | None, n_r: float = N_R) -> _Setup:
     if controller not in CONTROLLERS:
         raise ConfigError(f"controller: expected one of {', '.join(CONTROLLERS)}, got {controller!r}")
     if experiment not in EXPERIMENTS:
@@ -285,7 +289,7 @@ def _setup(controller: str, experiment: str, mismatch: bool, gains: AuthorsGains
     g0 = model.G0_SI if corrections.si_gravity else model.G0_AUTHORS
     a = model.coefficients(arm, g0, corrected_gravity=corrections.corrected_gravity)
     scale = model.SECOND_PER_MS if corrections.si_friction else 1.0
-    nr = N_R if mismatch else 0.0
+    nr = n_r if mismatch else 0.0
     D = np.diag(arm.D) * scale
     Dr = (np.diag(arm.D) - np.diag([nr / 5, -nr / 5])) * scale
     a_ctrl = a
@@ -293,7 +297,8 @@ def _setup(controller: str, experiment: str, mismatch: bool, gains: AuthorsGains
         if a_real is None:
             raise ConfigError("mismatch: the controller's coefficients a_r are needed (a_real)")
         a_ctrl = np.array(a_real, dtype=float)
-        needed = a_ctrl[:3] if controller in ("pp", "lqr") else a_ctrl  # their design reads a1..a3 only
+        # what each law reads: pp and lqr's design a1..a3, gravity compensation a2, a4, a5
+        needed = {"pp": a_ctrl[:3], "lqr": a_ctrl[:3], "gravity": a_ctrl[[1, 3, 4]]}.get(controller, a_ctrl)
         if a_ctrl.shape != (5,) or not np.all(np.isfinite(needed)):
             raise ConfigError(f"a_real: expected 5 finite coefficients, got {a_real!r}")
     N = np.diag(arm.N)
@@ -306,7 +311,8 @@ def _setup(controller: str, experiment: str, mismatch: bool, gains: AuthorsGains
         else:
             poles = {"pp": gains.poles_pp, "pp_er": gains.poles_pp_er, "pp_sm": gains.poles_sm}[controller]
             K = place_authors(A, B, poles)
-    return _Setup(controller, experiment == "tracking", gains, corrections, a, a_ctrl, N, D, Dr, K)
+    goal = Q_HOLD if experiment == "hold" else Q_GOAL
+    return _Setup(controller, experiment == "tracking", gains, corrections, a, a_ctrl, N, D, Dr, K, goal)
 
 
 def _law(s: _Setup, q, dq, ddq, qd, dqd, err, err_prec) -> np.ndarray:
@@ -315,6 +321,9 @@ def _law(s: _Setup, q, dq, ddq, qd, dqd, err, err_prec) -> np.ndarray:
         return np.zeros(2)
     if c == "pd":
         return g.kp_pd * err + g.kd_pd * (err - err_prec)
+    if c == "gravity":
+        a = s.a_ctrl
+        return model.coriolis_matrix(a, q, dq) @ dq + s.D @ dq + model.gravity(a, q)
     if c == "fbl":
         y = g.kp_fbl * err + g.kd_fbl * (err - err_prec)
         a = s.a_ctrl
@@ -367,7 +376,7 @@ def simulate(s: _Setup, steps: int) -> tuple[AuthorsTable, np.ndarray, int | Non
     dq = np.zeros(2)
     ddq = np.zeros(2)
     u = np.zeros(2)
-    qd = np.array(Q_GOAL)
+    qd = np.array(s.goal)
     err = qd - q
     err_prec = err
     X = np.empty((steps, 12))
@@ -427,7 +436,7 @@ def run(controller: str, *, experiment: str = "regulation", mismatch: bool = Fal
         corrections: Corrections = Corrections(), gains: AuthorsGains = AuthorsGains(),
         arm: AuthorsArm = AuthorsArm(), real_arm: AuthorsArm | None = None, steps: int = 2000) -> WitnessRun:
     """Run the authors' loop: ``controller`` (one of :data:`CONTROLLERS`) on ``experiment``
-    ("regulation" or "tracking"), with their model mismatch when ``mismatch``.
+    ("regulation", "tracking" or "hold"), with their model mismatch when ``mismatch``.
 
     ``corrections`` changes their map toward correct physics (:class:`Corrections`; all off is
     their loop). Under mismatch the controller's coefficients are a_r identified from their logs,
