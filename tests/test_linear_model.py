@@ -67,6 +67,20 @@ def test_plant_linearization_is_pinocchios_mass_matrix_and_gravity_jacobian(plan
     np.testing.assert_array_equal(A[:2], np.hstack([np.zeros((2, 2)), np.eye(2)]))
 
 
+def test_plant_linearization_is_the_analytic_2r(arm, plant):
+    # the report's appendix, corrected (jointlab.arm.analytic): a third witness, in closed form
+    from jointlab.arm import analytic
+
+    q = np.array([0.4, 1.1])
+    A, B = plant_continuous(plant, q)
+    M = analytic.mass_matrix(arm, q)
+    c = analytic.coefficients(arm)
+    s1, s12 = np.sin(q[0]), np.sin(q[0] + q[1])
+    dg = np.array([[-c.a4 * s1 - c.a5 * s12, -c.a5 * s12], [-c.a5 * s12, -c.a5 * s12]])  # ∂g/∂q
+    np.testing.assert_allclose(A[2:, :2], -np.linalg.solve(M, dg), rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(B[2:], np.linalg.solve(M, np.diag(arm.gear_ratios)), rtol=1e-9)
+
+
 def test_elastic_plant_has_the_rotor_as_its_own_degree_of_freedom(elastic):
     A, B = plant_continuous(elastic, np.zeros(elastic.model.nv))
     assert A.shape == (8, 8)
@@ -154,6 +168,18 @@ def test_linear_loop_follows_mujoco_from_a_small_start(plant, model):
     for k in range(201):
         np.testing.assert_allclose(C[:2] @ x, traj.q[k] - loop.rest.q, atol=2e-7)
         x = A @ x
+
+
+@pytest.mark.parametrize("delay", [37, 40, 41])  # [periods]: pd's edge is between 40 and 41
+def test_measured_growth_per_period_is_the_spectral_radius(plant, model, delay):
+    # the classifier's rate, from a MuJoCo run, against the model's dominant pole near the edge
+    from jointlab.analysis.boundaries import run_row
+
+    c, p = variant(build("pd", PD, model), plant, "delay_periods", delay)
+    loop = linear_loop(c, p, q_d=UP, margins=False)
+    _, verdict = run_row(c, p, q_d=UP, duration=3.0)
+    assert verdict.stable == loop.stable
+    assert math.log(verdict.growth_per_period) == pytest.approx(math.log(loop.spectral_radius), rel=0.1)
 
 
 def test_margins_of_one_joint_agree_with_the_delay_boundary():
