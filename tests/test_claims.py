@@ -321,6 +321,15 @@ def test_c6_nominal_tracking(results):
     assert pp[1] > pp[0]
 
 
+def test_c21_a_faster_reference_costs_pp_more(records):
+    """pp reacts only to the error: its tracking error grows with the reference's frequency, faster
+    than fbl's, whose model supplies the acceleration the reference needs."""
+    m = records["C21"]["measured"]
+    pp, fbl = np.array(m["rms_max_joint_pp"]), np.array(m["rms_max_joint_fbl"])
+    assert np.all(np.diff(pp) > 0)
+    assert np.all(pp > 10 * fbl)
+
+
 # --- C7: mismatched regulation ----------------------------------------------------------------------
 def test_c7ab_fbl_misses_by_the_static_balance_of_its_model_error_without_oscillating(results, records):
     """At rest fbl applies M̂(q)K_p e + ĝ(q) and the arm needs g(q): the steady error solves that

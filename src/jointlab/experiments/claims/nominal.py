@@ -431,6 +431,41 @@ def judge_c6_fbl_best(ctx: Context) -> dict[str, Any]:
                 gains=FILE_GAINS, figure="tracking/errors.png")
 
 
+#: Frequency factors of eq. 27's reference for C21.
+SPEEDS = (0.5, 1.0, 2.0)
+
+
+def judge_c21_faster_reference(ctx: Context) -> dict[str, Any]:
+    import dataclasses
+
+    from jointlab.sim.references import Sinusoid
+
+    def make():
+        res = ctx.results["tracking"]
+        exp = res.experiment
+        ref = exp.reference
+        if not isinstance(ref, Sinusoid):
+            raise ValueError(f"tracking's reference is a {type(ref).__name__}, expected eq. 27's Sinusoid")
+        out: dict[str, list[float]] = {"pp": [], "fbl": []}
+        for f in SPEEDS:
+            faster = dataclasses.replace(exp, reference=dataclasses.replace(ref, omega=tuple(f * w for w in ref.omega)))
+            for label in out:
+                s = spec(exp, label)
+                out[label].append(float(rms(simulate_extra(faster, s.type, s.gains, res.model)[1]).max()))
+        return out
+    m = ctx.once("speed_series", make)
+    pp, fbl = np.array(m["pp"]), np.array(m["fbl"])
+    grows = bool(np.all(np.diff(pp) > 0))
+    return dict(measured={"frequency_factor": list(SPEEDS), "rms_max_joint_pp": pp, "rms_max_joint_fbl": fbl},
+                threshold="pp's max-joint RMS error grows at every step of eq. 27's frequencies x (0.5, 1, 2)",
+                threshold_why="read as faster oscillation, as the sentence's 'high speeds require very low ... reductions' "
+                              "needs; 'higher oscillation periods' says the opposite (slower)",
+                verdict=verdict(grows),
+                why=f"pp RMS {fmt(pp)} rad, fbl {fmt(fbl)} rad at x{list(SPEEDS)} of eq. 27's frequencies: pp (a "
+                    f"decentralized loop that only reacts to the error) stays {fmt(pp / fbl)} times fbl's error; both grow",
+                gains=FILE_GAINS + "; extra runs", figure="tracking/errors.png")
+
+
 CLAIMS = (
     ClaimSpec("F6", "Free evolution of the manipulator. Notice q1 drops on",
               "with zero torque the arm falls and swings about q1 = -pi/2", "measured comparison", judge_free_evolution),
@@ -474,6 +509,9 @@ CLAIMS = (
               judge_c5_none),
     ClaimSpec("C6a", "notice how q_2 controlled via PP, is subject to larger errors than q_1",
               "nominal tracking: pp's error on q2 exceeds that on q1", "measured comparison", judge_c6_pp_joints),
+    ClaimSpec("C21", "higher oscillation periods imply increasing difficulties for decentralized approaches",
+              "a faster tracking reference costs the decentralized pp more error", "measured trend",
+              judge_c21_faster_reference),
     ClaimSpec("C6b", "whereas the FBL controller perform with minimum error",
               "nominal tracking: fbl has the smallest error", "measured comparison", judge_c6_fbl_best),
 )
