@@ -26,7 +26,6 @@ joint axes and limits and the drives (transmissions, damping) are not perturbed.
 
 from __future__ import annotations
 
-import math
 import xml.etree.ElementTree as ET
 from typing import Any
 

@@ -180,6 +180,8 @@ def parse_experiment(data: Mapping[str, Any], *, source: Path | None = None) -> 
     specs: list[ControllerSpec] = []
     for i, entry in enumerate(doc.controllers):
         specs.append(controller_spec(entry, f"controllers[{i}]", base, specs))
+    plant = _plant(data.get("plant", {}), arm, robot, n)
+    sections.check_horizon(doc.duration, plant.control_period)  # a preset's period too
     labels = [s.label for s in specs]
     for key, members in doc.comparisons.items():
         for m in members:
@@ -201,7 +203,7 @@ def parse_experiment(data: Mapping[str, Any], *, source: Path | None = None) -> 
         comparisons=tuple((key, tuple(members)) for key, members in doc.comparisons.items()),
         source=source,
         robot=robot,
-        plant=_plant(data.get("plant", {}), arm, robot, n),
+        plant=plant,
     )
 
 

@@ -279,8 +279,8 @@ class Section(BaseModel):
     (a controller's gains, which its own Gains dataclass checks).
     """
 
-    model_config = ConfigDict(frozen=True, extra="allow", arbitrary_types_allowed=True, populate_by_name=False,
-                              hide_input_in_errors=False)
+    # extra keys are refused by _table below (naming the known ones), or kept for OPEN sections
+    model_config = ConfigDict(frozen=True, extra="allow", arbitrary_types_allowed=True)
     #: What a value that is not a table should be called in the error.
     TABLE: typing.ClassVar[str] = "a table"
     #: Keys beyond the fields are let through (kept in ``model_extra``).
@@ -373,12 +373,3 @@ def _adapter(annotation: Any) -> Any:
     if key not in _ADAPTERS:
         _ADAPTERS[key] = (annotation, TypeAdapter(annotation))
     return _ADAPTERS[key][1]
-
-
-def doc_of(annotation: Any) -> Doc | None:
-    """The :class:`Doc` of a field's annotation (None for a section or a list of sections)."""
-    for meta in getattr(annotation, "__metadata__", ()):
-        if isinstance(meta, Doc):
-            return meta
-    return None
-

@@ -11,13 +11,12 @@ Bounds that are not a type's own (a mass > 0) carry their physical reason here, 
 from __future__ import annotations
 
 import math
-from pathlib import Path
 from typing import Annotated, Any, Optional, Union
 
 from pydantic import BeforeValidator, Discriminator, Field, Tag, model_validator
 
-from jointlab.schema.core import (Choice, Doc, FilePath, Flag, Name, Number, Numbers, Section, Seed, Strings, Text,
-                                  Vector, Whole, check_number, fail, is_number, is_whole, shown)
+from jointlab.schema.core import (Choice, Doc, FilePath, Flag, Name, Number, Section, Seed, Strings, Text, Vector, Whole,
+                                  fail, is_number, shown)
 
 #: Largest |q| [rad] of an initial state: 16 turns. A revolute joint's angle beyond a few turns
 #: only winds the same pose again, and the report's stiffest position gain (fbl, kp = 22500
@@ -396,9 +395,9 @@ def reference_rate(reference: Any, control_period: float, *, where: str = "refer
 
 
 __all__ = ["Arm", "Robot", "Mismatch", "Initial", "Reference", "REFERENCES", "Controller", "Controllers", "Plant",
-           "PlantTable", "PlantEntry", "PlantValue", "Payload", "PLANT_KEYS", "PLANT_BOUNDS", "check_horizon", "horizon_problem",
-           "reference_rate", "MAX_POSITION", "MAX_VELOCITY", "MAX_POSITION_NOISE", "MAX_ROWS", "MAX_DURATION", "Path",
-           "Numbers", "check_number", "is_whole"]
+           "PlantTable", "PlantEntry", "PlantValue", "Payload", "PLANT_KEYS", "PLANT_BOUNDS", "Weight", "AnyWeight",
+           "check_horizon", "horizon_problem", "reference_rate", "MAX_POSITION", "MAX_VELOCITY", "MAX_POSITION_NOISE",
+           "MAX_ROWS", "MAX_DURATION", "MAX_GRAVITY"]
 
 #: Reference section class name -> its kind (for docs/files.md).
 REFERENCES_BY_CLASS = {m.__name__: k for k, m in REFERENCES.items()}
