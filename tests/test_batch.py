@@ -174,6 +174,30 @@ def test_summary_equals_metrics_of_the_full_trajectories(arm, model):
     assert [repr(s.metrics) for s in full.summaries()] == [repr(run_metrics(full.trajectory(i))) for i in range(4)]
 
 
+def test_summary_of_a_limited_plant_and_a_settled_run_is_the_metrics_of_the_full_trajectory(arm, model):
+    """Saturated fractions, a settling time that is a real time (regulation that settles) and one
+    that is NaN (a run that never settles), streamed and from the full trajectory alike."""
+    from jointlab.plant.options import PlantOptions
+
+    plant = Plant.from_params(arm, options=PlantOptions(torque_limit=60.0))
+    ctrls = [make_controller("fbl", {"kp": 400.0, "kd": 40.0}, model, dt=DT), make_controller("pid", None, model, dt=DT),
+             make_controller("pd", {"kp": 50.0, "kd": 5.0}, model, dt=DT)]
+    ref, args = Constant((np.pi / 4, -np.pi / 4)), dict(duration=1.5, q0=np.zeros(2))
+    full = simulate_batch(plant, ctrls, ref, **args)
+    stream = simulate_batch_summary(plant, ctrls, ref, **args)
+    settle = [s.metrics.settling_time for s in stream]
+    assert np.isfinite(settle[0]) and 0.0 < settle[0] < 1.5 and np.isnan(settle[2])
+    assert max(stream[1].metrics.saturated) > 0.0
+    for i, s in enumerate(stream):
+        m = run_metrics(full.trajectory(i))
+        assert s.metrics.saturated == m.saturated and s.metrics.complete == m.complete
+        for name in ("max_error", "final_error", "peak_torque"):
+            assert getattr(s.metrics, name) == getattr(m, name), name
+        np.testing.assert_equal(s.metrics.settling_time, m.settling_time)
+        np.testing.assert_allclose(s.metrics.effort, m.effort, rtol=1e-12)
+        np.testing.assert_allclose(s.metrics.rms_error, m.rms_error, rtol=1e-12)
+
+
 def test_bad_inputs_raise_config_errors(arm, model):
     plant = Plant.from_params(arm)
     ctrl = make_controller("pd", None, model, dt=DT)

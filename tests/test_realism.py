@@ -265,3 +265,63 @@ def test_a_spring_too_stiff_for_the_physics_step_is_refused_with_the_substeps_it
         check_plant(Plant.from_params(ARM, options=stiff), np.zeros((1, 2)))
     fine = dataclasses.replace(stiff, substeps=200)
     assert check_plant(Plant.from_params(ARM, options=fine), np.zeros((1, 2))) == []
+
+
+# --- the torque limit is enforced once; sensor noise is drawn per member ------------------------------------
+def test_the_torque_limit_is_the_drives_alone_not_also_mujocos():
+    """The MJCF carries no ctrlrange: the drive model limits the torque (and records where), once."""
+    plant = Plant.from_params(ARM, options=PlantOptions(torque_limit=30.0))
+    assert np.all(plant.model.actuator_ctrllimited == 0)
+    tr = run(PlantOptions(torque_limit=30.0), gains={"kp": 2000.0, "kd": 200.0}, duration=0.3)
+    assert np.abs(tr.u).max() <= 30.0 and np.abs(tr.u_cmd).max() > 30.0
+    np.testing.assert_array_equal(tr.u, np.clip(tr.u_cmd, -30.0, 30.0))
+    np.testing.assert_array_equal(tr.saturated, np.abs(tr.u_cmd) > 30.0)
+
+
+NOISY = PlantOptions(position_noise=1e-3, seed=7)
+
+
+def _noisy_case(keys, size=3, duration=0.1):
+    plant = Plant.from_params(ARM, options=NOISY)
+    ctrl = make_controller("pd", None, ControllerModel.from_params(ARM), dt=plant.control_period)
+    args = dict(duration=duration, q0=np.zeros(2))
+    batch = simulate_batch(plant, [ctrl] * size, GOAL, noise_keys=keys, **args)
+    return plant, ctrl, args, batch
+
+
+def test_monte_carlo_members_with_their_own_keys_read_their_own_noise_and_equal_their_single_runs():
+    plant, ctrl, args, batch = _noisy_case([1, 2, 1])
+    members = [batch.trajectory(i) for i in range(3)]
+    noise = [m.q_meas - m.q for m in members]
+    assert np.abs(noise[1] - noise[0]).max() > 1e-4  # two draws: two noise sequences
+    np.testing.assert_array_equal(members[2].q_meas, members[0].q_meas)  # one key: one sequence
+    for key, member in zip((1, 2), members[:2]):
+        alone = simulate(plant, ctrl, GOAL, noise_key=key, **args)
+        for name in ("q", "q_meas", "u"):
+            np.testing.assert_array_equal(getattr(member, name), getattr(alone, name), err_msg=f"key {key}: {name}")
+
+
+def test_noise_is_gaussian_from_the_seed_alone_without_a_key():
+    """Without keys every member reads the noise of default_rng(seed), as a single run does."""
+    plant, ctrl, args, batch = _noisy_case(None)
+    alone = simulate(plant, ctrl, GOAL, **args)
+    first = np.random.default_rng(NOISY.seed).normal(0.0, NOISY.position_noise, size=2)
+    np.testing.assert_array_equal(alone.q_meas[0] - alone.q[0], first)
+    for i in range(batch.nsim):
+        np.testing.assert_array_equal(batch.trajectory(i).q_meas, alone.q_meas)
+    draws = (alone.q_meas - alone.q).ravel()
+    assert abs(draws.std() / NOISY.position_noise - 1.0) < 0.15 and abs(draws.mean()) < 3e-4
+
+
+@pytest.mark.parametrize("keys, message", [
+    ([1, 2], r"^noise_keys: expected 3 keys \(one per simulation\) or None, got \[1, 2\]$"),
+    ([1, -1, None], r"^noise_keys\[1\]: expected a whole number >= 0 or None, got -1$"),
+    ([1, True, None], r"^noise_keys\[1\]: expected a whole number >= 0 or None, got True$"),
+])
+def test_bad_noise_keys_are_one_line(keys, message):
+    plant = Plant.from_params(ARM, options=NOISY)
+    ctrl = make_controller("pd", None, ControllerModel.from_params(ARM), dt=plant.control_period)
+    with pytest.raises(ConfigError, match=message):
+        simulate_batch(plant, [ctrl] * 3, GOAL, duration=0.01, q0=np.zeros(2), noise_keys=keys)
+    with pytest.raises(ConfigError, match=r"^noise_key: expected a whole number >= 0 or None, got 1.5$"):
+        simulate(plant, ctrl, GOAL, duration=0.01, q0=np.zeros(2), noise_key=1.5)

@@ -1,16 +1,18 @@
 """The chain around a law, once for single runs and batches: what the controller measures and what
 the motor delivers, on (B, n) arrays.
 
-Each control period the loop hands the chain one row buffer of a :class:`Layout` (B, width):
-:meth:`Chain.measure` fills the true state, the rotor state (elastic drives) and the measured state
-from MuJoCo's qpos/qvel; the law reads the measured state and writes the command; :meth:`Chain.actuate`
-turns the command into the torque the plant receives. On the ideal plant the chain is the exact
+The loop binds the chain to its row buffer of a :class:`Layout` (B, width) once
+(:meth:`Chain.bind`); each control period :meth:`Chain.measure` fills the true state, the rotor
+state (elastic drives) and the measured state from MuJoCo's qpos/qvel; the law reads the measured
+state and writes the command; :meth:`Chain.actuate` turns the command into the torque the plant
+receives. On the ideal plant the chain is the exact
 state and the torque as commanded: the loop has one way to read the state and write the torque.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Sequence
 
 import numpy as np
 
@@ -78,13 +80,14 @@ class Chain:
     Args:
         options: the plant options. gear: K_r per joint (n,). dt: control period [s].
         link_adr, rotor_adr: qpos/qvel addresses of the joints and of their rotors (None if rigid).
+        noise_keys: per simulation, the key of its sensor noise (:func:`~jointlab.plant.sensors.noise_generator`).
     """
 
     def __init__(self, options: PlantOptions, layout: Layout, gear: np.ndarray, dt: float, size: int,
-                 link_adr: np.ndarray, rotor_adr: np.ndarray | None):
+                 link_adr: np.ndarray, rotor_adr: np.ndarray | None, noise_keys: Sequence[int | None] | None = None):
         self.layout, self.n, self.gear = layout, layout.n, np.asarray(gear, dtype=float)
         self.link, self.rotor = _columns(link_adr), None if rotor_adr is None else _columns(rotor_adr)
-        self.sensors = Sensors(options, self.gear, dt, size) if not options.ideal_sensing else None
+        self.sensors = Sensors(options, self.gear, dt, size, noise_keys) if not options.ideal_sensing else None
         self.actuators = Actuators(options, self.n, size) if layout.actuation else None
         seg = layout.segment
         self.x, self.u, self.x_meas, self.u_cmd = seg("x"), seg("u"), seg("x_meas"), seg("u_cmd")
@@ -97,35 +100,42 @@ class Chain:
         gear = np.asarray(gear, dtype=float)
         return cls(PlantOptions(), Layout(gear.size), gear, dt, size, np.arange(gear.size), None)
 
-    def measure(self, qpos: np.ndarray, qvel: np.ndarray, row: np.ndarray) -> None:
-        """Fill the true, rotor and measured state of ``row`` (B, width) from MuJoCo's (B, nq), (B, nv)."""
-        n, x = self.n, row[:, self.x]
-        x[:, :n] = qpos[:, self.link]
-        x[:, n:] = qvel[:, self.link]
-        source = x
-        if self.motor is not None:
-            m = row[:, self.motor]
-            m[:, :n] = qpos[:, self.rotor]
-            m[:, n:] = qvel[:, self.rotor]
-            source = m  # the encoder is on the motor
-        if self.sensors is not None:
-            self.sensors.measure(source[:, :n], source[:, n:], row[:, self.x_meas])
-        elif self.x_meas is not None:  # exact sensing of the rotor
-            row[:, self.x_meas] = source
-
-    def motor_speed(self, row: np.ndarray) -> np.ndarray:
-        """K_r·q̇ of the rotors (the link joints when rigid) [rad/s, motor side]."""
+    def bind(self, row: np.ndarray) -> None:
+        """Make, once, the views of the loop's row buffer ``row`` (B, width) that :meth:`measure`
+        and :meth:`actuate` fill every period."""
         n = self.n
-        src = row[:, self.motor] if self.motor is not None else row[:, self.x]
-        return src[:, n:] * self.gear
+        x = row[:, self.x]
+        self.x_q, self.x_dq = x[:, :n], x[:, n:]
+        # the encoder is on the motor: the rotors' block with an elastic drive, the joints' otherwise
+        self.source = row[:, self.motor] if self.motor is not None else x
+        self.m_q, self.m_dq = self.source[:, :n], self.source[:, n:]
+        self.meas = row[:, self.x_meas] if self.x_meas is not None else None
+        self.cmd, self.applied = (row[:, self.u_cmd] if self.u_cmd is not None else None), row[:, self.u]
+        self.sat_column = row[:, self.sat] if self.sat is not None else None
 
-    def actuate(self, row: np.ndarray) -> bool:
-        """The torque the plant receives into ``row``'s u, from its command; True if any is limited."""
+    def measure(self, qpos: np.ndarray, qvel: np.ndarray) -> None:
+        """Fill the bound row's true, rotor and measured state from MuJoCo's (B, nq), (B, nv)."""
+        self.x_q[...] = qpos[:, self.link]
+        self.x_dq[...] = qvel[:, self.link]
+        if self.motor is not None:
+            self.m_q[...] = qpos[:, self.rotor]
+            self.m_dq[...] = qvel[:, self.rotor]
+        if self.sensors is not None:
+            self.sensors.measure(self.m_q, self.m_dq, self.meas)
+        elif self.meas is not None:  # exact sensing of the rotor
+            self.meas[...] = self.source
+
+    def motor_speed(self) -> np.ndarray:
+        """K_r·q̇ of the rotors (the link joints when rigid) [rad/s, motor side], of the bound row."""
+        return self.m_dq * self.gear
+
+    def actuate(self) -> bool:
+        """The torque the plant receives into the bound row's u, from its command; True if any is limited."""
         if self.actuators is None:
             return False
-        self.actuators.apply(row[:, self.u_cmd], self.motor_speed(row), row[:, self.u], self.saturated)
-        if self.sat is not None:
-            row[:, self.sat] = self.saturated
+        self.actuators.apply(self.cmd, self.motor_speed(), self.applied, self.saturated)
+        if self.sat_column is not None:
+            self.sat_column[...] = self.saturated
             return bool(self.saturated.any())
         return False
 

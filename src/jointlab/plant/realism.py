@@ -1,9 +1,11 @@
-"""What a real arm adds to the ideal plant's model: torque limits, dry friction, a payload, and an
-elastic transmission with the rotor as its own degree of freedom.
+"""What a real arm adds to the ideal plant's model: dry friction, a payload, and an elastic
+transmission with the rotor as its own degree of freedom.
 
 Applied to the plant's ``MjSpec`` before it is compiled (:func:`apply`); the per-period effects
-(sensors, delay, the torque-speed line) live in :mod:`jointlab.plant.sensors` and
-:mod:`jointlab.plant.actuators`. The controller's model (Pinocchio) knows none of this.
+(sensors, delay, the torque limit and the torque-speed line) live in :mod:`jointlab.plant.sensors`
+and :mod:`jointlab.plant.actuators`. The torque limit is enforced there alone, once, where the
+saturation is also recorded: the MJCF keeps no ``ctrlrange``. The controller's model (Pinocchio)
+knows none of this.
 """
 
 from __future__ import annotations
@@ -49,12 +51,7 @@ def apply(spec: mujoco.MjSpec, options: PlantOptions) -> None:
     """Edit ``spec`` (uncompiled) so that its model is the plant ``options`` describe."""
     drives = drives_of(spec)
     n = len(drives)
-    limit = options.per_joint("torque_limit", n)
-    if limit is not None:
-        for d, lim in zip(drives, limit):
-            act = spec.actuator(d.actuator)
-            act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
-            act.ctrlrange = [-lim, lim]
+    options.per_joint("torque_limit", n)  # its count checked against the model's; the drives enforce it
     coulomb = options.per_joint("coulomb", n)
     if coulomb is not None:
         for d, f in zip(drives, coulomb):

@@ -2,16 +2,26 @@
 
 All on arrays with a leading batch axis (B, n), joint side. One :class:`Sensors` serves a whole
 batch (the ``[plant]`` options are the experiment's); its state (the previous reading, the
-filtered velocity) is its own, and each simulation has its own generator seeded from ``seed``.
+filtered velocity) is its own, and each simulation has its own noise generator, seeded from the
+run's ``seed`` and the simulation's own key (:func:`noise_generator`): members of a batch with
+different keys (Monte Carlo draws) read different noise, and a member reads what its single run
+with the same key reads.
 """
 
 from __future__ import annotations
 
 import math
+from typing import Sequence
 
 import numpy as np
 
 from jointlab.plant.options import PlantOptions
+
+
+def noise_generator(seed: int, key: int | None) -> np.random.Generator:
+    """The noise generator of one simulation: from ``seed`` alone when it has no key (a single run
+    of a nominal experiment), else from (``seed``, ``key``), e.g. its mismatch draw's seed."""
+    return np.random.default_rng(seed if key is None else [seed, key])
 
 
 class Sensors:
@@ -22,16 +32,18 @@ class Sensors:
         options: the plant options (``encoder_counts``, ``position_noise``, ``seed``, ``velocity``,
             ``velocity_cutoff_hz``).
         gear: K_r per joint, (n,). dt: the control period [s]. size: B.
+        keys: per simulation, the key its noise is drawn with (None: the seed alone), or None for all.
     """
 
-    def __init__(self, options: PlantOptions, gear: np.ndarray, dt: float, size: int):
+    def __init__(self, options: PlantOptions, gear: np.ndarray, dt: float, size: int,
+                 keys: Sequence[int | None] | None = None):
         n = gear.size
         counts = options.per_joint("encoder_counts", n)
         #: one encoder step, joint side [rad], or None for a continuous reading
         self.step = None if counts is None else 2.0 * math.pi / (counts * gear)
         self.noise = options.position_noise
-        # one generator per simulation, all from the seed: a batch member reads what its single run reads
-        self.rngs = [np.random.default_rng(options.seed) for _ in range(size)]
+        # one generator per simulation: a batch member reads what its single run with its key reads
+        self.rngs = [noise_generator(options.seed, None if keys is None else keys[i]) for i in range(size)]
         self.difference = options.velocity == "difference"
         fc = options.velocity_cutoff_hz
         #: weight of the new sample in the velocity filter (1: no filter); exact for a first-order

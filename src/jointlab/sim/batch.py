@@ -18,7 +18,6 @@ per simulation (the :class:`~jointlab.sim.metrics.RunMetrics` plus peak motor sp
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any, Mapping, Sequence
 
@@ -28,9 +27,9 @@ import numpy as np
 from jointlab.control.base import Controller
 from jointlab.errors import ConfigError
 from jointlab.plant.chain import Chain, Layout
-from jointlab.sim.loop import (CHECK_EVERY, MAX_JOINT_SPEED, FullRecorder, Trajectory, check_duration, make_groups,
-                               plant_chain, run_closed_loop)
-from jointlab.sim.metrics import SETTLING_BAND, RunMetrics, run_metrics
+from jointlab.sim.loop import (CHECK_EVERY, MAX_JOINT_SPEED, FullRecorder, Trajectory, check_duration, check_noise_keys,
+                               make_groups, plant_chain, run_closed_loop)
+from jointlab.sim.metrics import SETTLING_BAND, RunMetrics, metrics_from_sums, outside_band, row_error, run_metrics
 from jointlab.plant.mujoco_plant import Plant
 from jointlab.sim.references import Reference
 
@@ -179,7 +178,9 @@ class BatchDriver:
 
 # --- running sums instead of rows ---------------------------------------------------------------
 class SummaryRecorder:
-    """Keeps one block of rows at a time and folds it into per-simulation running sums."""
+    """Keeps one block of rows at a time and folds it into per-simulation running sums, the pieces
+    :func:`~jointlab.sim.metrics.metrics_from_sums` turns into each simulation's metrics (the same
+    definitions as :func:`~jointlab.sim.metrics.run_metrics` of the full trajectory)."""
 
     def __init__(self, rows: int, size: int, layout: Layout, width: int, qd: np.ndarray, gear: np.ndarray,
                  band: float):
@@ -206,31 +207,31 @@ class SummaryRecorder:
         n = self.n
         for r in range(stop - start):
             k = start + r
-            ok = kept > k
-            if not ok.any():
+            running = kept > k
+            if not running.any():
                 break
+            ok = slice(None) if running.all() else running  # a slice: every simulation, in place
             q, dq, u = self.X[r, :, :n], self.X[r, :, n:], self.U[r]
             qd = self.qd[k]
             e = (qd if qd.shape[0] > 1 else qd[0]) - q
-            abs_e = np.abs(e).max(axis=1)
+            abs_e = row_error(e)
             if self.S is not None:
                 self.saturated_rows[ok] += self.S[r][ok]
-            if ok.all():
-                self.sum_e2 += e * e
-                np.maximum(self.max_e, abs_e, out=self.max_e)
-                self.final_e[:] = abs_e
-                self.last_out[abs_e > self.band] = k
-                self.effort += (u * u).sum(axis=1)
-                np.maximum(self.peak_u, np.abs(u).max(axis=1), out=self.peak_u)
-                np.maximum(self.peak_speed, (np.abs(dq) * self.gear).max(axis=1), out=self.peak_speed)
-            else:
-                self.sum_e2[ok] += (e * e)[ok]
-                self.max_e[ok] = np.maximum(self.max_e[ok], abs_e[ok])
-                self.final_e[ok] = abs_e[ok]
-                self.last_out[ok & (abs_e > self.band)] = k
-                self.effort[ok] += (u * u).sum(axis=1)[ok]
-                self.peak_u[ok] = np.maximum(self.peak_u[ok], np.abs(u).max(axis=1)[ok])
-                self.peak_speed[ok] = np.maximum(self.peak_speed[ok], (np.abs(dq) * self.gear).max(axis=1)[ok])
+            self.sum_e2[ok] += (e * e)[ok]
+            self.max_e[ok] = np.maximum(self.max_e[ok], abs_e[ok])
+            self.final_e[ok] = abs_e[ok]
+            self.last_out[running & outside_band(e, self.band)] = k
+            self.effort[ok] += (u * u).sum(axis=1)[ok]
+            self.peak_u[ok] = np.maximum(self.peak_u[ok], np.abs(u).max(axis=1)[ok])
+            self.peak_speed[ok] = np.maximum(self.peak_speed[ok], (np.abs(dq) * self.gear).max(axis=1)[ok])
+
+    def metrics(self, i: int, t: np.ndarray, kept: int, complete: bool, failure_kind: str | None) -> RunMetrics:
+        """Simulation ``i``'s metrics over its ``kept`` rows."""
+        return metrics_from_sums(
+            t=t, rows=kept, n=self.n, sum_e2=self.sum_e2[i], max_error=self.max_e[i], final_error=self.final_e[i],
+            last_outside=int(self.last_out[i]), sum_u2=self.effort[i], peak_torque=self.peak_u[i],
+            complete=complete, failure=failure_kind or "",
+            saturated_rows=None if self.saturated_rows is None else self.saturated_rows[i])
 
 
 # --- the loop ---------------------------------------------------------------------------------
@@ -263,7 +264,7 @@ def _per_sim_vector(name: str, value: Any, nsim: int, n: int) -> np.ndarray:
     return arr
 
 
-def _setup(model, controllers, reference, *, duration, q0, dq0, plant_fields, nthread) -> _Setup:
+def _setup(model, controllers, reference, *, duration, q0, dq0, plant_fields, nthread, noise_keys) -> _Setup:
     from mujoco.batch import Batch
 
     mj_model = model.model if isinstance(model, Plant) else model
@@ -329,7 +330,8 @@ def _setup(model, controllers, reference, *, duration, q0, dq0, plant_fields, nt
         batch.bind("qpos")[:] = q0
         batch.bind("qvel")[:] = dq0
     batch.forward()
-    chain = plant_chain(model, nsim) if isinstance(model, Plant) else Chain.ideal(mj_model.actuator_gear[:, 0], dt, nsim)
+    keys = check_noise_keys(noise_keys, nsim)
+    chain = plant_chain(model, nsim, keys) if isinstance(model, Plant) else Chain.ideal(mj_model.actuator_gear[:, 0], dt, nsim)
     return _Setup(mj_model, batch, nsim, n, rows, steps, t, samples, qd, dqd, gear, controllers,
                   [tuple(c.internal_names) for c in controllers], dt, substeps, chain)
 
@@ -355,30 +357,11 @@ def _run(setup: _Setup, *, max_speed: float, record: bool, band: float):
             extras=recorder.extras, internal_names=s.names, kept=kept, failures=failures, failure_kinds=kinds,
             logs=recorder, layout=layout,
         )
-    r = recorder
     out = []
     for i in range(nsim):
         k = int(kept[i])
-        if k == 0:
-            nan = float("nan")
-            m = RunMetrics((nan,) * n, nan, nan, nan, nan, nan, False, failure=kinds[i] or "no_rows")
-            out.append(_summary(m, nan, failures[i], 0, t))
-            continue
-        settle = float("nan")
-        if failures[i] is None:
-            settle = float(t[0]) if r.last_out[i] < 0 else (float(t[r.last_out[i] + 1]) if r.last_out[i] + 1 < k else float("nan"))
-        m = RunMetrics(
-            rms_error=tuple(float(v) for v in np.sqrt(r.sum_e2[i] / k)),
-            max_error=float(r.max_e[i]),
-            final_error=float(r.final_e[i]),
-            settling_time=settle,
-            effort=float(r.effort[i] * (dt if k > 1 else 0.0)),
-            peak_torque=float(r.peak_u[i]),
-            complete=failures[i] is None,
-            failure=kinds[i] or "",
-            saturated=() if r.saturated_rows is None else tuple(float(v) for v in r.saturated_rows[i] / k),
-        )
-        out.append(_summary(m, float(r.peak_speed[i]), failures[i], k, t))
+        speed = float(recorder.peak_speed[i]) if k else float("nan")
+        out.append(_summary(recorder.metrics(i, t, k, failures[i] is None, kinds[i]), speed, failures[i], k, t))
     return out
 
 
@@ -393,6 +376,7 @@ def simulate_batch(
     plant_fields: Mapping[str, Any] | None = None,
     nthread: int = 2,
     max_speed: float = MAX_JOINT_SPEED,
+    noise_keys: Sequence[int | None] | None = None,
 ) -> BatchTrajectories:
     """Run ``controllers[i]`` on simulation i of ``model`` for ``duration`` [s], all at once.
 
@@ -408,12 +392,17 @@ def simulate_batch(
             derived constants are recomputed (``set_const``).
         nthread: threads of the batch (0: all cores).
         max_speed: a simulation whose joint speed exceeds it [rad/s] is stopped as diverged.
+        noise_keys: per simulation, the key of its sensor noise beside the plant's seed (e.g. its
+            mismatch draw's seed; None: the seed alone): Monte Carlo draws then read different
+            noise, and member i reads what :func:`~jointlab.sim.loop.simulate` with ``noise_key``
+            = ``noise_keys[i]`` reads.
 
     Returns:
         The logged runs; ``trajectory(i)`` equals :func:`jointlab.sim.loop.simulate` of case i
         bit for bit (the same loop and the same law).
     """
-    setup = _setup(model, controllers, reference, duration=duration, q0=q0, dq0=dq0, plant_fields=plant_fields, nthread=nthread)
+    setup = _setup(model, controllers, reference, duration=duration, q0=q0, dq0=dq0, plant_fields=plant_fields, nthread=nthread,
+                   noise_keys=noise_keys)
     return _run(setup, max_speed=max_speed, record=True, band=SETTLING_BAND)
 
 
@@ -429,12 +418,14 @@ def simulate_batch_summary(
     nthread: int = 2,
     max_speed: float = MAX_JOINT_SPEED,
     band: float = SETTLING_BAND,
+    noise_keys: Sequence[int | None] | None = None,
 ) -> list[BatchRunSummary]:
     """As :func:`simulate_batch`, but keeps running sums only: one summary per simulation.
 
     Memory is O(nsim·n) whatever the horizon. The metrics equal those of
     :func:`jointlab.sim.metrics.run_metrics` on the full trajectory up to summation order (~1e-15
-    relative); ``band`` is the settling band [rad].
+    relative); ``band`` is the settling band [rad]; ``noise_keys`` as :func:`simulate_batch`'s.
     """
-    setup = _setup(model, controllers, reference, duration=duration, q0=q0, dq0=dq0, plant_fields=plant_fields, nthread=nthread)
+    setup = _setup(model, controllers, reference, duration=duration, q0=q0, dq0=dq0, plant_fields=plant_fields, nthread=nthread,
+                   noise_keys=noise_keys)
     return _run(setup, max_speed=max_speed, record=False, band=band)

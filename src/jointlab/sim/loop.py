@@ -228,13 +228,9 @@ class _Group:
     #: (columns in the row buffer, the law's (B, n) array) of each internal a scattered group logs
     scatter: list[tuple[slice, np.ndarray]] = field(default_factory=list)
 
-    @property
-    def contiguous(self) -> bool:
-        return isinstance(self.index, slice)
-
-    @property
-    def law(self):
-        return self.cls.law
+    def __post_init__(self) -> None:
+        self.law = self.cls.law  # whatever law the class has: its kernel's, or its own
+        self.contiguous = isinstance(self.index, slice)
 
 
 @dataclass
@@ -309,6 +305,7 @@ class _Loop:
         self.ids: np.ndarray | None = None  # the simulations to step; None while all run
         self.unstepped = False  # whether the block ended at a failed row, before its step
         self.limited = layout.limits
+        chain.bind(xu)
         for g in groups:  # where the drive limited the torque: a view, or the group's own copy
             g.params.saturated = chain.saturated[g.index] if g.contiguous else np.zeros_like(chain.saturated[g.index])
 
@@ -316,10 +313,10 @@ class _Loop:
     def row(self, k: int, logged: np.ndarray) -> None:
         """Row ``k``: the laws on what the sensors give, the torque the drives deliver, logged into
         ``logged`` (B, width) and written to the plants' ``ctrl`` (zero for a stopped simulation)."""
-        self.chain.measure(self.driver.qpos, self.driver.qvel, self.xu)
+        self.chain.measure(self.driver.qpos, self.driver.qvel)
         for g in self.groups:
             self.law(g, k)
-        saturating = self.chain.actuate(self.xu)
+        saturating = self.chain.actuate()
         if self.limited:
             for g in self.groups:
                 g.params.saturating = saturating
@@ -500,13 +497,16 @@ def simulate(
     q0: np.ndarray,
     dq0: np.ndarray | None = None,
     max_speed: float = MAX_JOINT_SPEED,
+    noise_key: int | None = None,
 ) -> Trajectory:
     """Run ``controller`` on ``plant`` for ``duration`` [s] from (q0, dq0), tracking ``reference``.
 
     Never raises on divergence: a run whose state or torque stops being finite, or whose speed
     exceeds ``max_speed`` [rad/s], returns the rows up to that step with ``complete=False`` and the
-    step and time in ``failure``. This is :func:`jointlab.sim.batch.simulate_batch` with one
-    simulation and ``mj_step`` as the driver: the same loop and the same law.
+    step and time in ``failure``. ``noise_key`` is the key of the sensor noise beside the plant's
+    seed (None: the seed alone; see :func:`check_noise_keys`). This is
+    :func:`jointlab.sim.batch.simulate_batch` with one simulation and ``mj_step`` as the driver:
+    the same loop and the same law.
     """
     n = plant.n
     if not isinstance(controller, Controller):
@@ -521,7 +521,7 @@ def simulate(
     rows = steps + 1
     t = np.arange(rows) * dt
     ref = reference.sample(t)
-    chain = plant_chain(plant, 1)
+    chain = plant_chain(plant, 1, [check_noise_key(noise_key)])
     groups, xu, columns = make_groups([controller], [ref], rows, chain.layout)
     driver = SingleDriver(plant, q0, dq0)
     recorder = FullRecorder(rows, 1, xu.shape[1], n, columns)
@@ -565,9 +565,30 @@ def _ignore(message: str) -> None:
     """A MuJoCo warning handler that drops the message (its counters still count)."""
 
 
-def plant_chain(plant: Plant, size: int) -> Chain:
+def plant_chain(plant: Plant, size: int, noise_keys: Sequence[int | None] | None = None) -> Chain:
     """The sensors and actuators of ``plant`` for a batch of ``size``: what the laws measure and
-    what the plant receives (on the ideal plant, the exact state and the torque as commanded)."""
+    what the plant receives (on the ideal plant, the exact state and the torque as commanded);
+    ``noise_keys`` are the simulations' sensor-noise keys (see :func:`check_noise_keys`)."""
     layout = Layout.of(plant.options, plant.n)
     gear = np.asarray(plant.model.actuator_gear[:, 0], dtype=float)
-    return Chain(plant.options, layout, gear, plant.control_period, size, plant.link_adr, plant.rotor_adr)
+    return Chain(plant.options, layout, gear, plant.control_period, size, plant.link_adr, plant.rotor_adr, noise_keys)
+
+
+def check_noise_keys(value: Any, size: int, where: str = "noise_keys") -> list[int | None] | None:
+    """Per simulation, the key its sensor noise is drawn with, beside the plant's ``seed``: None
+    (the seed alone, for all) or ``size`` whole numbers >= 0 or None, e.g. each member's mismatch
+    draw seed, so that Monte Carlo draws read different noise and a member reads what its single
+    run with the same key reads. ConfigError naming ``where`` otherwise."""
+    if value is None:
+        return None
+    keys = list(value) if isinstance(value, (list, tuple, np.ndarray)) else None
+    if keys is None or len(keys) != size:
+        raise ConfigError(f"{where}: expected {size} keys (one per simulation) or None, got {value!r}")
+    return [check_noise_key(key, f"{where}[{i}]") for i, key in enumerate(keys)]
+
+
+def check_noise_key(key: Any, where: str = "noise_key") -> int | None:
+    """One simulation's noise key: None or a whole number >= 0; ConfigError naming ``where`` otherwise."""
+    if key is not None and (isinstance(key, bool) or not isinstance(key, (int, np.integer)) or key < 0):
+        raise ConfigError(f"{where}: expected a whole number >= 0 or None, got {key!r}")
+    return None if key is None else int(key)

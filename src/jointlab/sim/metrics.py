@@ -1,6 +1,10 @@
 """Summary figures of a run: error, settling and effort, per controller; and the one definition
 of each step-response figure (:func:`settling_time`, :func:`rise_time`, :func:`overshoot`) that
-the runner, the reproduction table, the batch summaries and the LQR tuner share."""
+the runner, the reproduction table, the batch summaries and the LQR tuner share.
+
+:func:`run_metrics` and the batch's streamed summaries (:class:`jointlab.sim.batch.SummaryRecorder`)
+are built from the same pieces: :func:`row_error` and :func:`outside_band` per row, then
+:func:`metrics_from_sums` from what those accumulate."""
 
 from __future__ import annotations
 
@@ -56,6 +60,51 @@ def _rows(t: np.ndarray, error: np.ndarray, where: str) -> tuple[np.ndarray, np.
     return t, e
 
 
+def row_error(error: np.ndarray) -> np.ndarray:
+    """max over joints of |e| for each row [units of ``error``]: (rows, n) -> (rows,), (B, n) -> (B,)."""
+    return np.abs(error).max(axis=-1)
+
+
+def outside_band(error: np.ndarray, band: float | np.ndarray = SETTLING_BAND) -> np.ndarray:
+    """For each row, whether some joint's error is outside the band (``|e_i| > band_i``, or not
+    finite): the test :func:`settling_time` applies, (rows, n) -> (rows,) bool."""
+    return ~np.all(np.abs(error) <= band, axis=-1)
+
+
+def settled_at(t: np.ndarray, last_outside: int, rows: int) -> float:
+    """The settling time of a run of ``rows`` rows whose last row outside the band is ``last_outside``
+    (−1: none): ``t[0]`` when it never left, NaN when its last row is outside, else the next row's time."""
+    if rows == 0:
+        return float("nan")
+    if last_outside < 0:
+        return float(t[0])
+    return float(t[last_outside + 1]) if last_outside + 1 < rows else float("nan")
+
+
+def metrics_from_sums(*, t: np.ndarray, rows: int, n: int, sum_e2: np.ndarray, max_error: float, final_error: float,
+                      last_outside: int, sum_u2: float, peak_torque: float, complete: bool, failure: str,
+                      saturated_rows: np.ndarray | None) -> RunMetrics:
+    """The :class:`RunMetrics` of a run's first ``rows`` rows from what they accumulate: Σe² per joint,
+    max and last :func:`row_error`, the last row :func:`outside_band`, Σ‖u‖², max |u|, and the rows
+    saturated per joint (None without torque limits). ``t`` holds the run's times [s]; ``failure``
+    its failure kind ("" when complete)."""
+    if rows == 0:
+        nan = float("nan")
+        return RunMetrics((nan,) * n, nan, nan, nan, nan, nan, False, failure or "no_rows")
+    dt = float(t[1] - t[0]) if rows > 1 else 0.0
+    return RunMetrics(
+        rms_error=tuple(float(v) for v in np.sqrt(np.asarray(sum_e2) / rows)),
+        max_error=float(max_error),
+        final_error=float(final_error),
+        settling_time=settled_at(t, last_outside, rows) if complete else float("nan"),
+        effort=float(sum_u2 * dt),
+        peak_torque=float(peak_torque),
+        complete=complete,
+        failure=failure,
+        saturated=() if saturated_rows is None else tuple(float(v) for v in np.asarray(saturated_rows) / rows),
+    )
+
+
 def settling_time(t: np.ndarray, error: np.ndarray, band: float | np.ndarray = SETTLING_BAND) -> float:
     """The first time after which the error stays within the band for the rest of the run.
 
@@ -87,13 +136,8 @@ def settling_time(t: np.ndarray, error: np.ndarray, band: float | np.ndarray = S
     run" is not the horizon, and :func:`run_metrics` reports NaN for it.
     """
     t, e = _rows(t, error, "settling_time")
-    if t.size == 0:
-        return float("nan")
-    outside = np.flatnonzero(~np.all(np.abs(e) <= band, axis=1))
-    if outside.size == 0:
-        return float(t[0])
-    k = outside[-1] + 1
-    return float(t[k]) if k < t.size else float("nan")
+    outside = np.flatnonzero(outside_band(e, band))
+    return settled_at(t, int(outside[-1]) if outside.size else -1, t.size)
 
 
 def rise_time(t: np.ndarray, error: np.ndarray, fraction: float = 0.9) -> float:
@@ -152,19 +196,17 @@ def overshoot(error: np.ndarray, direction: np.ndarray | None = None) -> np.ndar
 
 
 def run_metrics(traj: Trajectory) -> RunMetrics:
-    e = traj.e
-    if traj.t.size == 0:
-        nan = float("nan")
-        return RunMetrics((nan,) * traj.n, nan, nan, nan, nan, nan, False, traj.failure_kind or "no_rows")
-    dt = float(traj.t[1] - traj.t[0]) if traj.t.size > 1 else 0.0
-    return RunMetrics(
-        rms_error=tuple(float(v) for v in np.sqrt(np.mean(e**2, axis=0))),
-        max_error=float(np.abs(e).max()),
-        final_error=float(np.abs(e[-1]).max()),
-        settling_time=settling_time(traj.t, e) if traj.complete else float("nan"),
-        effort=float(np.sum(traj.u**2) * dt),
-        peak_torque=float(np.abs(traj.u).max()),
-        complete=traj.complete,
-        failure=traj.failure_kind or "",
-        saturated=() if traj.saturated is None else tuple(float(v) for v in traj.saturated.mean(axis=0)),
+    """The metrics of a logged run (:func:`metrics_from_sums` of its rows)."""
+    e, rows = traj.e, traj.t.size
+    if rows == 0:
+        return metrics_from_sums(t=traj.t, rows=0, n=traj.n, sum_e2=np.zeros(traj.n), max_error=0.0, final_error=0.0,
+                                 last_outside=-1, sum_u2=0.0, peak_torque=0.0, complete=False,
+                                 failure=traj.failure_kind or "", saturated_rows=None)
+    errors = row_error(e)
+    outside = np.flatnonzero(outside_band(e))
+    return metrics_from_sums(
+        t=traj.t, rows=rows, n=traj.n, sum_e2=np.sum(e**2, axis=0), max_error=errors.max(), final_error=errors[-1],
+        last_outside=int(outside[-1]) if outside.size else -1, sum_u2=np.sum(traj.u**2), peak_torque=np.abs(traj.u).max(),
+        complete=traj.complete, failure=traj.failure_kind or "",
+        saturated_rows=None if traj.saturated is None else traj.saturated.sum(axis=0),
     )
