@@ -40,7 +40,9 @@ def _plant_text(results: Results) -> str:
 def claims_json(records: list[Record], *, plant: str = "") -> str:
     """The records as JSON text: ``{"report", "plant", "counts", "claims": [...]}``."""
     counts = Counter(r.verdict for r in records)
-    doc = {"report": REPORT, "plant": plant, "unit_rule": "jointlab.experiments.units",
+    from jointlab.experiments.runner import versions
+
+    doc = {"report": REPORT, "plant": plant, "unit_rule": "jointlab.experiments.units", "versions": versions(),
            "counts": {label: counts.get(label, 0) for label in LABELS}, "claims": [r.as_json() for r in records]}
     return json.dumps(doc, indent=1, ensure_ascii=False, allow_nan=False) + "\n"
 

@@ -29,6 +29,10 @@ torque (PD's K_p and K_d, K_s, R) therefore has no SI value both readings share;
 :data:`TORQUE_ALTERNATIVE` is the other reading, and a claim that turns on such a gain's size
 says which it used.
 
+Table 1's F_v = 1 is an arm parameter, not a gain: by :data:`TORQUE` it would be 1e3 N·m·s/rad;
+jointlab's arm keeps 1 N·m·s/rad, the number read in SI, which is also what
+:data:`TORQUE_ALTERNATIVE` gives (torque·ms/rad × 1e3 N·m × 1e-3 s).
+
 Where the report's gains go
 ---------------------------
 Every gain the report gives is in :data:`REPORT_GAINS` with its origin (table, equation, or the

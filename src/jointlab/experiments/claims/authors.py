@@ -19,13 +19,20 @@ WHERE = ("the authors' loop as ported in jointlab.witness (their units, g0, clam
          "figures in SI")
 
 
-def _run(cache: dict, controller: str, experiment: str, mismatch: bool = False, steps: int = 2000):
-    key = ("witness", controller, experiment, mismatch, steps)
+def _run(cache: dict, controller: str, experiment: str, mismatch: bool = False, steps: int = 2000, log: str = ""):
+    """One run of the authors' loop (cached); ``log``: take the gains of that shipped log (e.g. the
+    report's Fig. 15 run), else exp_main.m's."""
+    key = ("witness", controller, experiment, mismatch, steps, log)
     if key not in cache:
         from jointlab import witness
 
-        cache[key] = witness.run(controller, experiment=experiment, mismatch=mismatch, steps=steps)
+        extra = {"gains": witness.log_spec(log).gains} if log else {}
+        cache[key] = witness.run(controller, experiment=experiment, mismatch=mismatch, steps=steps, **extra)
     return cache[key]
+
+
+#: The authors' log of the report's Fig. 15 (pp_sm, mismatched tracking): its gains differ from exp_main.m's.
+FIG15_LOG = "exp_track_real_pp_sm"
 
 
 def _e(r) -> np.ndarray:
@@ -123,9 +130,12 @@ def c7e(c):
 
 
 def c8a(c):
-    pp, sm = _run(c, "pp", "tracking", True), _run(c, "pp_sm", "tracking", True)
-    a, b = float(np.abs(_e(pp)[:, 1]).max()), float(np.abs(_e(sm)[:, 1]).max())
-    return {"peak_e2_pp": a, "peak_e2_pp_sm": b, "ratio": a / b}
+    pp, sm = _run(c, "pp", "tracking", True), _run(c, "pp_sm", "tracking", True, log=FIG15_LOG)
+    peak = lambda r, k0=0: float(np.abs(_e(r)[k0:, 1]).max())  # noqa: E731
+    return {"gains": f"pp_sm with the gains of {FIG15_LOG}.csv (the report's Fig. 15), pp with exp_main.m's",
+            "peak_e2_pp": peak(pp), "peak_e2_pp_sm": peak(sm), "ratio": peak(pp) / peak(sm),
+            "peak_e2_pp_from_100ms": peak(pp, 100), "peak_e2_pp_sm_from_100ms": peak(sm, 100),
+            "ratio_from_100ms": peak(pp, 100) / peak(sm, 100)}
 
 
 def c10(c):
@@ -155,7 +165,8 @@ def c15(c):
 def c13(c):
     from jointlab.experiments.claims.sliding import chatter
 
-    return {"chatter_pp_sm": chatter(_run(c, "pp_sm", "tracking", True).u).tolist(),
+    return {"gains": f"pp_sm with the gains of {FIG15_LOG}.csv (the report's Fig. 15)",
+            "chatter_pp_sm": chatter(_run(c, "pp_sm", "tracking", True, log=FIG15_LOG).u).tolist(),
             "chatter_pp": chatter(_run(c, "pp", "tracking", True).u).tolist()}
 
 
