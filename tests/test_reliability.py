@@ -142,7 +142,9 @@ def test_sigint_during_a_video_render_keeps_whole_videos_only(tmp_path):
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
-    assert err.strip().splitlines()[-1].startswith("jointlab: interrupted by SIGINT; kept ")
+    lines = err.strip().splitlines()
+    # one line: no worker traceback, no "leaked semaphore" from the resource tracker, no "Exception ignored"
+    assert len(lines) == 1 and lines[0].startswith("jointlab: interrupted by SIGINT; kept "), lines
     kept = sorted(videos.iterdir())
     assert not [p for p in kept if p.name.startswith(".")], [p.name for p in kept]
     import imageio_ffmpeg
@@ -177,7 +179,9 @@ def test_sigint_during_a_sweep_keeps_finished_chunks_and_resume_completes_it(tmp
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
-    assert err.strip().splitlines()[-1].startswith("jointlab: interrupted by SIGINT; kept ")
+    lines = err.strip().splitlines()
+    # one line: no worker traceback, no "leaked semaphore" from the resource tracker, no "Exception ignored"
+    assert len(lines) == 1 and lines[0].startswith("jointlab: interrupted by SIGINT; kept "), lines
     kept = sorted((out / "chunks").glob("chunk-*.csv"))
     assert 2 <= len(kept) < 30, "the sweep should have been cut short"
     assert not [p for p in out.rglob(".*") if p.is_file()], "a temporary file was left behind"

@@ -82,3 +82,9 @@ def stop_pool(pool: concurrent.futures.ProcessPoolExecutor) -> None:
         if process.is_alive():
             process.kill()
             process.join(STOP_TIMEOUT)
+    # with its workers gone, the pool's manager thread ends at once: wait for it here, so that the
+    # interpreter's exit neither wakes it through a closed pipe ("Exception ignored in
+    # threading._shutdown ... Bad file descriptor") nor leaves its queues' semaphores unreleased
+    # (the resource tracker's "leaked semaphore" warning)
+    if not any(process.is_alive() for process in processes):
+        pool.shutdown(wait=True, cancel_futures=True)
