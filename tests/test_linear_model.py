@@ -207,13 +207,13 @@ def test_start_far_from_rest_leaves_the_linear_region(plant, model):
 def test_elastic_bound_is_sampled_data_not_elastic(elastic, model):
     pd = build("pd", PD, model)
     bound = 2.0 * J_ROTOR / (100.0 * 1e-3)  # k_d·dt/(K_r²J_m) < 2, as a factor on pd's gains
-    edge = predict_boundary(pd, elastic, "gain_scale", q_d=UP, lo=1.0, hi=100.0)
+    edge = predict_boundary(pd, elastic, "gain_scale", q_d=UP, lo=1.0, hi=10.0, rel_tol=1e-2)
     assert edge.found and edge.value == pytest.approx(bound, rel=0.1)
     for scale in (1.0, 10.0, 100.0, 1000.0):  # continuous-time feedback on the rotor: stable for every gain
         c, _ = variant(pd, elastic, "gain_scale", scale)
         assert linear_loop(c, elastic, q_d=UP, margins=False).continuous_poles.real.max() < 0
     half = variant(pd, elastic, "control_period", 5e-4)
-    edge_half = predict_boundary(half[0], half[1], "gain_scale", q_d=UP, lo=1.0, hi=100.0)
+    edge_half = predict_boundary(half[0], half[1], "gain_scale", q_d=UP, lo=1.0, hi=20.0, rel_tol=1e-2)
     assert edge_half.value == pytest.approx(2.0 * edge.value, rel=0.1)  # the bound scales with 1/dt
 
 

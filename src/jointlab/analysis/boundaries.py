@@ -10,12 +10,14 @@ point and judged by :func:`~jointlab.analysis.stability`. Both return a :class:`
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 import warnings
 from dataclasses import dataclass
 from typing import Any, Callable, Sequence
 
+import mujoco
 import numpy as np
 
 from jointlab.analysis.linear import linear_loop, rest_point
@@ -107,7 +109,7 @@ def check_applies(controller: Controller, plant: Plant, name: str) -> None:
         raise ConfigError('feature velocity_cutoff_hz: does not apply to this plant (it needs velocity = "difference")')
     if name == "joint_stiffness" and not plant.options.elastic:
         raise ConfigError("feature joint_stiffness: does not apply to a rigid plant (it needs plant.joint_stiffness)")
-    if name in ("joint_stiffness", "control_period") and plant.params is None:
+    if name == "joint_stiffness" and plant.params is None:
         raise ConfigError(f"feature {name}: rebuilds the plant, which needs a planar arm built from its parameters")
 
 
@@ -131,9 +133,11 @@ def variant(controller: Controller, plant: Plant, name: str, value: float, *, re
 def _variant(controller: Controller, plant: Plant, name: str, value: float, *, rebuild: bool = True) -> tuple[Controller, Plant]:
     """The row with feature ``name`` set to ``value``: a new controller and plant when they change.
 
-    ``rebuild = False`` keeps the plant's MuJoCo model where only its options change (delay,
-    period, velocity filter): enough for the linear model, which reads the options separately;
-    the returned plant then carries the new options on the old model.
+    A new period gets a MuJoCo model at the new physics step (rebuilt from the planar arm's
+    parameters, or a copy of a file plant's model with its timestep set); ``rebuild = False``
+    keeps the old model (enough for the linear model, which does not read the timestep). A delay
+    or a velocity filter keeps the model (the loop's chain applies them); a new spring rebuilds a
+    planar arm's plant.
     """
     check_applies(controller, plant, name)
     cls, opts = type(controller), plant.options
@@ -156,18 +160,15 @@ def _variant(controller: Controller, plant: Plant, name: str, value: float, *, r
         new = opts
     if new is opts:
         return controller, plant
-    if rebuild and plant.params is not None:
-        return controller, Plant.from_params(plant.params, options=new)
-    return controller, Plant(model=plant.model, data=plant.data, params=plant.params, xml=plant.xml, options=new)
-
-
-def _nominal(controller: Controller, plant: Plant, name: str) -> float:
-    """The row's own value of the feature."""
-    o = plant.options
-    return {"delay_periods": lambda: o.delay_periods, "control_period": lambda: o.control_period,
-            "gain_scale": lambda: 1.0, "joint_stiffness": lambda: max(o.joint_stiffness or (math.nan,)),
-            "velocity_cutoff_hz": lambda: o.velocity_cutoff_hz,
-            "acceleration_cutoff_hz": lambda: getattr(controller, "cutoff_hz", math.nan)}[name]()
+    if name == "control_period" and rebuild:  # MuJoCo's timestep follows the period
+        if plant.params is not None:
+            return controller, Plant.from_params(plant.params, options=new)
+        model = copy.copy(plant.model)
+        model.opt.timestep = new.physics_step
+        return controller, Plant(model=model, data=mujoco.MjData(model), options=new)
+    # the delay and the velocity filter are the loop's own chain: the MuJoCo model is unchanged
+    return controller, Plant(model=plant.model, data=mujoco.MjData(plant.model), params=plant.params, xml=plant.xml,
+                             options=new)
 
 
 def _bisect(judge: Callable[[float], tuple[bool, float]], f: Feature, lo: float, hi: float, rel_tol: float, how: str) -> Boundary:

@@ -1,4 +1,4 @@
-"""The predicted-against-measured table of docs/boundaries.md, on the report's 2R.
+"""The predicted-against-measured table of docs/boundaries.md, on the report's 2R and the iiwa 14.
 
 ``python -m jointlab.analysis`` prints it (markdown); ``tests/test_linear_model.py`` checks
 every row (the first ones in CI, the rest in the slow set). Each row is one controller, one
@@ -14,6 +14,8 @@ import math
 import warnings
 from dataclasses import dataclass
 from typing import Any, Mapping
+
+import numpy as np
 
 from jointlab.analysis.boundaries import FEATURES, Boundary, measure_boundary, predict_boundary
 
@@ -40,19 +42,24 @@ class Row:
     feature: str
     lo: float
     hi: float
-    q_d: tuple[float, ...] = UP
+    q_d: tuple[float, ...] | None = UP
+    arm: str = "2R"
 
     @property
     def label(self) -> str:
         extra = "" if self.model == "nominal" else f", {self.model} model"
-        return f"{self.controller} ({self.plant}{extra})"
+        return f"{self.controller} ({self.arm}, {self.plant}{extra})"
 
+
+#: The iiwa 14's rows run the shipped experiment's own controllers, plant and pose.
+IIWA = "iiwa14_regulation"
 
 #: pp_dr's measured-q̈ loop is tightest at q2 = 0 (the λ of its docstring): it regulates there.
 ROWS = (
     Row("pd", PD, "rigid", "nominal", "delay_periods", 0, 200),
-    Row("fbl", None, "rigid", "nominal", "gain_scale", 0.1, 100.0),
     Row("pd", PD, "elastic", "nominal", "gain_scale", 1.0, 100.0),
+    Row("fbl", None, "rigid", "nominal", "gain_scale", 0.1, 100.0, None, "iiwa14"),
+    Row("fbl", None, "rigid", "nominal", "gain_scale", 0.1, 100.0),
     Row("pd", PD, "rigid", "nominal", "control_period", 1e-3, 0.2),
     Row("pd", PD, "rigid", "nominal", "gain_scale", 1.0, 1000.0),
     Row("pp", None, "rigid", "nominal", "control_period", 1e-3, 0.5),
@@ -63,13 +70,27 @@ ROWS = (
     Row("pp_dr", MEASURED, "rigid", "nominal", "acceleration_cutoff_hz", 1.0, 1000.0, (0.0, 0.0)),
     Row("pp_dr", MEASURED, "rigid", "mismatched", "acceleration_cutoff_hz", 1.0, 1000.0, (0.0, 0.0)),
     Row("fbl", None, "sensing", "nominal", "velocity_cutoff_hz", 0.5, 1000.0),
+    Row("pd", None, "rigid", "nominal", "delay_periods", 0, 200, None, "iiwa14"),
+    Row("pp", None, "rigid", "nominal", "control_period", 1e-3, 0.2, None, "iiwa14"),
 )
 #: How many of :data:`ROWS` the fast tests check (the rest are in the slow set).
 FAST = 3
 
 
 def build(row: Row):
-    """(controller, plant) of a row on the report's 2R."""
+    """(controller, plant, q_d) of a row: on the report's 2R, or the iiwa 14's shipped experiment
+    :data:`IIWA` (its controller of that name, its plant, its reference pose)."""
+    if row.arm == "iiwa14":
+        import jointlab
+        from jointlab.experiments.runner import prepare
+
+        exp = jointlab.load(IIWA)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            prepared = prepare(exp)
+        controller = {label: c for label, c, _ in prepared.built}[row.controller]
+        q_d = tuple(float(v) for v in exp.reference.sample(np.array([0.0])).q[0])
+        return controller, prepared.plant, q_d
     from jointlab.arm.params import ArmParams, perturb
     from jointlab.control import make_controller
     from jointlab.model.pinocchio_model import ControllerModel
@@ -82,14 +103,14 @@ def build(row: Row):
     plant = Plant.from_params(arm, options=options)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        return make_controller(row.controller, row.gains, model, dt=plant.control_period), plant
+        return make_controller(row.controller, row.gains, model, dt=plant.control_period), plant, row.q_d
 
 
 def compute(row: Row) -> tuple[Boundary, Boundary]:
     """(predicted, measured) boundaries of a row."""
-    controller, plant = build(row)
-    predicted = predict_boundary(controller, plant, row.feature, q_d=row.q_d, lo=row.lo, hi=row.hi)
-    measured = measure_boundary(controller, plant, row.feature, q_d=row.q_d, lo=row.lo, hi=row.hi)
+    controller, plant, q_d = build(row)
+    predicted = predict_boundary(controller, plant, row.feature, q_d=q_d, lo=row.lo, hi=row.hi)
+    measured = measure_boundary(controller, plant, row.feature, q_d=q_d, lo=row.lo, hi=row.hi)
     return predicted, measured
 
 
