@@ -39,7 +39,8 @@ Every gain the report gives is in :data:`REPORT_GAINS` with its origin (table, e
 authors' code where the report's table disagrees with it) and its SI value by this rule. The
 shipped experiment files cite this module in their header; each gain there states the report's
 number, this rule's SI value, and what the file runs. Where the rule's value cannot run on a 1 ms
-loop (it leaves the bounded region within a few steps, measured by the reproduction), the file
+loop (it leaves the bounded region within a few steps, measured by the reproduction), or not within
+the default plant's integration bound (fbl's: 2.3e-5 rad from DOP853 under mismatch), the file
 runs a stated substitute and no verdict on a time the report states rests on the substitute: those
 claims (C1, C4) are judged at the rule's values in extra runs. No controller is retuned to a
 time the report states.
