@@ -107,6 +107,10 @@ def test_bad_arguments_name_the_field(kwargs, match):
 def test_shapes_are_checked():
     with pytest.raises(ConfigError, match="N rows"):
         stability(T, T[:-1, None], T[:, None], dt=DT)
+    with pytest.raises(ConfigError, match="numeric arrays"):
+        stability(T, ["a"] * T.size, T, dt=DT)
+    with pytest.raises(ConfigError, match="dqd: expected the shape of dq"):
+        stability(T, T, T, dt=DT, dqd=T[:10])
 
 
 # --- real short runs on MuJoCo ------------------------------------------------------------------
@@ -132,6 +136,22 @@ def test_real_run_within_the_delay_edge_is_stable(row):
     c, p = variant(pd, plant, "delay_periods", 10)
     traj, v = run_row(c, p, q_d=Q_D, duration=3.0)
     assert traj.complete and v.stable and v.rate < 0
+
+
+def test_a_tracking_run_is_judged_on_its_speed_error(row):
+    # the report's tracking task (eq. 27) with fbl: stable, although the arm never stops; its
+    # sampled law leaves a forced tracking error (0.1 mrad here), rest once the floors allow it
+    from jointlab.analysis import stability_of
+    from jointlab.control import make_controller
+    from jointlab.sim.loop import simulate
+    from jointlab.sim.references import report_eq27
+
+    arm, plant, pd = row
+    fbl = make_controller("fbl", None, pd.model, dt=1e-3)
+    traj = simulate(plant, fbl, report_eq27(), duration=3.0, q0=np.zeros(2))
+    assert stability_of(traj, error_floor=1e-3, speed_floor=0.05).kind == "settled"
+    # its speed alone, the reference's motion, is not rest at any such floor
+    assert not stability(traj.t, traj.e, traj.dq, dt=DT, error_floor=1e-3, speed_floor=0.05).stable
 
 
 def test_real_run_past_the_delay_edge_is_complete_but_not_stable(row):

@@ -12,7 +12,7 @@ See docs/boundaries.md.
 
 from jointlab.analysis.boundaries import FEATURES, Boundary, measure_boundary, predict_boundary, variant
 from jointlab.analysis.linear import LinearLoop, Margins, RestPoint, linear_loop, rest_point
-from jointlab.analysis.stability import Stability, stability
+from jointlab.analysis.stability import Stability, stability, stability_of
 
 __all__ = ["FEATURES", "Boundary", "LinearLoop", "Margins", "RestPoint", "Stability", "linear_loop",
-           "measure_boundary", "predict_boundary", "rest_point", "stability", "variant"]
+           "measure_boundary", "predict_boundary", "rest_point", "stability", "stability_of", "variant"]

@@ -113,13 +113,20 @@ def stability(t, e, dq, *, dt: float, dqd=None, complete: bool = True, transient
     larger than it was over the run's first segment (by more than 1/(1 − min_decay)) (a small start that swelled into a large
     nonlinear motion, whose late envelope may decay for a while without coming to rest).
 
+    The verdict is meant for regulation, where a stable loop comes to rest. A stable tracking
+    loop keeps a forced error that follows the reference (a sampled law's lag, a model's
+    mismatch): pass ``dqd`` and floors at the error the task tolerates, or that forced error is
+    judged as motion ("sustained").
+
     Args:
         t: times [s], (N,). e, dq: (N, n) or (N,). dt: the control period [s] (for the rate per
             period). dqd: the reference speed [rad/s], optional. complete: the run's own flag.
     """
-    t = np.asarray(t, dtype=float)
-    e = np.asarray(e, dtype=float)
-    dq = np.asarray(dq, dtype=float)
+    try:
+        t, e, dq = (np.asarray(a, dtype=float) for a in (t, e, dq))
+        dqd = None if dqd is None else np.asarray(dqd, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigError("stability: expected numeric arrays t (N,), e and dq (N, n)") from None
     e = e[:, None] if e.ndim == 1 else e
     dq = dq[:, None] if dq.ndim == 1 else dq
     if t.ndim != 1 or e.shape[0] != t.size or dq.shape[0] != t.size:
@@ -131,7 +138,9 @@ def stability(t, e, dq, *, dt: float, dqd=None, complete: bool = True, transient
     if not 0.0 < min_decay < 1.0:
         raise ConfigError(f"stability: min_decay: expected a fraction in (0, 1), got {min_decay!r}")
     if dqd is not None:
-        dq = dq - (np.asarray(dqd, dtype=float).reshape(dq.shape))
+        if dqd.size != dq.size:
+            raise ConfigError(f"stability: dqd: expected the shape of dq {dq.shape}, got {dqd.shape}")
+        dq = dq - dqd.reshape(dq.shape)
     nan = float("nan")
     finite = bool(np.all(np.isfinite(e)) and np.all(np.isfinite(dq)))
     if finite and complete and t.size < 8:
@@ -184,3 +193,12 @@ def stability(t, e, dq, *, dt: float, dqd=None, complete: bool = True, transient
     per = rate * dt if math.isfinite(rate) else nan
     return Stability(kind in ("settled", "decaying"), kind, rate, per, math.exp(per) if math.isfinite(per) else nan,
                      amplitude, window)
+
+
+def stability_of(trajectory, **options) -> Stability:
+    """:func:`stability` of a :class:`~jointlab.sim.loop.Trajectory`: its t, e, q̇ and q̇_d (so a
+    tracking run is judged on its speed error), its ``complete`` flag, and dt from its times.
+    ``options`` are :func:`stability`'s (transient, floors, min_decay)."""
+    t = np.asarray(trajectory.t, dtype=float)
+    dt = float(t[1] - t[0]) if t.size > 1 else 1.0
+    return stability(t, trajectory.e, trajectory.dq, dt=dt, dqd=trajectory.dqd, complete=trajectory.complete, **options)
