@@ -325,3 +325,45 @@ def test_bad_noise_keys_are_one_line(keys, message):
         simulate_batch(plant, [ctrl] * 3, GOAL, duration=0.01, q0=np.zeros(2), noise_keys=keys)
     with pytest.raises(ConfigError, match=r"^noise_key: expected a whole number >= 0 or None, got 1.5$"):
         simulate(plant, ctrl, GOAL, duration=0.01, q0=np.zeros(2), noise_key=1.5)
+
+
+def test_a_sweeps_monte_carlo_draws_read_their_own_noise_each_as_its_single_run(tmp_path):
+    """Two mismatch seeds of n_r = 0 (the same model): only the noise tells them apart, so their
+    rows differ, and each is the metrics of the single run with its draw's key."""
+    import csv
+    from pathlib import Path
+
+    from jointlab.experiments import models
+    from jointlab.experiments.files import Mismatch
+    from jointlab.studies.sweep import load_sweep, run_sweep
+
+    experiment = Path(__file__).resolve().parents[1] / "experiments" / "regulation_mismatch.toml"
+    (tmp_path / "noisy.toml").write_text(f"""
+name = "noisy"
+experiments = ["{experiment}"]
+controllers = ["pd"]
+duration = 0.2
+tolerance = 1.0
+
+[grid]
+n_r = [0.0]
+seeds = [1, 2]
+
+[[plants]]
+name = "noisy"
+position_noise = 1e-3
+""")
+    sweep = load_sweep(tmp_path / "noisy.toml")
+    run_sweep(sweep, tmp_path / "out", chunk_size=2, echo=lambda *a, **k: None)
+    with open(tmp_path / "out" / "results.csv", newline="") as fh:
+        rows = {int(r["seed"]): r for r in csv.DictReader(fh)}
+    assert sorted(rows) == [1, 2] and rows[1]["rms_e1"] != rows[2]["rms_e1"]
+    base = sweep.experiments[0]
+    spec = next(c for c in base.controllers if c.label == "pd")
+    for seed, row in rows.items():
+        exp = dataclasses.replace(base, plant=sweep.plant_options[0][0], mismatch=Mismatch(0.0, seed, sweep.per_link))
+        plant = models.plant(exp)
+        ctrl = make_controller(spec.type, spec.gains, models.controller_model(exp), dt=plant.control_period)
+        alone = run_metrics(simulate(plant, ctrl, exp.reference, duration=0.2, q0=np.array(exp.q0), noise_key=seed))
+        for name in ("max_error", "final_error", "effort"):
+            np.testing.assert_allclose(float(row[name]), getattr(alone, name), rtol=1e-9, err_msg=f"seed {seed}: {name}")

@@ -243,7 +243,8 @@ def run_experiment(
             # a law or setup whose numbers overflow stops its run, classified (non-finite torque,
             # MuJoCo's bound): NumPy's RuntimeWarnings on the way say nothing more to the user
             with np.errstate(over="ignore", invalid="ignore", divide="ignore", under="ignore"):
-                traj = simulate(plant, ctrl, exp.reference, duration=exp.duration, q0=np.array(exp.q0), dq0=np.array(exp.dq0))
+                traj = simulate(plant, ctrl, exp.reference, duration=exp.duration, q0=np.array(exp.q0), dq0=np.array(exp.dq0),
+                                noise_key=exp.mismatch.seed if exp.mismatch is not None else None)  # as its sweep member's
         except USER_ERRORS as exc:
             cls = type(ctrl)
             if not is_user_class(cls):

@@ -354,7 +354,7 @@ def _say_user_failure(exc: BaseException, label: str, cls: type, runs: list[int]
           file=sys.stderr, flush=True)
 
 
-def _batch_guarded(simulate, plant, ctrls, coords, labels, reference, *, plant_fields=None, **options) -> list:
+def _batch_guarded(simulate, plant, ctrls, coords, labels, reference, *, plant_fields=None, noise_keys=None, **options) -> list:
     """``simulate(plant, ctrls, reference, ...)`` (one summary per run); if a user's controller code
     raises, each controller class's runs are simulated again on their own, and the runs of a class
     whose code fails get None (the row says ``user_code_error``) while the others go on."""
@@ -362,7 +362,7 @@ def _batch_guarded(simulate, plant, ctrls, coords, labels, reference, *, plant_f
 
     try:
         with np.errstate(over="ignore", invalid="ignore", divide="ignore", under="ignore"):  # overflow: a classified stop
-            return simulate(plant, ctrls, reference, plant_fields=plant_fields, **options)
+            return simulate(plant, ctrls, reference, plant_fields=plant_fields, noise_keys=noise_keys, **options)
     except USER_ERRORS:
         if not any(is_user_class(type(c)) for c in ctrls):
             raise
@@ -370,9 +370,10 @@ def _batch_guarded(simulate, plant, ctrls, coords, labels, reference, *, plant_f
     for cls in dict.fromkeys(type(c) for c in ctrls):
         idx = [i for i, c in enumerate(ctrls) if type(c) is cls]
         fields = None if plant_fields is None else {k: np.asarray(v)[idx] for k, v in plant_fields.items()}
+        keys = None if noise_keys is None else [noise_keys[i] for i in idx]
         try:
             with np.errstate(over="ignore", invalid="ignore", divide="ignore", under="ignore"):
-                got = simulate(plant, [ctrls[i] for i in idx], reference, plant_fields=fields, **options)
+                got = simulate(plant, [ctrls[i] for i in idx], reference, plant_fields=fields, noise_keys=keys, **options)
         except USER_ERRORS as exc:
             if not is_user_class(cls):
                 raise
@@ -407,7 +408,7 @@ def run_chunk(task: ChunkTask) -> list[dict[str, Any]]:
             plant = plant_of(exp)
             dt = plant.control_period
             plant_gears = tuple(float(g) for g in plant.model.actuator_gear[:, 0])
-            ctrls, coords, gears = [], [], []
+            ctrls, coords, gears, noise = [], [], [], []
             for run in (r for r in runs if r.experiment == e and r.plant == p):
                 spec = specs[run.controller]
                 coord = _coordinates(sweep, exp, run, spec.type, plant_gears)
@@ -430,6 +431,8 @@ def run_chunk(task: ChunkTask) -> list[dict[str, Any]]:
                 ctrls.append(ctrl)
                 coords.append(coord)
                 gears.append(_arm_of(sweep, exp, run.gear))
+                # the sensor noise's key: the run's mismatch draw (as its single run's, experiments/runner.py)
+                noise.append(run.seed if run.n_r is not None else (exp.mismatch.seed if exp.mismatch is not None else None))
             if not ctrls:
                 continue
             fields = None
@@ -440,7 +443,7 @@ def run_chunk(task: ChunkTask) -> list[dict[str, Any]]:
             summaries = _batch_guarded(
                 simulate_batch_summary, plant, ctrls, coords, [specs[c["controller"]].label for c in coords],
                 exp.reference, duration=sweep.duration or exp.duration, q0=np.array(exp.q0),
-                dq0=np.array(exp.dq0), plant_fields=fields, nthread=task.nthread,
+                dq0=np.array(exp.dq0), plant_fields=fields, nthread=task.nthread, noise_keys=noise,
             )
             for coord, summary in zip(coords, summaries):
                 rows[coord["run"]] = (_row(coord, summary, sweep.n, sweep.tolerance) if summary is not None else
