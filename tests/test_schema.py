@@ -277,6 +277,11 @@ def test_plant_families_in_a_sweep_are_refused_at_load_not_in_a_worker(tmp_path)
             load_sweep(path)
         code, lines = _cli(["sweep", path, "--out", tmp_path / "o"])
         assert code == 2 and len(lines) == 1 and not (tmp_path / "o").exists(), lines
+    # without the sweep's duration, each base file's own horizon is checked against each plant's period
+    path.write_text(head.replace("duration = 0.02\n", "") + '[[plants]]\nname = "a"\ncontrol_period = 0.003\n')
+    with pytest.raises(ConfigError, match=r"plants\[0\]\.control_period: 2 s is not a whole number of control periods "
+                                          r"\(0\.003 s.*\(on regulation\)$"):
+        load_sweep(path)
 
 
 def test_a_spring_no_substep_count_resolves_is_a_config_error_not_an_overflow():

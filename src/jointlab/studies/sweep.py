@@ -198,10 +198,13 @@ def parse_sweep(data: Mapping[str, Any], *, source: Path | None = None, fingerpr
             if label not in known:
                 raise ConfigError(f"controllers[{i}]: unknown controller {label!r}; the base files have: {', '.join(sorted(known))}")
         labels = tuple(tuple(c.label for c in e.controllers if c.label in doc.controllers) for e in exps)
-    for e, per_plant in zip(exps, options):
-        for name, o in zip(plant_names, per_plant):
-            where = "duration" if doc.duration is not None else f"plant {name!r} of {e.name}"
-            check_horizon(doc.duration if doc.duration is not None else e.duration, o.control_period, where=where)
+    for e, per_plant in zip(exps, options):  # each run's horizon against its plant's control period
+        for p, o in enumerate(per_plant):
+            where = "duration" if doc.duration is not None else f"plants[{p}].control_period" if doc.plants else "plant.control_period"
+            try:
+                check_horizon(doc.duration if doc.duration is not None else e.duration, o.control_period, where=where)
+            except ConfigError as exc:
+                raise ConfigError(f"{exc} (on {e.name})") from None
 
     grid = doc.grid
     n_r, gears = grid.n_r, grid.gear_ratios
