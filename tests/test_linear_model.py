@@ -10,7 +10,7 @@ import control
 import numpy as np
 import pytest
 
-from jointlab.analysis import FEATURES, linear_loop, measure_boundary, predict_boundary, rest_point, variant
+from jointlab.analysis import FEATURES, linear_loop, predict_boundary, rest_point, variant
 from jointlab.analysis.linear import delay_system, law_jacobian, plant_continuous, sensor_system
 from jointlab.analysis.table import FAST, ROWS, compute
 from jointlab.arm.params import ArmParams

@@ -196,12 +196,7 @@ def plant_continuous(plant: Plant, qpos: np.ndarray) -> tuple[np.ndarray, np.nda
     _forces(model, data, qpos, zero)
     M = np.zeros((nv, nv))
     mujoco.mj_fullM(model, data, M)
-    act = np.zeros((nv, nu))
-    for a in range(nu):
-        data.ctrl[:] = 0.0
-        data.ctrl[a] = 1.0
-        mujoco.mj_forward(model, data)
-        act[:, a] = data.qfrc_actuator
+    act = actuator_matrix(plant)
     Minv = np.linalg.inv(M)
     A = np.block([[np.zeros((nv, nv)), np.eye(nv)], [Minv @ dF_dq, Minv @ dF_dv]])
     B = np.vstack([np.zeros((nv, nu)), Minv @ act])
@@ -401,16 +396,21 @@ def assemble(controller: Controller, plant: Plant, options: PlantOptions, qpos: 
     return closed, -1 * (H * P), (A, B, C)
 
 
-def continuous_poles(controller: Controller, plant: Plant, qpos: np.ndarray, q_d: np.ndarray) -> np.ndarray:
-    """Poles [1/s] of the plant under the law's static Jacobian, continuous, exact speed, no delay."""
-    A, B = plant_continuous(plant, qpos)
+def continuous_poles(controller: Controller, plant: Plant, qpos: np.ndarray, q_d: np.ndarray,
+                     plant_abc: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+    """Poles [1/s] of the plant under the law's static Jacobian, continuous, exact speed, no delay
+    (``plant_abc``: the continuous plant's (A, B, C) when already at hand)."""
     meas = measured_addresses(plant)
-    nv, n = plant.model.nv, controller.n
-    C = np.zeros((2 * n, 2 * nv))
-    C[np.arange(n), meas] = 1.0
-    C[n + np.arange(n), nv + meas] = 1.0
+    if plant_abc is None:
+        A, B = plant_continuous(plant, qpos)
+        nv, n = plant.model.nv, controller.n
+        C = np.zeros((2 * n, 2 * nv))
+        C[np.arange(n), meas] = 1.0
+        C[n + np.arange(n), nv + meas] = 1.0
+    else:
+        A, B, C = plant_abc
     D = law_jacobian(controller, qpos[meas], q_d)
-    return np.linalg.eigvals(A + B @ D @ C)
+    return eigenvalues(A + B @ D @ C)
 
 
 def margins_of(open_loop, n: int, dt: float) -> Margins:
@@ -487,7 +487,7 @@ def linear_loop(controller: Controller, plant: Plant, *, q_d: Sequence[float], o
     rest = rest_point(controller, plant, q_d, guess=q_op)
     if q_op is not None:  # linearize at the given pose instead, the rotors where the springs hold it
         rest = _at_pose(controller, plant, rest, np.asarray(q_op, float))
-    closed, open_loop, _ = assemble(controller, plant, options, rest.qpos, q_d)
+    closed, open_loop, abc = assemble(controller, plant, options, rest.qpos, q_d)
     poles = eigenvalues(closed.A)
     rho = float(np.max(np.abs(poles)))
     dt = options.control_period
@@ -495,7 +495,7 @@ def linear_loop(controller: Controller, plant: Plant, *, q_d: Sequence[float], o
                growth_per_second=(math.log(rho) / dt if rho > 0 else -math.inf),
                margins=margins_of(open_loop, controller.n, dt) if margins else None, dt=dt,
                delay_periods=options.delay_periods, rest=rest,
-               continuous_poles=continuous_poles(controller, plant, rest.qpos, q_d))
+               continuous_poles=continuous_poles(controller, plant, rest.qpos, q_d, abc))
     if start is not None:
         out.update(_linear_region(controller, plant, options, rest, q_d, np.asarray(start, float), closed, rho))
     return LinearLoop(**out)

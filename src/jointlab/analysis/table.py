@@ -28,6 +28,9 @@ ELASTIC = {"joint_stiffness": (1e5,), "joint_damping": (12.6491,), "integrator":
 SENSING = {"velocity": "difference", "velocity_cutoff_hz": 100.0}
 PD = {"kp": 500.0, "kd": 100.0}
 MEASURED = {"acceleration": "measured"}
+#: experiments/regulation.toml's pid and lqr (its header gives their origin).
+PID = {"kp": 1000.0, "ki": 1000.0, "kd": 200.0}
+LQR = {"Q": [1e4, 1e4, 10.0, 10.0], "R": 1.0}
 
 
 @dataclass(frozen=True)
@@ -70,6 +73,9 @@ ROWS = (
     Row("pp_dr", MEASURED, "rigid", "nominal", "acceleration_cutoff_hz", 1.0, 1000.0, (0.0, 0.0)),
     Row("pp_dr", MEASURED, "rigid", "mismatched", "acceleration_cutoff_hz", 1.0, 1000.0, (0.0, 0.0)),
     Row("fbl", None, "sensing", "nominal", "velocity_cutoff_hz", 0.5, 1000.0),
+    Row("pid", PID, "rigid", "nominal", "delay_periods", 0, 200),
+    Row("pid", PID, "rigid", "nominal", "gain_scale", 1.0, 100.0),
+    Row("lqr", LQR, "rigid", "nominal", "delay_periods", 0, 200),
     Row("pd", None, "rigid", "nominal", "delay_periods", 0, 200, None, "iiwa14"),
     Row("pp", None, "rigid", "nominal", "control_period", 1e-3, 0.2, None, "iiwa14"),
 )
