@@ -129,6 +129,21 @@ def test_a_claim_whose_figure_cannot_be_computed_is_a_marked_row():
     json.loads(rp.claims_json([rec]))  # and it is valid JSON
 
 
+def test_an_authors_figure_that_cannot_be_computed_is_a_marked_field(monkeypatch):
+    from jointlab.experiments.claims import authors
+
+    def damaged(cache):
+        raise ValueError("exp_reg_nom_pp.csv: row 7, column 3: expected a number")
+
+    monkeypatch.setitem(authors.FIGURES, "X2", damaged)
+    spec = ClaimSpec("X2", "the report's words, long enough to quote", "a claim", "measured comparison",
+                     lambda ctx: {"measured": {"x": 1.0}, "threshold": "x > 0", "threshold_why": "w",
+                                  "verdict": "reproduced", "why": "x = 1", "gains": "g"})
+    (rec,) = evaluate({}, claims=(spec,))
+    assert rec.verdict == "reproduced" and rec.authors is None
+    assert "could not compute" in rec.authors_why and "row 7" in rec.authors_why
+
+
 def test_a_record_takes_only_the_four_labels():
     with pytest.raises(ValueError, match="verdict 'holds'"):
         Record("X", "a quote long enough to pass the check", "c", {}, "", "", "holds", "", "", "")
