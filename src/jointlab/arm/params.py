@@ -15,7 +15,6 @@ from typing import Any, Literal, Mapping
 
 import numpy as np
 
-from jointlab.schema.core import Numbers
 from jointlab.errors import ConfigError
 
 #: Moment of inertia about a link's own long axis, as a fraction of the transverse one. It plays
@@ -60,15 +59,12 @@ def _check_range(name: str, values: tuple[float, ...]) -> None:
                               f"(outside it the models refuse or overflow), got {v!r}")
 
 
-_FLOATS = Numbers()
-
-
 def _as_float_tuple(name: str, value: Any, n: int | None) -> tuple[float, ...]:
     """``value`` as finite floats by the schema's list-of-numbers type (a Python or NumPy number
     each, not a bool), ``n`` of them when given."""
-    from jointlab.schema.core import validate_value
+    from jointlab.schema.core import FLOATS, validate_value
 
-    out = validate_value(_FLOATS, value, where=name)
+    out = validate_value(FLOATS, value, where=name)
     if n is not None and len(out) != n:
         raise ConfigError(f"{name}: expected {n} values (one per joint), got {len(out)}: {tuple(out)}")
     return tuple(out)

@@ -31,11 +31,6 @@ from jointlab.errors import ConfigError, ModelError
 from jointlab.io.validate import read_toml
 from jointlab.arm.params import ArmParams
 from jointlab.cli.flags import output_dir
-from jointlab.schema.core import validate
-from jointlab.schema.kinds import TuneFile
-from jointlab.schema.sections import Arm
-
-TOP_KEYS = tuple(TuneFile.model_fields)
 
 
 @dataclass(frozen=True)
@@ -52,6 +47,9 @@ class TuneConfig:
 def parse_tune(data: Mapping[str, Any]) -> TuneConfig:
     """A tune document through the schema (:class:`jointlab.schema.kinds.TuneFile`): the [arm]
     first, then, with its joint count, the whole document."""
+    from jointlab.schema.core import validate  # the schema where it is used: `jointlab --help` stays quick
+    from jointlab.schema.kinds import TuneFile
+    from jointlab.schema.sections import Arm
     from jointlab.studies.tune import SearchOptions, TuneSpec
 
     if not isinstance(data, Mapping):

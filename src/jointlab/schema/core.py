@@ -143,8 +143,10 @@ def check_flag(value: Any) -> bool:
 
 Flag = Annotated[bool, BeforeValidator(check_flag), Doc("true or false")]
 
-#: A count of at least one (draws, states, harmonics): the type Python arguments are checked with.
+#: A count of at least one (draws, states, harmonics, jobs): the type Python arguments are checked with.
 Count = Whole(1)
+#: A video's frame rate [1/s].
+FPS = Number(gt=0, le=1000, unit="1/s", expected="a number in (0, 1000] frames per second")
 
 
 def check_text(value: Any) -> str:
@@ -232,6 +234,10 @@ def Numbers(*, gt=None, ge=None, le=None, unit: str = "", finite: bool = True) -
     return Annotated[tuple[float, ...], BeforeValidator(check), Doc("list of numbers", unit, _bounds(gt, ge, le))]
 
 
+#: Finite numbers, a list of any length (a Python argument's sequence).
+FLOATS = Numbers()
+
+
 def Strings(*, non_empty: bool = True, what: str = "names") -> Any:
     """A list of strings (controller names, preset keys)."""
 
@@ -280,7 +286,7 @@ class Section(BaseModel):
     """
 
     # extra keys are refused by _table below (naming the known ones), or kept for OPEN sections
-    model_config = ConfigDict(frozen=True, extra="allow", arbitrary_types_allowed=True)
+    model_config = ConfigDict(frozen=True, extra="allow", arbitrary_types_allowed=True, defer_build=True)
     #: What a value that is not a table should be called in the error.
     TABLE: typing.ClassVar[str] = "a table"
     #: Keys beyond the fields are let through (kept in ``model_extra``).

@@ -74,6 +74,8 @@ def _is_array(field: FieldInfo) -> bool:
 
 
 def _default(field: FieldInfo) -> str:
+    if field.default_factory is not None:  # a section of defaults
+        return "—"
     if field.default is PydanticUndefined:
         return "required"
     value = field.default

@@ -53,7 +53,7 @@ class ExperimentFile(Section):
     mismatch: Optional[Mismatch] = Field(None, description="the controller's model perturbed (eq. 28-29)")
     controller_model: Optional[FilePath(what="a path to a URDF file")] = Field(
         None, description="the controller's model as a URDF written by jointlab (instead of [mismatch])")
-    initial: Initial = Field(Initial(), description="the initial state")
+    initial: Initial = Field(default_factory=Initial, description="the initial state")
     reference: Reference = Field(description="q_d(t): kind = constant | report_eq27 | sinusoid | quintic | circle")
     controllers: Controllers = Field(description="the controllers, each with its gains")
     comparisons: Comparisons = Field({}, description="figure groups: name = [controller labels]")
@@ -193,7 +193,7 @@ class SweepFile(Section):
     duration: Optional[Number(gt=0, le=MAX_DURATION, unit="s")] = Field(None, description="replaces each base file's [s]")
     tolerance: Number(gt=0, unit="rad") = Field(1e-2, description='a run "missed" when its final |e| exceeds it [rad]')
     per_link: Flag = Field(False, description="mismatch draws per link and kind (else per kind)")
-    grid: Grid = Field(Grid(), description="the axes")
+    grid: Grid = Field(default_factory=Grid, description="the axes")
     plant: Optional[PlantValue] = Field(None, description="one plant for every run (replaces the base files')")
     plants: Optional[Annotated[tuple[PlantEntry, ...], BeforeValidator(_plants)]] = Field(
         None, description="a plant axis: named [plant] tables")
@@ -325,11 +325,11 @@ class CalibrationFile(Section):
     mismatch: Optional[Mismatch] = Field(None, description="the model one starts from")
     excitation: Excitation = Field(description="the excitation")
     controller: Controller = Field(description="the tracking controller and its gains")
-    identification: Identification = Field(Identification(), description="identification options")
-    noise: Noise = Field(Noise(), description="the sensor model")
-    output: Output = Field(Output(), description="where the calibrated URDF goes")
-    noise_study: NoiseStudy = Field(NoiseStudy(), description="the noise study (--noise-study)")
-    payoff: Payoff = Field(Payoff(), description="the payoff experiments (--payoff)")
+    identification: Identification = Field(default_factory=Identification, description="identification options")
+    noise: Noise = Field(default_factory=Noise, description="the sensor model")
+    output: Output = Field(default_factory=Output, description="where the calibrated URDF goes")
+    noise_study: NoiseStudy = Field(default_factory=NoiseStudy, description="the noise study (--noise-study)")
+    payoff: Payoff = Field(default_factory=Payoff, description="the payoff experiments (--payoff)")
 
     @model_validator(mode="before")
     @classmethod
@@ -397,8 +397,8 @@ class TuneFile(Section):
     arm: Optional[Arm] = Field(None, description="a planar arm (default the report's 2R)")
     step: Step = Field(description="the step")
     spec: Spec = Field(description="the specification")
-    search: Search = Field(Search(), description="the search box")
-    verify: Verify = Field(Verify(), description="the plant check")
+    search: Search = Field(default_factory=Search, description="the search box")
+    verify: Verify = Field(default_factory=Verify, description="the plant check")
 
 
 #: Every file kind: name -> (model, what reads it, where the shipped ones are).

@@ -26,7 +26,6 @@ import numpy as np
 from jointlab.viz.gl import probe_backend
 from jointlab.viz.workers import worker_pool
 from jointlab.io.outputs import publish, temporary_sibling
-from jointlab.schema.core import Count, Number, is_whole, validate_value
 from jointlab.errors import ConfigError, RenderError
 from jointlab.viz.frames import ArmFrames, FrameStyle, PlantSource, draw_caption, gl_failure_message, plant_joint_count
 from jointlab.arm.params import ArmParams
@@ -41,15 +40,15 @@ _GRID_BACKGROUND = 40
 
 
 # --- checks ---------------------------------------------------------------------------------------
-#: Options of a render, by the schema's value types (a Python or NumPy number, not a bool).
-_FPS = Number(gt=0, le=1000, expected="a number in (0, 1000] frames per second")
-
-
 def _check_fps(fps: float) -> float:
-    return validate_value(_FPS, fps, where="fps")
+    from jointlab.schema.core import FPS, validate_value
+
+    return validate_value(FPS, fps, where="fps")
 
 
 def _check_size(size: Sequence[int], *, gif: bool, what: str = "size") -> tuple[int, int]:
+    from jointlab.schema.core import is_whole
+
     if not isinstance(size, (tuple, list)) or len(size) != 2 or not all(is_whole(v) for v in size):
         raise ConfigError(f"{what}: expected (width, height) in pixels, got {size!r}")
     width, height = int(size[0]), int(size[1])
@@ -246,6 +245,8 @@ def grid_shape(count: int, columns: int | None = None) -> tuple[int, int]:
     """(rows, columns) of a grid of ``count`` cells; columns default to ceil(sqrt(count))."""
     if columns is None:
         columns = max(1, math.ceil(math.sqrt(count)))
+    from jointlab.schema.core import Count, validate_value
+
     columns = validate_value(Count, columns, where="columns")
     columns = min(columns, count)
     return math.ceil(count / columns), columns
@@ -368,6 +369,8 @@ def render_directory(
             run without arm metadata, or a malformed run file.
         RenderError: no off-screen GL backend works (one line: what failed and the fix).
     """
+    from jointlab.schema.core import Count, validate_value
+
     jobs = validate_value(Count, jobs, where="jobs")
     tasks = _video_tasks(Path(exp_dir), controllers=controllers, fps=fps, size=size, gif=gif, grid=grid)
     return _run_tasks(tasks, jobs=jobs, gif=gif, progress=progress)
@@ -377,6 +380,8 @@ def render_directories(exp_dirs: Sequence[str | Path], *, fps: float = 30, size:
                        gif: bool = False, jobs: int = 1, progress: bool = True) -> list[Path]:
     """:func:`render_directory` for several experiment folders, all their videos in one pool of
     ``jobs`` processes (longest first), so no pool is started per folder."""
+    from jointlab.schema.core import Count, validate_value
+
     jobs = validate_value(Count, jobs, where="jobs")
     tasks = [t for d in exp_dirs for t in _video_tasks(Path(d), controllers=None, fps=fps, size=size, gif=gif, grid=True)]
     return _run_tasks(tasks, jobs=jobs, gif=gif, progress=progress)
