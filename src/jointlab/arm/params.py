@@ -197,7 +197,9 @@ class ArmParams:
             _as_float_tuple("rotor_inertias", rotors, n),
         )
         gears, friction, rotors = drives.gear_ratios, drives.viscous_friction, drives.rotor_inertias
-        if isinstance(self.gravity, bool) or not isinstance(self.gravity, (int, float, np.number)):
+        from jointlab.schema.core import is_number
+
+        if not is_number(self.gravity):
             raise ConfigError(f"gravity: expected a number in m/s², got {self.gravity!r}")
         gravity = float(self.gravity)
         if not (math.isfinite(gravity) and gravity >= 0):
