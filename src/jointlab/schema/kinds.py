@@ -403,8 +403,9 @@ class TuneFile(Section):
 
 #: Every file kind: name -> (model, what reads it, where the shipped ones are).
 KINDS = {
-    "experiment": (ExperimentFile, "jointlab run, reproduce, video; jointlab.api.load", "experiments/*.toml, examples/*.toml"),
-    "sweep": (SweepFile, "jointlab sweep", "experiments/*_sweep.toml, experiments/realism_ladder.toml"),
+    "experiment": (ExperimentFile, "jointlab run, reproduce, video; jointlab.api.load",
+                   "the other experiments/*.toml, examples/user_ct.toml"),
+    "sweep": (SweepFile, "jointlab sweep", "experiments/*_sweep.toml, experiments/realism_ladder.toml, examples/user_ct_sweep.toml"),
     "calibration": (CalibrationFile, "jointlab calibrate", "experiments/calibrate_*.toml"),
     "tune": (TuneFile, "jointlab tune", "experiments/tune_lqr.toml"),
 }
