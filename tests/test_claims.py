@@ -368,6 +368,7 @@ def test_c7ab_fbl_misses_by_the_static_balance_of_its_model_error_without_oscill
     assert np.ptp(tr.e[tail], axis=0).max() < INTEGRATION_BOUND
     np.testing.assert_allclose(records["C7a"]["measured"]["predicted_static_error"], qd - q_eq, rtol=1e-3,
                                atol=INTEGRATION_BOUND)
+    assert max(records["C7b"]["measured"]["ripple_last_1s_rule_gains"]) < INTEGRATION_BOUND  # at the rule's gains too
     # the offset scales as 1/K_p: at the rule's gains (5e4 against the file's 22500) it is smaller
     assert np.abs(records["C7a"]["measured"]["final_error_rule_gains"]).max() < np.abs(tr.e[-1]).max()
 

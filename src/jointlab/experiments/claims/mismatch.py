@@ -67,13 +67,18 @@ def judge_c7_fbl_offset(ctx: Context) -> dict[str, Any]:
 def judge_c7_micro(ctx: Context) -> dict[str, Any]:
     fbl = ctx.traj("regulation_mismatch", "fbl")
     ripple, speed = steady_ripple(fbl)
+    res = ctx.results["regulation_mismatch"]
+    kp, kd = units.REPORT_GAINS["fbl_code"].si
+    _, rule = ctx.once("fbl_code_mismatch", lambda: simulate_extra(res.experiment, "fbl", {"kp": kp, "kd": kd}, res.model,
+                                                                   substeps=FINE_SUBSTEPS))
+    rule_ripple = steady_ripple(rule)[0] if rule.complete else None
     ok = bool(ripple.max() > INTEGRATION_BOUND)
-    return dict(measured={"ripple_last_1s": ripple, "max_speed_last_1s": speed},
+    return dict(measured={"ripple_last_1s": ripple, "max_speed_last_1s": speed, "ripple_last_1s_rule_gains": rule_ripple},
                 threshold=f"peak-to-peak error over the last {STEADY_WINDOW:g} s > {INTEGRATION_BOUND:g} rad",
                 threshold_why="motion below the plant's integration bound is not physics",
                 verdict=verdict(ok),
                 why=f"over the last {STEADY_WINDOW:g} s fbl's error moves {fmt(ripple)} rad peak to peak, |q̇| <= "
-                    f"{speed:.2g} rad/s: it rests. Nothing in the report's model, integrated to convergence, "
+                    f"{speed:.2g} rad/s: it rests (at the report's FBL gains by the rule: {fmt(rule_ripple)} rad). Nothing in the report's model, integrated to convergence, "
                     "oscillates at rest: a ripple would need what the ideal plant leaves out (encoder steps, dry friction)",
                 gains=FILE_GAINS, figure="regulation_mismatch/positions.png")
 
