@@ -192,3 +192,24 @@ def _alive(pid: int) -> bool:
         return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
     except OSError:
         return False
+
+
+def test_a_run_into_a_sub_folder_of_a_held_folder_is_refused_and_creates_nothing(tmp_path, capsys):
+    from jointlab.cli.main import main
+
+    from conftest import EXPERIMENTS
+
+    held = tmp_path / "held"
+    (held / "regulation").mkdir(parents=True)
+    proc = _holder_process(held / "regulation", tmp_path / "ready")
+    try:
+        capsys.readouterr()
+        code = main(["run", str(EXPERIMENTS / "regulation.toml"), "--controllers", "pd", "--out",
+                     str(held / "regulation" / "nested"), "--no-video"])
+        err = capsys.readouterr().err
+        assert code == 2 and err.count("\n") == 1, err
+        assert "is inside" in err and "being written by another jointlab command (pid" in err
+        assert sorted(p.name for p in (held / "regulation").iterdir()) == []
+    finally:
+        proc.kill()
+        proc.wait()

@@ -12,7 +12,7 @@ import shutil
 from pathlib import Path
 
 from jointlab.errors import ConfigError
-from jointlab.io.lock import LOCK_IN_FOLDER, lock_folder
+from jointlab.io.lock import LOCK_IN_FOLDER, check_ancestors, lock_folder
 
 #: Plot formats every command that draws accepts.
 PLOT_FORMATS = ("png", "svg", "pdf")
@@ -73,6 +73,7 @@ def output_dir(args: argparse.Namespace, *, needs_bytes: int = 0) -> Path:
     from jointlab.io.outputs import symlink_inside
 
     out = args.out or Path("runs") / _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+    check_ancestors(out)  # nothing is created inside a folder another command holds
     if out.exists() and not out.is_dir():
         raise ConfigError(f"--out: {str(out)!r} exists and is not a folder")
     existed = out.is_dir()

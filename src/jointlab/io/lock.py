@@ -123,7 +123,7 @@ def lock_folder(folder: str | Path, command: str, *, flag: str = "--out") -> Fol
     holder if another command holds it or one of its ancestors. The folder need not exist (its
     parent must, or is made)."""
     folder = Path(folder)
-    _check_ancestors(folder, flag)
+    check_ancestors(folder, flag)
     path = lock_path(folder)
     try:
         held = _take(path, folder, command, flag)
@@ -138,8 +138,10 @@ def lock_folder(folder: str | Path, command: str, *, flag: str = "--out") -> Fol
     return held
 
 
-def _check_ancestors(folder: Path, flag: str) -> None:
-    """ConfigError if a folder above ``folder`` is held by another command (not this process)."""
+def check_ancestors(folder: str | Path, flag: str = "--out") -> None:
+    """ConfigError if a folder above ``folder`` is held by another command (not this process); a
+    command calls it before it creates ``folder``, so nothing appears inside a held folder."""
+    folder = Path(folder)
     resolved = folder.resolve()
     for ancestor in resolved.parents:
         if ancestor in _HELD:
