@@ -497,3 +497,19 @@ def test_a_dask_executor_with_no_scheduler_fails_before_writing_anything(tmp_pat
     assert code == 2 and err.count("\n") == 1, err
     assert "--executor: no Dask scheduler at dask://127.0.0.1:1" in err
     assert not out.exists()
+
+
+@pytest.mark.slow
+def test_sigterm_during_reproduce_while_its_figures_draw_is_one_line(tmp_path):
+    """The figures of the first experiment are being drawn by the workers while the next simulates:
+    SIGTERM then gives the one line alone (no "Exception ignored in threading._shutdown")."""
+    out = tmp_path / "out"
+    proc = _start(["reproduce", "--out", str(out), "--no-video", "--no-report"], REPO)
+    end = time.monotonic() + 300
+    while time.monotonic() < end and not any(out.glob("*/plots")):
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 143, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("jointlab: interrupted by SIGTERM; kept "), lines
