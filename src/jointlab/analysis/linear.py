@@ -38,7 +38,6 @@ import warnings
 from dataclasses import dataclass
 from typing import Any, Sequence
 
-import control
 import mujoco
 import numpy as np
 from threadpoolctl import threadpool_limits
@@ -262,11 +261,13 @@ def acceleration_filter(controller: Controller) -> tuple[float, np.ndarray] | No
 
 
 def _static(D: np.ndarray, dt: float):
+    import control
     return control.ss(np.zeros((0, 0)), np.zeros((0, D.shape[1])), np.zeros((D.shape[0], 0)), D, dt)
 
 
 def law_system(controller: Controller, q_meas: np.ndarray, q_d: np.ndarray, dt: float):
     """The law as a discrete system from the measured (q, q̇) (2n) to τ_m (n), at period dt."""
+    import control
     n = controller.n
     D = law_jacobian(controller, q_meas, q_d)
     if has_integrator(controller):
@@ -290,6 +291,7 @@ def law_system(controller: Controller, q_meas: np.ndarray, q_d: np.ndarray, dt: 
 
 def sensor_system(options: PlantOptions, n: int, dt: float):
     """The measurement from the raw reading (q, q̇) (2n) to what the law reads (2n), period dt."""
+    import control
     if options.velocity != "difference":
         return _static(np.eye(2 * n), dt)
     fc = options.velocity_cutoff_hz
@@ -305,6 +307,7 @@ def sensor_system(options: PlantOptions, n: int, dt: float):
 
 def delay_system(d: int, n: int, dt: float):
     """z⁻ᵈ on each of n channels (d·n states), period dt."""
+    import control
     if d == 0:
         return _static(np.eye(n), dt)
     N = d * n
@@ -383,6 +386,7 @@ def _matrices(sys) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
 
 def assemble(controller: Controller, plant: Plant, options: PlantOptions, qpos: np.ndarray, q_d: np.ndarray):
     """(closed loop, open loop −H·P) at period ``options.control_period``: python-control systems."""
+    import control
     dt = options.control_period
     n, nv = controller.n, plant.model.nv
     A, B = plant_continuous(plant, qpos)
@@ -415,6 +419,7 @@ def continuous_poles(controller: Controller, plant: Plant, qpos: np.ndarray, q_d
 
 def margins_of(open_loop, n: int, dt: float) -> Margins:
     """Loop-at-a-time margins of the open loop L (n×n, negative-feedback convention, D = 0)."""
+    import control
     A, B, C, _ = _matrices(open_loop)
     gains, lowers, phases, cross, delays = [], [], [], [], []
     for j in range(n):
