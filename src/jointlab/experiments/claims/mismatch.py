@@ -78,8 +78,8 @@ def judge_c7_micro(ctx: Context) -> dict[str, Any]:
                 threshold_why="motion below the plant's integration bound is not physics",
                 verdict=verdict(ok),
                 why=f"over the last {STEADY_WINDOW:g} s fbl's error moves {fmt(ripple)} rad peak to peak, |q̇| <= "
-                    f"{speed:.2g} rad/s: it rests (at the report's FBL gains by the rule: {fmt(rule_ripple)} rad). Nothing in the report's model, integrated to convergence, "
-                    "oscillates at rest: a ripple would need what the ideal plant leaves out (encoder steps, dry friction)",
+                    f"{speed:.2g} rad/s: it rests (at the report's FBL gains by the rule: {fmt(rule_ripple)} rad). On the report's model, integrated to "
+                    "convergence, fbl comes to rest",
                 gains=FILE_GAINS, figure="regulation_mismatch/positions.png")
 
 

@@ -330,9 +330,8 @@ def judge_c4_time(ctx: Context) -> dict[str, Any]:
     }
     ok = bool(report.complete and reach_time(report) <= SPEC_TIME)
     why = (f"at the report's PP_ER poles by the rule ({fmt(units.REPORT_GAINS['pp_er'].si)} 1/s) pp_dr leaves the "
-           f"bounded region at row {len(report.t)} (peak |tau_m| {peak_torque(report):.3g} N m): the decentralized "
-           "design sees joint 2 through M̄22 = 3.3 kg m^2 where the coupled arm answers as 0.73 kg m^2, so the "
-           "sampled loop is far faster than placed. The largest fraction of those poles that runs is "
+           f"bounded region (|q̇| > 1000 rad/s) at row {len(report.t)}, with peak |tau_m| "
+           f"{peak_torque(report):.3g} N m. The largest fraction of those poles that runs is "
            f"{c:.3g}; at half of them pp_dr is within 2 % from {reach_time(half) * 1e3:.0f} ms (1 mrad from "
            f"{time_in_band(half, BAND) * 1e3:.0f} ms) with peak |tau_m| {peak_torque(half):.3g} N m; at the file's "
            f"poles (pp's, slowest -11 1/s) from {reach_time(file_tr):.2f} s. Every one of these torques is beyond a "
