@@ -140,20 +140,26 @@ def build_controllers(exp: Experiment, model: ControllerModel, dt: float) -> lis
 
 
 def try_user_laws(exp: Experiment, built: list[tuple[str, Controller, list[str]]]) -> None:
-    """Run each user controller's ``setup()`` and law once, at t = 0 from the file's initial state,
-    before any output exists: a ConfigError its setup raises, or anything else it raises (but the
+    """Run each user controller's ``setup()`` (on the whole run's reference) and its law once, at
+    t = 0 from the file's initial state, before any output exists: a ConfigError its setup raises, or anything else it raises (but the
     numerical errors a run classifies as ``controller_error``), fails the command here (exit 2)."""
-    from jointlab.control.base import CONTROLLER_ERRORS
+    from jointlab.control.base import CONTROLLER_ERRORS, stack_setups
 
-    ref = exp.reference.sample(np.array([0.0]))
-    for i, (label, ctrl, _) in enumerate(built):
+    users = [(i, label, ctrl) for i, (label, ctrl, _) in enumerate(built) if is_user_class(type(ctrl))]
+    if not users:
+        return
+    dt = exp.plant.control_period
+    t = np.arange(int(round(exp.duration / dt)) + 1) * dt
+    with np.errstate(all="ignore"):
+        ref = exp.reference.sample(t)  # the whole run's reference, as the run's setup() gets it
+    for i, label, ctrl in users:
         cls = type(ctrl)
-        if not is_user_class(cls):
-            continue
         where = f"controllers[{i}] ({label})"
         try:
             with np.errstate(all="ignore"):
-                ctrl.compute(0.0, np.array(exp.q0), np.array(exp.dq0), ref.q[0], ref.dq[0], ref.ddq[0])
+                p = stack_setups([ctrl], [ref], rows=len(t))  # setup() and prepare(), as in the run
+                p.x[0, :ctrl.n], p.x[0, ctrl.n:] = np.array(exp.q0), np.array(exp.dq0)
+                cls.law(p, 0, p.x, p.u)  # the first period from the initial state
         except ConfigError as exc:
             msg = str(exc)
             raise ConfigError(msg if msg.startswith(where) else f"{where}: setup() of {controller_label(label, cls)}: {msg}") from None
