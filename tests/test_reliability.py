@@ -465,7 +465,7 @@ seeds = 2
 '''
 
 
-@pytest.mark.parametrize("what", ["TypeError", "SystemExit"])
+@pytest.mark.parametrize("what", ["TypeError", "SystemExit", "constructor"])
 def test_a_user_law_that_raises_in_a_sweep_fails_its_runs_only_and_the_sweep_goes_on(tmp_path, capfd, what):
     import csv
 
@@ -485,7 +485,8 @@ def test_a_user_law_that_raises_in_a_sweep_fails_its_runs_only_and_the_sweep_goe
             assert row["failure"] == "" and row["complete"] == "true", row
     assert "Traceback" not in err and "_RemoteTraceback" not in err
     lines = [line for line in err.splitlines() if line.startswith("jointlab: sweep: sweep runs")]
-    assert lines and all(f"userlaw_sweep_{what.lower()}:Law" in line and what in line for line in lines)
+    shown = {"constructor": "OSError"}.get(what, what)
+    assert lines and all(f"userlaw_sweep_{what.lower()}:Law" in line and shown in line for line in lines)
     assert "4 runs failed in the user's controller code" in err
 
 
