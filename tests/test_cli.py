@@ -138,3 +138,17 @@ def test_numbers_that_overflow_in_a_law_stop_its_run_without_raw_numpy_warnings(
     if code == 0:  # the pp_sm run stopped, classified; the pd run is whole
         meta = json.loads((tmp_path / "out" / "e" / "pp_sm.json").read_text())
         assert meta["complete"] is False and meta["failure_kind"] in ("nonfinite_torque", "mujoco_badctrl")
+
+
+@pytest.mark.parametrize("code", [0, None, 3])
+def test_system_exit_raised_inside_a_command_is_exit_1_never_its_own_code(tmp_path, capsys, monkeypatch, code):
+    import jointlab.cli.report as report_command
+
+    def exits(args):
+        raise SystemExit(code)
+
+    monkeypatch.setattr(report_command, "cmd_report", exits)
+    capsys.readouterr()
+    assert main(["report", str(tmp_path)]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"ended by SystemExit({code!r}) raised by code it ran" in err
