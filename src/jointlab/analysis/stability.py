@@ -77,16 +77,26 @@ def _segment_length(x: np.ndarray, minimum: int) -> int:
     return length
 
 
-def _rate(t: np.ndarray, env: np.ndarray, floor: float) -> float | None:
+def _crossings(x: np.ndarray) -> int:
+    """Mean crossings of the channel that moves most in ``x`` (N, m)."""
+    if x.size == 0:
+        return 0
+    dev = x - x.mean(axis=0)
+    s = np.signbit(dev[:, int(np.argmax(np.ptp(dev, axis=0)))])
+    return int(np.count_nonzero(s[1:] != s[:-1]))
+
+
+def _rate(t: np.ndarray, env: np.ndarray, floor: float, *, tail_too: bool = True) -> float | None:
     """Least-squares slope of ln(envelope) [1/s] over the samples above the floor, or that of the
-    last third of them when larger. None when fewer than eight samples are above."""
+    last third of them when larger (only with ``tail_too``: a window holding at least one whole
+    oscillation). None when fewer than eight samples are above."""
     keep = env > floor
     if np.count_nonzero(keep) < 8:
         return None
     tt, la = t[keep], np.log(env[keep])
     slope = float(np.polyfit(tt, la, 1)[0])
     tail = tt >= tt[0] + (2.0 / 3.0) * (tt[-1] - tt[0])
-    if np.count_nonzero(tail) >= 8:
+    if tail_too and np.count_nonzero(tail) >= 8:
         slope = max(slope, float(np.polyfit(tt[tail], la[tail], 1)[0]))
     return slope
 
@@ -103,7 +113,9 @@ def stability(t, e, dq, *, dt: float, dqd=None, complete: bool = True, transient
     for tracking) and ω the dominant frequency (RMS speed over RMS deviation), which makes the
     envelope of one mode nearly constant over its cycle. The rate is the least-squares slope of
     ln(envelope) over the window, or over its last third when larger (an envelope whose decay
-    stops, approaching a limit cycle, is judged by where it ends up).
+    stops, approaching a limit cycle, is judged by where it ends up) and the window holds a whole
+    oscillation (three mean crossings) or a speed that did not fall from its first third to
+    its last (a slow approach seen turning at its overshoot is judged over the whole window).
 
     Stable means: complete and finite, and either both envelopes end below their floors
     (``error_floor`` [rad], ``speed_floor`` [rad/s]: at rest) or the envelope decays by at least
@@ -172,7 +184,14 @@ def stability(t, e, dq, *, dt: float, dqd=None, complete: bool = True, transient
     omega2 = mv / mx if mx > 0 else 0.0
     env = np.sqrt(omega2 * (x ** 2).sum(axis=1) + (vw ** 2).sum(axis=1))
     floor = math.sqrt(omega2 * error_floor ** 2 + speed_floor ** 2)
-    rate = _rate(tw, env, floor)
+    # the last third judges an envelope that stops decaying (a limit cycle), over a whole
+    # oscillation in the window; without one, only when the speed has not fallen from the
+    # window's first third to its last: a slow approach (pd's 2 s regulation turning at its
+    # overshoot) is judged by the slope over the whole window
+    speed = np.sqrt((vw ** 2).sum(axis=1))
+    third = max(1, speed.size // 3)
+    fell = float(speed[-third:].max()) < float(speed[:third].max())
+    rate = _rate(tw, env, floor, tail_too=_crossings(np.hstack([ew, vw])) >= 3 or not fell)
     rates = [] if rate is None else [rate]
     rate = nan if rate is None else rate
     at_rest = amplitude[0] <= error_floor and amplitude[1] <= speed_floor
@@ -202,3 +221,26 @@ def stability_of(trajectory, **options) -> Stability:
     t = np.asarray(trajectory.t, dtype=float)
     dt = float(t[1] - t[0]) if t.size > 1 else 1.0
     return stability(t, trajectory.e, trajectory.dq, dt=dt, dqd=trajectory.dqd, complete=trajectory.complete, **options)
+
+
+#: Floors of a run whose reference moves (tracking), for :func:`run_verdict`: the settling band
+#: on the error [rad] (jointlab.sim.metrics.SETTLING_BAND) and 0.05 rad/s on the speed error, so a
+#: sampled law's forced tracking error (fbl on the report's eq. 27: 0.1 mrad) is rest, not motion.
+TRACKING_FLOORS = (1e-3, 0.05)
+
+
+def run_verdict(trajectory) -> dict:
+    """The ``stable`` column of a run's summary and its record in the run's JSON: ``stable``, the
+    ``kind`` and the envelope's ``rate`` [1/s], ``rate_per_period`` and ``growth_per_period`` of
+    :func:`stability_of` (default floors for regulation; :data:`TRACKING_FLOORS` when the
+    reference moves). Never raises: a run too short to judge is not stable, kind "too_short"."""
+    dqd = np.asarray(trajectory.dqd, dtype=float)
+    moving = dqd.size > 0 and bool(np.any(np.abs(dqd) > 0))
+    floors = dict(zip(("error_floor", "speed_floor"), TRACKING_FLOORS)) if moving else {}
+    try:
+        v = stability_of(trajectory, **floors)
+    except ConfigError:
+        nan = float("nan")
+        return {"stable": False, "kind": "too_short", "rate": nan, "rate_per_period": nan, "growth_per_period": nan}
+    return {"stable": v.stable, "kind": v.kind, "rate": v.rate, "rate_per_period": v.rate_per_period,
+            "growth_per_period": v.growth_per_period}

@@ -26,6 +26,7 @@ from jointlab.usercode import USER_ERRORS, UserCodeError, controller_label, is_u
 from jointlab.experiments import models
 from jointlab.experiments.files import Experiment
 from jointlab.sim.metrics import RunMetrics, run_metrics
+from jointlab.analysis.stability import run_verdict  # the summary's stable column (docs/boundaries.md)
 from jointlab.model.pinocchio_model import ControllerModel
 from jointlab.io.outputs import atomic_write_text, table_csv, table_markdown, write_csv, write_json
 from jointlab.plant.mujoco_plant import Plant
@@ -265,7 +266,8 @@ def run_experiment(
 
 
 def summary_rows(result: ExperimentResult) -> list[dict[str, Any]]:
-    return [{"controller": r.label, "type": r.controller.name, **r.metrics.row()} for r in result.runs]
+    return [{"controller": r.label, "type": r.controller.name, **r.metrics.row(),
+             "stable": run_verdict(r.trajectory)["stable"]} for r in result.runs]
 
 
 def write_run(out: Path, run: RunResult, exp: Experiment, model: ControllerModel, info) -> None:
@@ -291,6 +293,7 @@ def write_run(out: Path, run: RunResult, exp: Experiment, model: ControllerModel
         "complete": run.trajectory.complete,
         "failure": run.trajectory.failure,
         "failure_kind": run.trajectory.failure_kind,
+        "stability": run_verdict(run.trajectory),  # the stable column's verdict and rate per period
         "warnings": run.warnings,
         "versions": versions(),
     }
