@@ -514,3 +514,25 @@ def test_sigterm_during_reproduce_while_its_figures_draw_is_one_line(tmp_path):
     assert proc.returncode == 143, err
     lines = err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("jointlab: interrupted by SIGTERM; kept "), lines
+
+
+@pytest.mark.parametrize("what", ["TypeError", "setup"])
+def test_a_user_controller_that_fails_during_a_calibration_is_exit_2_with_its_frames_and_no_folder(tmp_path, capsys, what):
+    import copy
+
+    from test_hostile_pool import CALIBRATION, toml_text
+
+    path = _user_case(tmp_path, what, fail_at=0, module=f"userlaw_cal_{what.lower()}")
+    doc = copy.deepcopy(CALIBRATION)
+    doc["controller"] = {"type": f"userlaw_cal_{what.lower()}:Law", "fail_at": 0, "what": what}
+    spec = path.parent / "cal.toml"
+    spec.write_text(toml_text(doc))
+    out = tmp_path / "cal_out"
+    code, err = _run_main(capsys, "calibrate", str(spec), "--out", str(out))
+    assert code == 2, err
+    first, *frames = err.rstrip("\n").split("\n")
+    shown = {"setup": "KeyError"}.get(what, what)
+    assert first.startswith("jointlab: error: controller: controller 'userlaw_cal_") and shown in first, first
+    assert frames and all(line.startswith("  ") for line in frames) and "Traceback" not in err
+    assert any(f"userlaw_cal_{what.lower()}.py" in line for line in frames)
+    assert not out.exists()

@@ -112,6 +112,20 @@ def user_code_cause(exc: BaseException | None) -> UserCodeError | None:
     return None
 
 
+def from_user_code(exc: BaseException, cls: type, *, where: str, label: str, exit_code: int = 2) -> UserCodeError | None:
+    """A :class:`UserCodeError` if ``exc`` (raised while running a controller of class ``cls``) came
+    from the user's code: ``cls`` is a user's class and a frame of the traceback lies in its module
+    (or it is a ``SystemExit``); None otherwise (an error of jointlab's, to be raised as it is)."""
+    if not is_user_class(cls) or isinstance(exc, ConfigError):
+        return None
+    roots = module_roots(cls.__module__)
+    frames = user_frames(exc.__traceback__, roots)
+    if not frames and not isinstance(exc, SystemExit):
+        return None
+    return UserCodeError(f"{where}: {controller_label(label, cls)} failed: {describe_exception(exc)}", frames=frames,
+                         exit_code=exit_code)
+
+
 def controller_label(label: str, cls: type) -> str:
     """``controller 'LABEL' (module:Class, module MODULE)`` for messages."""
     return f"controller {label!r} ({cls.__module__}:{cls.__qualname__}, module {cls.__module__})"

@@ -41,6 +41,22 @@ def check_output_urdf(urdf: Path | None, args: argparse.Namespace) -> None:
         raise ConfigError(f"output.urdf: {str(urdf)!r} exists; pass --force to replace it")
 
 
+def _user_failure(exc: BaseException, controller_type: Any):
+    """The :class:`~jointlab.usercode.UserCodeError` for ``exc`` if the excitation's controller is a
+    user's class whose own code raised it (exit 2: nothing is written yet), else None."""
+    from jointlab.control import controller_class
+    from jointlab.errors import JointlabError
+    from jointlab.usercode import USER_ERRORS, from_user_code
+
+    if not isinstance(exc, USER_ERRORS):
+        return None
+    try:
+        cls = controller_class(controller_type, where="controller.type")
+    except JointlabError:
+        return None
+    return from_user_code(exc, cls, where="controller", label=str(controller_type))
+
+
 def cmd_calibrate(args: argparse.Namespace) -> int:
     precheck_toml(args.file, "calibration")  # a missing or malformed file fails before the heavy imports
     from jointlab.errors import ConfigError
@@ -72,9 +88,12 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     out = output_dir(args)
     try:
         result = calibrate(cfg)
-    except BaseException:  # nothing was written: do not leave an empty folder behind
+    except BaseException as exc:  # nothing was written: do not leave an empty folder behind
         if not existed and out.is_dir() and not any(out.iterdir()):
             out.rmdir()
+        user = _user_failure(exc, cfg.controller_type)
+        if user is not None:  # the file's controller is the user's, and its code failed
+            raise user from None
         raise
     summary = identification_summary(result)
     urdf_text = calibrated_urdf(result)
