@@ -103,7 +103,7 @@ def _rate(t: np.ndarray, env: np.ndarray, floor: float, *, tail_too: bool = True
 
 def stability(t, e, dq, *, dt: float, dqd=None, complete: bool = True, transient: float = 0.5,
               error_floor: float = ERROR_FLOOR, speed_floor: float = SPEED_FLOOR,
-              min_decay: float = MIN_DECAY) -> Stability:
+              min_decay: float = MIN_DECAY, excursion: float | None = None) -> Stability:
     """Classify a run from its error e = q_d − q [rad] and speed q̇ [rad/s] (each (N, n)).
 
     The window is the run after its first ``transient`` fraction; it should hold at least two
@@ -124,6 +124,11 @@ def stability(t, e, dq, *, dt: float, dqd=None, complete: bool = True, transient
     ln(1/(1 − min_decay)) over the window is "growing", and so is a run whose speed envelope ends
     larger than it was over the run's first segment (by more than 1/(1 − min_decay)) (a small start that swelled into a large
     nonlinear motion, whose late envelope may decay for a while without coming to rest).
+
+    With ``excursion`` (a factor), a run whose error strays from where it ends (e*) farther than
+    ``excursion`` times its start's distance from there (at least ``error_floor``) is "growing" too:
+    a small start that swelled out of the linear region and calmed down again (pp_dr's measured-q̈
+    loop past its cutoff bursts into large motions that calm down before growing again).
 
     The verdict is meant for regulation, where a stable loop comes to rest. A stable tracking
     loop keeps a forced error that follows the reference (a sampled law's lag, a model's
@@ -209,6 +214,11 @@ def stability(t, e, dq, *, dt: float, dqd=None, complete: bool = True, transient
         kind = "growing"
     else:
         kind = "sustained"
+    if excursion is not None and kind in ("settled", "decaying"):
+        # the error's largest distance from where the run ends, against where it started
+        dev = np.abs(e - centre).max(axis=1)
+        if float(dev.max()) > excursion * max(float(dev[0]), error_floor):
+            kind = "growing"  # a small start that swelled out of the linear region, then calmed
     per = rate * dt if math.isfinite(rate) else nan
     return Stability(kind in ("settled", "decaying"), kind, rate, per, math.exp(per) if math.isfinite(per) else nan,
                      amplitude, window)
@@ -223,6 +233,10 @@ def stability_of(trajectory, **options) -> Stability:
     return stability(t, trajectory.e, trajectory.dq, dt=dt, dqd=trajectory.dqd, complete=trajectory.complete, **options)
 
 
+#: A regulation run straying from where it ends more than this many times its start's distance
+#: from there is not stable (:func:`run_verdict`; the ``excursion`` of :func:`stability`).
+EXCURSION = 10.0
+
 #: Floors of a run whose reference moves (tracking), for :func:`run_verdict`: the settling band
 #: on the error [rad] (jointlab.sim.metrics.SETTLING_BAND) and 0.05 rad/s on the speed error, so a
 #: sampled law's forced tracking error (fbl on the report's eq. 27: 0.1 mrad) is rest, not motion.
@@ -233,10 +247,10 @@ def run_verdict(trajectory) -> dict:
     """The ``stable`` column of a run's summary and its record in the run's JSON: ``stable``, the
     ``kind`` and the envelope's ``rate`` [1/s], ``rate_per_period`` and ``growth_per_period`` of
     :func:`stability_of` (default floors for regulation; :data:`TRACKING_FLOORS` when the
-    reference moves). Never raises: a run too short to judge is not stable, kind "too_short"."""
+    reference moves; for regulation also the ``excursion`` test with :data:`EXCURSION`). Never raises: a run too short to judge is not stable, kind "too_short"."""
     dqd = np.asarray(trajectory.dqd, dtype=float)
     moving = dqd.size > 0 and bool(np.any(np.abs(dqd) > 0))
-    floors = dict(zip(("error_floor", "speed_floor"), TRACKING_FLOORS)) if moving else {}
+    floors = dict(zip(("error_floor", "speed_floor"), TRACKING_FLOORS)) if moving else {"excursion": EXCURSION}
     try:
         v = stability_of(trajectory, **floors)
     except ConfigError:

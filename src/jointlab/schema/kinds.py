@@ -18,6 +18,7 @@ from pydantic import BeforeValidator, Discriminator, Field, Tag, ValidationInfo,
 from jointlab.schema.core import (Choice, Doc, FilePath, Flag, Name, Number, Section, Seed, Strings, Text, Vector,
                                   Whole, check_name, check_number, check_seed, check_whole, fail, is_whole,
                                   resolve_path, shown)
+from jointlab.schema.boundaries import BoundariesFile
 from jointlab.schema.sections import (MAX_DURATION, Arm, Controller, Controllers, Initial, Mismatch, PlantEntry,
                                       PlantTable, PlantValue, Reference, Robot, horizon_problem)
 
@@ -408,6 +409,7 @@ KINDS = {
     "sweep": (SweepFile, "jointlab sweep", "experiments/*_sweep.toml, experiments/realism_ladder.toml, examples/user_ct_sweep.toml"),
     "calibration": (CalibrationFile, "jointlab calibrate", "experiments/calibrate_*.toml"),
     "tune": (TuneFile, "jointlab tune", "experiments/tune_lqr.toml"),
+    "boundaries": (BoundariesFile, "jointlab boundaries", "experiments/boundaries.toml"),
 }
 
 #: The benchmark files (experiments/bench/): each is an experiment or a sweep file, read by the
@@ -423,4 +425,6 @@ def kind_of(document: dict) -> str:
         return "calibration"
     if "spec" in document or "step" in document:
         return "tune"
+    if "rows" in document:
+        return "boundaries"
     return "experiment"
