@@ -43,12 +43,14 @@ def _files() -> list[Path]:
 
 
 def _load(path: Path):
+    from jointlab.analysis.files import load_rows
     from jointlab.cli.tune import load_tune
     from jointlab.studies.calibration.spec import load_calibration
     from jointlab.studies.sweep import load_sweep
 
     kind = kind_of(tomllib.loads(path.read_text()))
-    return kind, {"experiment": load_experiment, "sweep": load_sweep, "calibration": load_calibration, "tune": load_tune}[kind](path)
+    return kind, {"experiment": load_experiment, "sweep": load_sweep, "calibration": load_calibration, "tune": load_tune,
+                  "boundaries": load_rows}[kind](path)
 
 
 def _cli(args) -> tuple[int, list[str]]:
