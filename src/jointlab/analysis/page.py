@@ -141,7 +141,10 @@ and the growth factor per period (comparable with the model's spectral radius). 
 the run after its first half, is sqrt(ω²|e − e*|² + |q̇|²) sample by sample: e* the error's mean
 over whole periods at the end (a constant offset, pd's gravity offset, is rest), ω the dominant
 frequency, which makes one mode's envelope nearly flat over its cycle; the rate is the
-least-squares slope of its logarithm (or over the last third, when larger).
+least-squares slope of its logarithm (or over the last third, when larger, if the window holds a
+whole oscillation or its speed did not fall from the window's first third to its last: a slow
+approach seen turning at its overshoot, pd's 2 s regulation from q = 0, is judged over the whole
+window).
 
 Stable means: complete and finite, and at rest (below 1e-6 rad and 1e-5 rad/s) or decaying by at
 least 10 % over the window. `complete` is not enough: one period past pd's delay edge (42 periods)
@@ -152,10 +155,13 @@ divergence. Such runs are "sustained" or "growing", never stable
 (`test_real_run_past_the_delay_edge_is_complete_but_not_stable`). A run whose speed envelope ends
 above that of its first stretch has grown, whatever its late envelope does.
 
-`measure_boundary` starts each run at the variant's own rest point moved by 0.02 rad on every
-joint, at rest, for 3 s or 200 control periods, and also counts as unstable a run whose
-excursion from rest exceeds ten times that perturbation: past its cutoff pp_dr's measured-q̈ loop
-bursts into large motions that calm down, far from the linear regime, before growing again.
+A regulation run whose error strays from where it ends farther than ten times its start's
+distance from there is not stable either ("growing"; `run_verdict`'s `excursion`): past its
+cutoff pp_dr's measured-q̈ loop bursts from a 0.02 rad start into large motions that calm down,
+far from the linear regime, before growing again. The command's trials and `measure_boundary`
+(the Python API, one run at a time) start each run at the variant's own rest point moved by
+0.02 rad on every joint, at rest, for 3 s or 200 control periods; `measure_boundary` applies the
+same excursion bound against the perturbation itself.
 
 ## Worked example: the elastic bound
 

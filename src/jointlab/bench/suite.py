@@ -441,6 +441,9 @@ def bench_external_targets(report: Report, *, quick: bool) -> None:
     rows, details = peer.peer_targets(quick=quick)
     report.targets += [r.to_dict() for r in rows]
     report.peer = details
+    from jointlab.bench.boundaries import boundaries_target
+
+    report.targets.append(boundaries_target(quick=quick).to_dict())
 
 
 def run(*, quick: bool) -> Report:

@@ -42,6 +42,7 @@ TARGET_IDS: tuple[str, ...] = (
     "peer.rtb.pd_g",
     "peer.drake.pd_g",
     "peer.drake.fbl",
+    "boundaries",
 )
 
 
