@@ -479,3 +479,39 @@ def test_c13_pp_sm_s_torque_does_not_chatter_inside_the_layer(results):
     assert c.max() < 0.2
     flip = np.tile([1.0, -1.0], 50)[:, None]  # a torque that reverses every period: the index's top
     assert sm.chatter(flip)[0] == 1.0
+
+
+def test_a_verdict_decided_within_ten_times_the_integration_error_is_marked():
+    """The runs' measured integration error (plant.accuracy) against each claim's position margin."""
+    from types import SimpleNamespace
+
+    from jointlab.plant.accuracy import IntegrationError
+
+    error = IntegrationError(periods=10, refine=4, worst_q=1e-9, median_q=1e-12, worst_dq=1e-7, median_dq=1e-10,
+                             worst_period=0, seconds=0.0)
+    run = SimpleNamespace(integration=error)
+    results = {"regulation": SimpleNamespace(runs=[run], by_label=lambda: {})}
+
+    def judged(margin):
+        return lambda ctx: dict(margin=margin, measured={"x": 1.0}, threshold="x > 0", threshold_why="a test",
+                                verdict="reproduced", why="because", gains="files")
+
+    close = ClaimSpec("X2", "the report's words, long enough to quote", "a claim", "measured comparison", judged(5e-9))
+    clear = ClaimSpec("X3", "the report's words, long enough to quote", "a claim", "measured comparison", judged(1e-7))
+    timed = ClaimSpec("X4", "the report's words, long enough to quote", "a claim", "measured comparison", judged(None))
+    recs = evaluate(results, claims=(close, clear, timed))
+    assert [r.near_integration_error for r in recs] == [True, False, False]
+    assert all(r.integration_error == 1e-9 for r in recs)
+    md = rp.reproduction_markdown(recs)
+    assert "below 10× the runs' integration error" in md.split("| X2 |")[1].split("\n")[0]
+    assert "X2" in md.split("Integration:")[1]
+
+
+def test_every_report_run_states_its_integration_error_within_the_convergence_bound(results):
+    from jointlab.plant.options import CONVERGENCE_BOUND
+
+    for name, res in results.items():
+        for run in res.runs:
+            assert run.integration is not None and run.integration.periods >= 20, (name, run.label)
+            if run.trajectory.complete:
+                assert run.integration.worst_q < CONVERGENCE_BOUND, (name, run.label, run.integration)

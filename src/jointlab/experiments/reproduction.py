@@ -15,7 +15,7 @@ from collections import Counter
 from pathlib import Path
 
 from jointlab.experiments.claims import CLAIMS, LABELS, Record, evaluate
-from jointlab.experiments.claims.common import PP_DR_MEASURED, Results
+from jointlab.experiments.claims.common import MARGIN_FACTOR, PP_DR_MEASURED, Results
 from jointlab.io.outputs import atomic_write_text
 from jointlab.sim.loop import simulate  # the seam the benchmarks time (claims.common.simulate_extra calls it)
 
@@ -73,9 +73,20 @@ def reproduction_markdown(records: list[Record], *, plant: str = "1 ms control p
     ]
     for r in records:
         verdict = r.verdict if r.verdict == "reproduced" else f"**{r.verdict}**"
-        cells = [r.id, f"“{r.quote}”", r.claim, verdict, r.why, f"{r.threshold} ({r.threshold_why})", r.gains,
+        why = r.why
+        if r.near_integration_error:
+            why = (f"**decided by a margin of {r.margin:.2g} rad, below {MARGIN_FACTOR:g}× the runs' integration error "
+                   f"({r.integration_error:.2g} rad)**: {why}")
+        cells = [r.id, f"“{r.quote}”", r.claim, verdict, why, f"{r.threshold} ({r.threshold_why})", r.gains,
                  f"`{r.figure}`" if r.figure else ""]
         lines.append("| " + " | ".join(_cell(c) for c in cells) + " |")
+    errors = [r.integration_error for r in records if r.integration_error is not None]
+    near = [r.id for r in records if r.near_integration_error]
+    if errors:
+        lines += ["", f"Integration: the largest one-period integration error measured on these runs is {max(errors):.2g} rad "
+                  "(each run's JSON, `integration_error`: sampled periods re-integrated at 4× the substeps). "
+                  + (f"Verdicts decided by less than {MARGIN_FACTOR:g}× that: {', '.join(near)}." if near else
+                     f"No verdict with a position margin is decided by less than {MARGIN_FACTOR:g}× that.")]
     with_authors = [r.id for r in records if r.authors is not None]
     reasons = sorted({r.authors_why for r in records if r.authors is None})
     lines += ["", f"The authors' own loop: `authors` in claims.json holds the same figure for {len(with_authors)} of "

@@ -29,6 +29,7 @@ from jointlab.sim.metrics import RunMetrics, run_metrics
 from jointlab.analysis.stability import run_verdict  # the summary's stable column (docs/boundaries.md)
 from jointlab.model.pinocchio_model import ControllerModel
 from jointlab.io.outputs import atomic_write_text, table_csv, table_markdown, write_csv, write_json
+from jointlab.plant.accuracy import IntegrationError, integration_error
 from jointlab.plant.mujoco_plant import Plant
 from jointlab.sim.loop import Trajectory, simulate
 
@@ -46,6 +47,8 @@ class RunResult:
     trajectory: Trajectory
     metrics: RunMetrics
     warnings: list[str]
+    #: the plant's one-period integration error measured on this run (jointlab.plant.accuracy)
+    integration: IntegrationError | None = None
 
 
 @dataclass
@@ -258,7 +261,8 @@ def run_experiment(
                 raise
             raise user_code_error(exc, where=f"controllers[{i}] ({label})", what=f"the law of {controller_label(label, cls)}",
                                   roots=_user_roots(cls), exit_code=1) from None
-        result = RunResult(label=label, controller=ctrl, trajectory=traj, metrics=run_metrics(traj), warnings=warns)
+        result = RunResult(label=label, controller=ctrl, trajectory=traj, metrics=run_metrics(traj), warnings=warns,
+                           integration=integration_error(plant, traj))
         runs.append(result)
         if on_run is not None:
             on_run(result)
@@ -295,6 +299,8 @@ def write_run(out: Path, run: RunResult, exp: Experiment, model: ControllerModel
         "failure_kind": run.trajectory.failure_kind,
         "stability": run_verdict(run.trajectory),  # the stable column's verdict and rate per period
         "warnings": run.warnings,
+        # the plant's own integration error on this run: sampled periods re-integrated at 4x the substeps
+        "integration_error": run.integration.to_dict() if run.integration is not None else None,
         "versions": versions(),
     }
     write_json(out / f"{run.label}.json", meta)

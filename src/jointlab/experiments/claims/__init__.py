@@ -16,7 +16,7 @@ from __future__ import annotations
 from typing import Any
 
 from jointlab.experiments.claims import authors, mismatch, nominal, sliding
-from jointlab.experiments.claims.common import LABELS, ClaimSpec, Context, Record, Results
+from jointlab.experiments.claims.common import LABELS, MARGIN_FACTOR, ClaimSpec, Context, Record, Results
 
 __all__ = ["CLAIMS", "LABELS", "ClaimSpec", "Context", "Record", "authors_figure", "evaluate"]
 
@@ -43,6 +43,7 @@ def authors_figure(spec: ClaimSpec, cache: dict) -> tuple[Any, str]:
 def evaluate(results: Results, *, claims: tuple[ClaimSpec, ...] = CLAIMS) -> list[Record]:
     """One :class:`Record` per claim, in order; a claim that raises is a "not decidable" record."""
     ctx, witness_runs = Context(results), {}
+    error = ctx.integration_error()
     out = []
     for spec in claims:
         figure, figure_why = authors_figure(spec, witness_runs)
@@ -50,7 +51,9 @@ def evaluate(results: Results, *, claims: tuple[ClaimSpec, ...] = CLAIMS) -> lis
                     authors_why=figure_why)
         try:
             fields = spec.judge(ctx)
-            out.append(Record(**base, **fields))
+            margin = fields.get("margin")
+            near = margin is not None and error is not None and abs(margin) < MARGIN_FACTOR * error
+            out.append(Record(**base, **fields, integration_error=error, near_integration_error=bool(near)))
         except Exception as exc:  # noqa: BLE001  - every claim gets its row, with the reason it has no figure
             out.append(Record(**base, measured={}, threshold="", threshold_why="", verdict="not decidable",
                               why=f"its figure could not be computed: {type(exc).__name__}: {exc}", gains="",

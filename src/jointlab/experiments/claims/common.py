@@ -37,6 +37,9 @@ REACH_FRACTION = 0.02
 SPEC_TIME = 0.1
 #: [rad] what the plant's integration may differ from a converged one (plant.options.CONVERGENCE_BOUND).
 INTEGRATION_BOUND = 1e-6
+#: A verdict whose deciding margin is below this many times the runs' measured integration error is
+#: marked: an error estimate is good to its order of magnitude, so a factor 10 keeps it from deciding.
+MARGIN_FACTOR = 10.0
 #: pp_dr with eq. 12's measured q̈ in the report's files.
 PP_DR_MEASURED = "pp_dr_meas"
 #: The substeps of the extra runs at the report's gains: its fast loops need a finer step than the
@@ -63,6 +66,12 @@ class Record:
         figure: the plot under the run folder that shows it.
         authors: the same figure from the authors' own loop (jointlab.witness), or None.
         authors_why: why ``authors`` is None, or what it is.
+        margin: how far the deciding figure lies from its threshold [rad], where the figure is a
+            joint position or error (None for times, ratios, counts and exact equalities).
+        integration_error: the largest one-period integration error measured on the runs of this
+            reproduction [rad] (jointlab.plant.accuracy), None when unmeasured.
+        near_integration_error: the margin is below :data:`MARGIN_FACTOR` times that error: the
+            verdict is decided by less than the physics step is known to.
     """
 
     id: str
@@ -78,6 +87,9 @@ class Record:
     figure: str = ""
     authors: Mapping[str, Any] | None = None
     authors_why: str = ""
+    margin: float | None = None
+    integration_error: float | None = None
+    near_integration_error: bool = False
 
     def __post_init__(self) -> None:
         if self.verdict not in LABELS:
@@ -125,6 +137,12 @@ class Context:
 
     results: Results
     cache: dict[str, Any] = field(default_factory=dict)
+
+    def integration_error(self) -> float | None:
+        """The largest one-period integration error [rad] measured on the runs (None if none was)."""
+        worst = [r.integration.worst_q for res in self.results.values() for r in res.runs
+                 if getattr(r, "integration", None) is not None]
+        return max(worst) if worst else None
 
     def once(self, key: str, make: Callable[[], Any]) -> Any:
         if key not in self.cache:

@@ -53,7 +53,7 @@ def judge_c7_fbl_offset(ctx: Context) -> dict[str, Any]:
     _, rule = ctx.once("fbl_code_mismatch", lambda: simulate_extra(res.experiment, "fbl", {"kp": kp, "kd": kd}, res.model,
                                                                    substeps=FINE_SUBSTEPS))
     ok = bool(np.abs(e).max() > BAND)
-    return dict(measured={"final_error": e, "predicted_static_error": predicted,
+    return dict(margin=float(np.abs(e).max()) - BAND, measured={"final_error": e, "predicted_static_error": predicted,
                           "final_error_rule_gains": rule.e[-1] if rule.complete else None},
                 threshold=f"fbl's final |e| > {BAND:g} rad (the band in which C1 calls q_d reached)",
                 threshold_why="'does not reach the desired pose': an error a regulation is judged by",
@@ -73,7 +73,8 @@ def judge_c7_micro(ctx: Context) -> dict[str, Any]:
                                                                    substeps=FINE_SUBSTEPS))
     rule_ripple = steady_ripple(rule)[0] if rule.complete else None
     ok = bool(ripple.max() > INTEGRATION_BOUND)
-    return dict(measured={"ripple_last_1s": ripple, "max_speed_last_1s": speed, "ripple_last_1s_rule_gains": rule_ripple},
+    return dict(margin=float(ripple.max()) - INTEGRATION_BOUND,
+                measured={"ripple_last_1s": ripple, "max_speed_last_1s": speed, "ripple_last_1s_rule_gains": rule_ripple},
                 threshold=f"peak-to-peak error over the last {STEADY_WINDOW:g} s > {INTEGRATION_BOUND:g} rad",
                 threshold_why="motion below the plant's integration bound is not physics",
                 verdict=verdict(ok),

@@ -55,7 +55,7 @@ def judge_free_evolution(ctx: Context) -> dict[str, Any]:
 def judge_compensation_exact(ctx: Context) -> dict[str, Any]:
     tr = ctx.traj("model_compensation", "model_comp")
     drift = float(np.abs(tr.q - tr.q[0]).max())
-    return dict(measured={"drift_exact_model": drift},
+    return dict(margin=INTEGRATION_BOUND - drift, measured={"drift_exact_model": drift},
                 threshold=f"largest drift from the start over 2 s < {INTEGRATION_BOUND:g} rad",
                 threshold_why="with the exact model u = n(q, dq) balances the arm at rest: it may move only by "
                               "the plant's integration error",
@@ -127,7 +127,7 @@ def judge_c2_offset(ctx: Context) -> dict[str, Any]:
     _, table = _report_run(ctx, "regulation", "pd", dict(zip(("kp", "kd"), units.REPORT_GAINS["pd_table2"].si)), "pd_table2")
     _, code = _report_run(ctx, "regulation", "pd", dict(zip(("kp", "kd"), units.REPORT_GAINS["pd_code"].si)), "pd_code")
     ok = bool(off.min() > BAND and balance < 0.02)
-    return dict(measured={"offset": off, "static_balance_residual": balance,
+    return dict(margin=float(off.min()) - BAND, measured={"offset": off, "static_balance_residual": balance,
                           "offset_table2_gains": final_error(table) if table.complete else None,
                           "code_gains_run": _stop(code)},
                 threshold=f"final |e| > {BAND:g} rad on both joints, and K_p e = g(q) at the end to 2 %",
@@ -144,7 +144,7 @@ def judge_c20_pd_converges(ctx: Context) -> dict[str, Any]:
     by = ctx.results["regulation"].by_label()
     pd, pd_g = by["pd"].trajectory, by["pd_g"].trajectory
     ok = bool(final_error(pd).max() < BAND)
-    return dict(measured={"final_pd": final_error(pd), "final_pd_g": final_error(pd_g)},
+    return dict(margin=BAND - float(final_error(pd).max()), measured={"final_pd": final_error(pd), "final_pd_g": final_error(pd_g)},
                 threshold=f"pd's final |e| < {BAND:g} rad on both joints (convergence to q_d)",
                 threshold_why="'the convergence of an output signal to a desired one': the error goes to the lab's band",
                 verdict=verdict(ok),
@@ -184,7 +184,7 @@ def judge_c2_pid(ctx: Context) -> dict[str, Any]:
     at_2 = np.abs(long.e[len(ctx.traj('regulation', 'pid').t) - 1])  # the file's last row (its 2 s)
     at_10 = final_error(long)
     ok = bool(long.complete and at_10.max() < BAND)
-    return dict(measured={"pd_offset": pd_off, "pid_error_at_2s": at_2, "pid_error_at_10s": at_10},
+    return dict(margin=BAND - float(at_10.max()), measured={"pd_offset": pd_off, "pid_error_at_2s": at_2, "pid_error_at_10s": at_10},
                 threshold=f"pid's |e| < {BAND:g} rad by 10 s on both joints",
                 threshold_why="'solve a fixed error': the integral removes it in time; the report's 2 s horizon is "
                               "reported beside it",
@@ -228,7 +228,7 @@ def judge_c3_offset(ctx: Context) -> dict[str, Any]:
     stiffness = c.K[np.arange(c.n), np.arange(c.n)] * c.gear**2
     balance = float(np.max(np.abs(stiffness * tr.e[-1] - g) / np.abs(g)))
     ok = bool(off.max() > BAND and balance < 0.02)
-    return dict(measured={"offset_pp": off, "offset_pd": final_error(ctx.traj("regulation", "pd")),
+    return dict(margin=float(off.max()) - BAND, measured={"offset_pp": off, "offset_pd": final_error(ctx.traj("regulation", "pd")),
                           "static_balance_residual": balance},
                 threshold=f"pp's final |e| > {BAND:g} rad on a joint, and K_r^2 K_p,m e = g(q) at the end to 2 %",
                 threshold_why="'very similar to the PD': a steady gravity offset like pd's",
@@ -282,7 +282,8 @@ def judge_c4_rejects(ctx: Context) -> dict[str, Any]:
     by = ctx.results["regulation"].by_label()
     pp, dr, dm = by["pp"].trajectory, by["pp_dr"].trajectory, by[PP_DR_MEASURED].trajectory
     ok = bool(max(final_error(dr).max(), final_error(dm).max()) < BAND < final_error(pp).max())
-    return dict(measured={"final_pp": final_error(pp), "final_pp_dr": final_error(dr),
+    return dict(margin=min(BAND - max(float(final_error(dr).max()), float(final_error(dm).max())), float(final_error(pp).max()) - BAND),
+                measured={"final_pp": final_error(pp), "final_pp_dr": final_error(dr),
                           "final_pp_dr_measured": final_error(dm)},
                 threshold=f"pp_dr's final |e| < {BAND:g} rad (either q̈), pp's > {BAND:g} rad, at the same poles",
                 threshold_why="the d term against the same loop without it: only the added term differs",
