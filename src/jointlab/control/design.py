@@ -101,12 +101,20 @@ class JointSpaceLinearModel:
         return int(self.gear_ratios.size)
 
     def discretize(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        """(A_d, B_d) of the zero-order-hold discretization at period ``dt`` [s] (``control.c2d``)."""
-        import control  # python-control: imported on use (seconds to import)
+        """(A_d, B_d) of the zero-order-hold discretization at period ``dt`` [s].
+
+        exp(dt·[[A, B], [0, 0]]) = [[A_d, B_d], [0, I]] by ``scipy.linalg.expm``: the same
+        arithmetic as ``control.c2d(..., "zoh")`` (scipy's ``cont2discrete``), without importing
+        python-control (seconds) for one matrix exponential.
+        """
+        from scipy.linalg import expm
 
         dt = _check_dt(dt)
-        sysd = control.c2d(control.ss(self.A, self.B, np.eye(2 * self.n), 0), dt, "zoh")
-        return np.asarray(sysd.A, dtype=float), np.asarray(sysd.B, dtype=float)
+        a, b = np.asarray(self.A, dtype=float), np.asarray(self.B, dtype=float)
+        ns, m = a.shape[0], b.shape[1]
+        em = np.vstack((np.hstack((a, b)), np.zeros((m, ns + m))))
+        ms = expm(dt * em)[:ns, :]
+        return np.array(ms[:, :ns]), np.array(ms[:, ns:])
 
 
 def mean_link_inertia_diagonal(params: ArmParams) -> np.ndarray:
@@ -272,15 +280,48 @@ def _check_poles(lin: JointSpaceLinearModel, poles: Any) -> np.ndarray:
     return p
 
 
-def _controllable(a: np.ndarray, b: np.ndarray) -> bool:
-    import control
+# The pole-placement designs need three of python-control's functions; they are written here on
+# NumPy and SciPy (the same arithmetic: tests/test_design_imports.py holds them equal to
+# python-control's) because importing python-control costs seconds (statesp, nlsys, timeresp) and
+# every command that places poles paid it.
+def ctrb(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Controllability matrix [B, AB, ..., A^(ns−1) B], as ``control.ctrb``."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    ns, m = a.shape[0], b.shape[1]
+    out = np.zeros((ns, ns * m))
+    out[:, :m] = b
+    for k in range(1, ns):
+        out[:, k * m : (k + 1) * m] = np.dot(a, out[:, (k - 1) * m : k * m])
+    return out
 
-    return np.linalg.matrix_rank(control.ctrb(a, b)) == a.shape[0]
+
+def acker(a: np.ndarray, b: np.ndarray, poles: np.ndarray) -> np.ndarray:
+    """Single-input gain K (ns,) with eig(A − bK) = poles, by Ackermann's formula, as ``control.acker``."""
+    a = np.asarray(a, dtype=float)
+    c = ctrb(a, b)
+    if np.linalg.matrix_rank(c) != a.shape[0]:
+        raise ValueError("System not reachable; pole placement invalid")
+    coeffs = np.real(np.poly(poles))
+    size = np.size(coeffs)
+    pmat = coeffs[size - 1] * np.linalg.matrix_power(a, 0)
+    for i in np.arange(1, size):
+        pmat = pmat + coeffs[size - i - 1] * np.linalg.matrix_power(a, i)
+    return np.linalg.solve(c, pmat)[-1, :]
+
+
+def place(a: np.ndarray, b: np.ndarray, poles: np.ndarray) -> np.ndarray:
+    """Gain K with eig(A − BK) = poles by scipy's Tits–Yang method, as ``control.place``."""
+    from scipy.signal import place_poles
+
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    return place_poles(a, b, np.atleast_1d(np.squeeze(np.asarray(poles))), method="YT").gain_matrix
+
+
+def _controllable(a: np.ndarray, b: np.ndarray) -> bool:
+    return np.linalg.matrix_rank(ctrb(a, b)) == a.shape[0]
 
 
 def _place(a: np.ndarray, b: np.ndarray, p: np.ndarray) -> np.ndarray:
-    import control
-
     if not _controllable(a, b):
         raise ConfigError("lin: the pair (A, B) is not controllable; expected rank ctrb(A, B) = 2n")
     try:
@@ -288,15 +329,13 @@ def _place(a: np.ndarray, b: np.ndarray, p: np.ndarray) -> np.ndarray:
             # scipy's YT method warns when its *robustness* iteration stops early; the poles are
             # placed regardless, and place_poles compares eig(A − BK) with the request.
             warnings.filterwarnings("ignore", message="Convergence was not reached", category=UserWarning)
-            return np.asarray(control.place(a, b, p), dtype=float)
+            return np.asarray(place(a, b, p), dtype=float)
     except ValueError as exc:
         raise ConfigError(f"poles: {exc} (rank(B) = {np.linalg.matrix_rank(b)})") from None
 
 
 def _per_joint(a: np.ndarray, b: np.ndarray, p: np.ndarray, n: int) -> np.ndarray:
     """Block-decentralized K: joint i's (q_m,i, q̇_m,i) loop gets poles (p[2i], p[2i+1])."""
-    import control
-
     K = np.zeros((n, 2 * n))
     for i in range(n):
         pair = p[2 * i : 2 * i + 2]
@@ -319,7 +358,7 @@ def _per_joint(a: np.ndarray, b: np.ndarray, p: np.ndarray, n: int) -> np.ndarra
             np.delete(b[idx], i, axis=1)
         ):
             raise ConfigError("lin: per_joint=True needs a model whose joints are decoupled in A and B")
-        K[i, idx] = np.real(np.asarray(control.acker(a_i, b_i, pair), dtype=complex)).ravel()
+        K[i, idx] = np.real(np.asarray(acker(a_i, b_i, pair), dtype=complex)).ravel()
     return K
 
 
@@ -397,7 +436,7 @@ def place_poles(
     dt: float = DEFAULT_DT,
     per_joint: bool = False,
 ) -> PlaceDesign:
-    """State feedback K placing the closed-loop poles (``control.place``, scipy's YT method).
+    """State feedback K placing the closed-loop poles (:func:`place`: scipy's YT method, as ``control.place``).
 
     Args:
         lin: the linear model.

@@ -64,7 +64,8 @@ class ExperimentResult:
 
 def versions() -> dict[str, str]:
     """Versions of everything that decides the numbers, for the metadata."""
-    import control
+    from importlib.metadata import version  # python-control's own version, without importing it (seconds)
+
     import mujoco
     import pinocchio
     import scipy
@@ -75,7 +76,7 @@ def versions() -> dict[str, str]:
         "platform": platform.platform(),
         "mujoco": mujoco.__version__,
         "pinocchio": pinocchio.__version__,
-        "control": control.__version__,
+        "control": version("control"),
         "numpy": np.__version__,
         "scipy": scipy.__version__,
     }
