@@ -215,3 +215,18 @@ def test_bad_inputs_raise_config_errors(arm, model):
     three = ControllerModel.from_params(ArmParams.planar(3))
     with pytest.raises(ConfigError, match="joint counts differ"):
         simulate_batch(plant, [make_controller("pd", None, three, dt=DT)], Constant((0.0, 0.0)), duration=0.1, q0=np.zeros(2))
+
+
+def test_a_batch_keeps_mujocos_warnings_in_its_runs_not_on_stderr(capfd):
+    """MuJoCo's own warning (a huge control it zeroes) ends the run, named in its failure, and is
+    not printed: a sweep's workers leave stderr to jointlab's one-line messages."""
+    from jointlab.sim.references import Constant
+
+    arm = ArmParams()
+    model = ControllerModel.from_params(arm)
+    huge = make_controller("pd", {"kp": 1e13, "kd": 0.0}, model, dt=DT)
+    fine = make_controller("pd", {"kp": 500.0, "kd": 100.0}, model, dt=DT)
+    res = simulate_batch(Plant.from_params(arm), [huge, fine], Constant((1.0, -1.0)), duration=0.05, q0=np.zeros(2))
+    assert not res.trajectory(0).complete and "MuJoCo" in res.trajectory(0).failure
+    assert res.trajectory(1).complete
+    assert "WARNING" not in capfd.readouterr().err

@@ -48,6 +48,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         print(outcome.parquet)
     for path in plot_sweep(sweep, outcome.results, out / "plots", fmt=args.format):
         print(path)
+    from jointlab.studies.realism_report import write_realism
+
+    page = write_realism(sweep.plants, sweep.tolerance, outcome.results, out,
+                         command=f"jointlab sweep {args.file} --out {out}")
+    if page is not None:  # a sweep over plants: the ladder's verdicts, computed from results.csv
+        print(page)
     failed = user_code_failures(outcome.results)
     if failed:
         print(f"jointlab: sweep: {failed} runs failed in the user's controller code (failure = user_code_error in "

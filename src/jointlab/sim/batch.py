@@ -27,7 +27,7 @@ import numpy as np
 from jointlab.control.base import Controller
 from jointlab.errors import ConfigError
 from jointlab.plant.chain import Chain, Layout
-from jointlab.sim.loop import (CHECK_EVERY, MAX_JOINT_SPEED, FullRecorder, Trajectory, check_duration, check_noise_keys,
+from jointlab.sim.loop import (mujoco_warnings_to_the_run, CHECK_EVERY, MAX_JOINT_SPEED, FullRecorder, Trajectory, check_duration, check_noise_keys,
                                make_groups, plant_chain, run_closed_loop)
 from jointlab.sim.metrics import SETTLING_BAND, RunMetrics, metrics_from_sums, outside_band, row_error, run_metrics
 from jointlab.plant.mujoco_plant import Plant
@@ -347,8 +347,9 @@ def _run(setup: _Setup, *, max_speed: float, record: bool, band: float):
         recorder = FullRecorder(rows, nsim, xu.shape[1], n, columns)
     else:
         recorder = SummaryRecorder(rows, nsim, layout, xu.shape[1], s.qd, s.gear, band)
-    res = run_closed_loop(BatchDriver(s.batch, s.substeps), groups, xu, recorder, size=nsim, n=n, rows=rows, dt=dt,
-                          max_speed=max_speed, chain=s.chain)
+    with mujoco_warnings_to_the_run():  # MuJoCo's warnings end the runs they concern, named in their failure
+        res = run_closed_loop(BatchDriver(s.batch, s.substeps), groups, xu, recorder, size=nsim, n=n, rows=rows, dt=dt,
+                              max_speed=max_speed, chain=s.chain)
     kept, failures, kinds = res.kept, res.failures, res.failure_kinds
     if record:
         XU = recorder.XU

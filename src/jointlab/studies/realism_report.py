@@ -188,3 +188,19 @@ def _why(v: RungVerdict) -> str:
     if v.lost:
         return "missed " + ", ".join(v.lost)
     return "every task met on the reference is met"
+
+
+def write_realism(plants: Sequence[str], tolerance: float, results: Any, out: Any, *, command: str) -> Any:
+    """``out/realism.md`` from the table at ``results`` (a sweep over ``plants``, the first the
+    reference); returns its path, or None when the sweep has a single plant (no ladder to judge)."""
+    from pathlib import Path
+
+    from jointlab.io.outputs import atomic_write_text
+    from jointlab.provenance import source_commit
+    from jointlab.studies.sweep import read_results
+
+    if len(plants) < 2:
+        return None
+    text = realism_markdown(read_results(results), tolerance=tolerance, plants=list(plants), command=command,
+                            commit=source_commit())
+    return atomic_write_text(Path(out) / "realism.md", text)
