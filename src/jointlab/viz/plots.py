@@ -30,19 +30,28 @@ if TYPE_CHECKING:
 #: Output formats :func:`plot_experiment` writes.
 FORMATS = ("png", "svg", "pdf")
 
-#: Fixed colours of the known controllers (the same in every figure and every experiment).
+#: Fixed colours of the known controllers (the same in every figure and every experiment): the
+#: colour-blind-safe Okabe–Ito palette (Okabe & Ito 2008) for the six most compared, then Paul
+#: Tol's "muted" scheme (Tol 2021) for the others, all distinct.
 CONTROLLER_COLOURS: dict[str, str] = {
-    "fbl": "#1f77b4",  # blue
-    "pd": "#ff7f0e",  # orange
-    "pid": "#8c564b",  # brown
-    "pd_g": "#e377c2",  # pink
-    "pp": "#2ca02c",  # green
-    "pp_dr": "#d62728",  # red
-    "pp_sm": "#9467bd",  # purple
-    "lqr": "#17becf",  # cyan
-    "model_comp": "#bcbd22",  # olive
-    "free": "#7f7f7f",  # grey
+    "fbl": "#0072B2",  # blue (Okabe–Ito)
+    "pd": "#E69F00",  # orange (Okabe–Ito)
+    "pp": "#009E73",  # bluish green (Okabe–Ito)
+    "pp_dr": "#D55E00",  # vermillion (Okabe–Ito)
+    "pp_sm": "#CC79A7",  # reddish purple (Okabe–Ito)
+    "lqr": "#56B4E9",  # sky blue (Okabe–Ito)
+    "pid": "#882255",  # wine (Tol muted)
+    "pd_g": "#999933",  # olive (Tol muted)
+    "model_comp": "#44AA99",  # teal (Tol muted)
+    "free": "#777777",  # grey
 }
+
+#: Colours of other names (a stable pick, see :func:`colour_for`): the rest of Tol's muted scheme
+#: and dark tones of his other schemes, none of them a known controller's.
+#: The order puts the shipped extra labels on distinct hues: pd_stiff rose, pp_dr_ff brown,
+#: pp_dr_meas indigo (their CRC-32 modulo 9 is 0, 5 and 7).
+FALLBACK_COLOURS: tuple[str, ...] = ("#CC6677", "#117733", "#AA4499", "#DDCC77", "#88CCEE", "#661100",
+                                     "#6699CC", "#332288", "#000000")
 
 #: Names of the figures every experiment gets; comparison groups may not use them.
 STANDARD_FIGURES = ("positions", "errors", "torques", "sliding", "disturbance")
@@ -70,20 +79,16 @@ def new_figure(**kwargs) -> Figure:
 
 
 def colour_for(name: str) -> str:
-    """Hex colour of controller ``name``: fixed for known names, else a stable pick from tab20b.
+    """Hex colour of controller ``name``: fixed for known names, else a stable pick from
+    :data:`FALLBACK_COLOURS`.
 
     The fallback hashes the name with CRC-32 (not Python's per-process salted ``hash``), so the
-    same name gets the same colour in every run and on every machine. It draws from tab20b, not
-    tab20: the known names use the ten tab10 colours, which tab20 repeats, so an unknown name
-    could have looked like a known one.
+    same name gets the same colour in every run and on every machine; the fallback colours are
+    none of the known names', so an unknown name cannot look like a known one.
     """
     if name in CONTROLLER_COLOURS:
         return CONTROLLER_COLOURS[name]
-    from matplotlib import colormaps
-    from matplotlib.colors import to_hex
-
-    palette = colormaps["tab20b"]
-    return to_hex(palette(zlib.crc32(name.encode("utf-8")) % palette.N))
+    return FALLBACK_COLOURS[zlib.crc32(name.encode("utf-8")) % len(FALLBACK_COLOURS)]
 
 
 def _label(run: RunData) -> str:

@@ -31,57 +31,49 @@ from urllib.parse import quote
 from jointlab.errors import ConfigError
 from jointlab.io.outputs import atomic_write_text
 from jointlab.io.validate import MAX_JSON_BYTES, read_input_text
+from jointlab.viz.page.assets import ASSETS, PAGE_SCRIPT, PLOTLY, write_assets
+from jointlab.viz.page.experiment import REPLACED, interactive, summary_rows
+from jointlab.viz.page.findings import findings_html
+from jointlab.viz.plots import colour_for
 
 #: The page's file name inside the run folder.
 INDEX = "index.html"
+#: The claim records ``jointlab reproduce`` writes beside reproduction.md.
+CLAIMS = "claims.json"
 PLOT_SUFFIXES = (".png", ".svg")
 VIDEO_SUFFIXES = (".mp4", ".gif")
 #: Run-metadata keys shown as their own columns (the rest of the JSON is not shown).
 _PLANT_DEFAULTS = {"position_noise": 0.0, "delay_periods": 0, "velocity": "exact", "seed": None}
 
 _STYLE = """
-body{font-family:system-ui,-apple-system,"Segoe UI",sans-serif;margin:0 auto;max-width:1400px;padding:0 1.5rem 3rem;color:#1d1d22;background:#fafafa}
-h1{margin:1.2rem 0 .3rem}h2{margin-top:2.2rem;border-bottom:2px solid #ddd;padding-bottom:.2rem}h3{margin:1.4rem 0 .5rem}
-nav{display:flex;flex-wrap:wrap;gap:.3rem 1rem}p.note{color:#555}
+body{font-family:system-ui,-apple-system,"Segoe UI",sans-serif;margin:0 auto;max-width:1500px;padding:0 1.2rem 3rem;color:#1d1d22;background:#fafafa}
+h1{margin:1rem 0 .3rem;font-size:1.6rem}h2{margin-top:2rem;border-bottom:2px solid #ddd;padding-bottom:.2rem}h3{margin:1.2rem 0 .4rem}
+nav{display:flex;flex-wrap:wrap;gap:.3rem 1rem}p.note{color:#555;margin:.3rem 0}
 table{border-collapse:collapse;margin:.5rem 0 1rem;font-size:.85rem;background:#fff}
 th,td{border:1px solid #d4d4d8;padding:.25rem .5rem;text-align:left;vertical-align:top}
 th{background:#eef0f3}td.num{text-align:right;font-variant-numeric:tabular-nums}
 code{background:#eef0f3;padding:0 .2rem;border-radius:3px}
 .no{color:#b00020;font-weight:600}
-.plots,.videos{display:flex;flex-wrap:wrap;gap:1rem;align-items:flex-start}
+.over{color:#b00020;font-weight:600;background:#fdecee}.flag{font-size:.75rem;white-space:nowrap}
+.swatch{display:inline-block;width:.8em;height:.8em;border-radius:2px;margin-right:.35em;vertical-align:-.05em}
+tr.baseline td{background:#f3f6ff}
+.controls{display:flex;gap:1.2rem;font-size:.9rem;margin:.4rem 0}
+.verdict.ok{color:#006b3c;font-weight:600}.verdict.partly{color:#8a5a00;font-weight:600}.verdict.no{color:#b00020;font-weight:600}.verdict.undecided{color:#555;font-weight:600}
+table.findings td{max-width:28rem}.quote{color:#666;font-style:italic;font-size:.8rem;margin-top:.2rem}
+.body{display:grid;grid-template-columns:minmax(0,1fr) 360px;gap:1rem;align-items:start}
+.side{position:sticky;top:.5rem}
+.side video,.side img{width:100%;height:auto;background:#222}
 figure{margin:0;background:#fff;border:1px solid #ddd;padding:.4rem}
-figcaption{font-size:.8rem;color:#444;margin-top:.2rem}
-.plots img{max-width:640px;width:100%;height:auto}
-.videos video,.videos img{width:290px;max-width:100%;height:auto;background:#222}
-.videos figure.grid video,.videos figure.grid img{width:560px}
-button{margin:.3rem 0 .6rem}
+figure.ts{margin-bottom:.8rem}.tsplot{min-height:200px}
+figcaption{font-size:.85rem;color:#333;margin:.1rem 0 .2rem}
+.plots,.videos{display:flex;flex-wrap:wrap;gap:.8rem;align-items:flex-start}
+.plots img{width:300px;height:auto;cursor:zoom-in}
+.videos video,.videos img{width:240px;max-width:100%;height:auto;background:#222}
+button{margin:.3rem .3rem .3rem 0}.cursor-readout{font-variant-numeric:tabular-nums;font-size:.85rem;color:#333}
+#lightbox{position:fixed;inset:0;background:rgba(0,0,0,.82);z-index:10;overflow:auto;text-align:center;cursor:zoom-out;padding:1rem}
+#lightbox img{max-width:none;background:#fff}#lightbox p{color:#eee}
+@media (max-width:1000px){.body{grid-template-columns:1fr}.side{position:static}}
 """
-
-#: The page's one script: mark what loaded (``data-loaded``), and a button that restarts every
-#: video of an experiment together.
-_SCRIPT = """
-(function(){
-  function mark(el, ok){ if(el.dataset.loaded !== "1") el.dataset.loaded = ok ? "1" : "0"; }
-  document.querySelectorAll("img").forEach(function(img){
-    if(img.complete){ mark(img, img.naturalWidth > 0); }
-    img.addEventListener("load", function(){ mark(img, img.naturalWidth > 0); });
-    img.addEventListener("error", function(){ mark(img, false); });
-  });
-  document.querySelectorAll("video").forEach(function(v){
-    if(v.readyState >= 2){ mark(v, true); }
-    v.addEventListener("loadeddata", function(){ mark(v, v.readyState >= 2 && v.videoWidth > 0); });
-    v.addEventListener("error", function(){ mark(v, false); });
-  });
-  document.querySelectorAll("button[data-restart]").forEach(function(b){
-    b.addEventListener("click", function(){
-      document.getElementById(b.dataset.restart).querySelectorAll("video").forEach(function(v){
-        v.currentTime = 0; v.play();
-      });
-    });
-  });
-})();
-"""
-
 
 def shown(text: Any) -> str:
     """``text`` that UTF-8 can encode: the bytes of a file name that is not UTF-8 (Python holds
@@ -339,7 +331,14 @@ def _metadata_section(runs: list[dict[str, Any]]) -> str:
             _compact(run.get("duration", "")),
             _compact(run.get("complete", "")) + (f" ({_compact(run['failure'])})" if run.get("failure") else ""),
         ])
-    parts = [_table(header, rows, cls="metadata")]
+    # a column with one value for every run is said once, above the table
+    same = [k for k in range(1, len(header)) if len(rows) > 1 and len({r[k] for r in rows}) == 1]
+    common = [[header[k], rows[0][k]] for k in same if rows[0][k] not in ("", "null", "{}")]
+    keep = [k for k in range(len(header)) if k not in same]
+    parts = []
+    if common:
+        parts.append(_table(["common to every run", "value"], common, cls="common"))
+    parts.append(_table([header[k] for k in keep], [[r[k] for k in keep] for r in rows], cls="metadata"))
     versions = [run.get("versions") for run in runs if _flat(run.get("versions"))]
     if versions:
         distinct = {json.dumps(v, sort_keys=True) for v in versions}
@@ -360,33 +359,45 @@ def _files(folder: Path, suffixes: tuple[str, ...], root: Path) -> list[Path]:
                   if p.suffix.lower() in suffixes and not p.name.startswith(".") and _inside(p, root))
 
 
-def _plots_section(exp_dir: Path, root: Path) -> str:
+def _plots_section(exp_dir: Path, root: Path, *, replaced: tuple[str, ...] = ()) -> str:
+    """The static figures: thumbnails that open full size on click; those the interactive plots
+    replace (``replaced``, by stem) as links only."""
     plots = _files(exp_dir / "plots", PLOT_SUFFIXES, root)
     if not plots:
-        return '<p class="note">No plots (<code>jointlab plot</code> draws them).</p>'
-    figures = [f'<figure><img src="{_e(_href(p, root))}" alt="{_e(p.stem)}"><figcaption>{_e(p.name)}</figcaption></figure>'
-               for p in plots]
-    return '<div class="plots">' + "".join(figures) + "</div>"
+        return '<p class="note">No static figures (<code>jointlab plot</code> draws them).</p>'
+    shown_plots = [p for p in plots if p.stem not in replaced]
+    copies = [p for p in plots if p.stem in replaced]
+    figures = [f'<figure><a class="zoom" href="{_e(_href(p, root))}"><img src="{_e(_href(p, root))}" alt="{_e(p.stem)}" '
+               f'loading="lazy"></a><figcaption>{_e(p.name)}</figcaption></figure>' for p in shown_plots]
+    out = '<div class="plots">' + "".join(figures) + "</div>" if figures else ""
+    if copies:
+        links = ", ".join(f'<a class="zoom" href="{_e(_href(p, root))}">{_e(p.name)}</a>' for p in copies)
+        out += f'<p class="note">Static copies of the plots above: {links}.</p>'
+    return out
 
 
-def _videos_section(exp_dir: Path, root: Path, anchor: str) -> str:
+def _videos_section(exp_dir: Path, root: Path, anchor: str) -> tuple[str, str]:
+    """(the side panel: the synchronised grid video, or the first video; the other videos). Every
+    video carries ``data-exp`` so the page's script ties it to the experiment's time cursor."""
     videos = _files(exp_dir / "videos", VIDEO_SUFFIXES, root)
     if not videos:
-        return '<p class="note">No videos (<code>jointlab video</code> renders them).</p>'
-    videos.sort(key=lambda p: (p.stem != "grid", p.name))
+        return "", '<p class="note">No videos (<code>jointlab video</code> renders them).</p>'
+    videos.sort(key=lambda p: (p.stem != "grid", p.suffix.lower() == ".gif", p.name))
     figures = []
     for p in videos:
         src = _e(_href(p, root))
-        klass = ' class="grid"' if p.stem == "grid" else ""
         label = "all runs in sync" if p.stem == "grid" else p.stem
         if p.suffix.lower() == ".gif":
             media = f'<img src="{src}" alt="{_e(p.stem)}">'
         else:
-            media = f'<video src="{src}" autoplay muted loop playsinline controls preload="auto"></video>'
-        figures.append(f"<figure{klass}>{media}<figcaption>{_e(label)} ({_e(p.name)})</figcaption></figure>")
-    vid = f"videos-{anchor}"
-    button = f'<button type="button" data-restart="{_e(vid)}">restart all together</button>' if len(videos) > 1 else ""
-    return f'{button}<div class="videos" id="{_e(vid)}">' + "".join(figures) + "</div>"
+            media = f'<video src="{src}" data-exp="{_e(anchor)}" muted playsinline controls preload="auto"></video>'
+        figures.append(f"<figure>{media}<figcaption>{_e(label)} ({_e(p.name)})</figcaption></figure>")
+    buttons = (f'<div><button type="button" data-play="{_e(anchor)}">play all from the cursor</button>'
+               f'<button type="button" data-pause="{_e(anchor)}">pause</button>'
+               f'<span class="cursor-readout" data-exp="{_e(anchor)}"></span></div>')
+    side = buttons + figures[0]
+    rest = ('<div class="videos">' + "".join(figures[1:]) + "</div>") if len(figures) > 1 else ""
+    return side, rest
 
 
 # --- page ----------------------------------------------------------------------------------------
@@ -436,55 +447,92 @@ def _anchor(name: str, used: set[str]) -> str:
     return anchor
 
 
-def report_html(root: str | Path) -> str:
-    """The report page of the run folder ``root`` (see the module's docstring)."""
-    root = Path(root)
+def _page(root: Path) -> tuple[str, dict[str, dict[str, Any]]]:
+    """(the page's HTML, experiment anchor -> its data for ``_page/data-<anchor>.js``)."""
     if not root.is_dir():
         raise ConfigError(f"{root}: not a directory; expected a run folder (jointlab run or reproduce --out)")
     exps = experiment_dirs(root)
     repro = root / "reproduction.md"
     repro_text = _read_text(repro, "reproduction") if repro.is_file() and _inside(repro, root) else None
-    if not exps and repro_text is None:
+    claims = root / CLAIMS
+    claims_text = _read_text(claims, "claims") if claims.is_file() and _inside(claims, root) else None
+    if not exps and repro_text is None and claims_text is None:
         raise ConfigError(f"{root}: no experiment folders (summary.csv or run JSON) and no reproduction.md; "
                           "expected the output folder of jointlab run or reproduce")
-    used: set[str] = {"reproduction"}
+    used: set[str] = {"reproduction", "findings", "lightbox"}
     anchors = [(_anchor(d.name if d != root else (root.resolve().name or "experiment"), used), d) for d in exps]
-    nav = ([('<a href="#reproduction">reproduction</a>')] if repro_text is not None else [])
+    nav = ['<a href="#findings">findings</a>'] if claims_text is not None else []
+    nav += ['<a href="#reproduction">reproduction</a>'] if repro_text is not None and claims_text is None else []
     nav += [f'<a href="#{_e(a)}">{_e(d.name if d != root else a)}</a>' for a, d in anchors]
     body = [f"<h1>jointlab report: {_e(root.resolve().name)}</h1>",
-            f'<p class="note">{len(exps)} experiment{"s" if len(exps) != 1 else ""}; files relative to this page.</p>',
+            f'<p class="note">{len(exps)} experiment{"s" if len(exps) != 1 else ""}; files relative to this page; '
+            "units SI (rad, rad/s, N·m, s), torques and speeds on the motor side.</p>",
             "<nav>" + "".join(nav) + "</nav>"]
-    if repro_text is not None:
+    if claims_text is not None:
+        body.append('<section id="findings"><h2>Findings</h2>')
+        body.append(findings_html(claims_text, root, compact=_compact, href=_href, inside=_inside))
+        sources = [p for p in (claims, repro) if p.is_file() and _inside(p, root)]
+        body.append('<p class="note">Source: ' + ", ".join(f'<a href="{_e(_href(p, root))}">{_e(p.name)}</a>' for p in sources)
+                    + "</p></section>")
+    elif repro_text is not None:
         body.append('<section id="reproduction"><h2>Reproduction</h2>')
         body.append(markdown_html(re.sub(r"\A#[^\n]*\n", "", repro_text), heading_shift=2))
         body.append(f'<p class="note">Source: <a href="{_e(_href(repro, root))}">{_e(repro.name)}</a></p></section>')
+    data: dict[str, dict[str, Any]] = {}
     for anchor, exp_dir in anchors:
         runs = _run_metadata(exp_dir)
         name = exp_dir.name if exp_dir != root else anchor
         descriptions = list(dict.fromkeys(_compact(r["description"]) for r in runs if r.get("description")))
         body.append(f'<section id="{_e(anchor)}" class="experiment"><h2>{_e(name)}</h2>')
         body.extend(f"<p>{_e(text)}</p>" for text in descriptions)
-        body.append("<h3>Summary</h3>")
         summary = exp_dir / "summary.csv"
-        body.append(_summary_table(summary) if summary.is_file() and _inside(summary, root)
-                    else _gap(exp_dir, root, runs))
-        body.append("<h3>Videos</h3>" + _videos_section(exp_dir, root, anchor))
-        body.append("<h3>Plots</h3>" + _plots_section(exp_dir, root))
+        has_summary = summary.is_file() and _inside(summary, root)
+        rows = summary_rows(_read_text(summary, "summary")) if has_summary else None
+        part = interactive(exp_dir, root, anchor, runs, rows, colour=colour_for, inside=_inside, compact=_compact)
+        if part.data is not None:
+            data[anchor] = part.data
+        body.append("<h3>Comparison</h3>")
+        if not has_summary:
+            body.append(_gap(exp_dir, root, runs))
+        elif rows is None:
+            body.append(f'<p class="note gap"><strong class="no">summary.csv is not a summary table</strong>; as read:</p>'
+                        + _summary_table(summary))
+        else:
+            body.append(part.compare_html + f'<p class="note">Source: <a href="{_e(_href(summary, root))}">summary.csv</a></p>')
+        side, more_videos = _videos_section(exp_dir, root, anchor)
+        body.append(f'<div class="body"><div class="main"><h3>Time series</h3>{part.plots_html or _NO_SERIES}</div>'
+                    f'<aside class="side">{side}</aside></div>')
+        if more_videos:
+            body.append("<h3>Videos</h3>" + more_videos)
+        replaced = REPLACED if part.data is not None else ()
+        body.append("<h3>Static figures</h3>" + _plots_section(exp_dir, root, replaced=replaced))
         body.append("<h3>Metadata</h3>" + _metadata_section(runs) + "</section>")
-    return ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+    scripts = ([f"{ASSETS}/{PLOTLY}"] if data else []) + [f"{ASSETS}/data-{a}.js" for a in data] + [f"{ASSETS}/{PAGE_SCRIPT}"]
+    page = ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
             "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">"
             f"<title>jointlab report: {_e(root.resolve().name)}</title><style>{_STYLE}</style></head>\n<body>\n"
-            + "\n".join(body) + f"\n<script>{_SCRIPT}</script>\n</body></html>\n")
+            + "\n".join(body) + "\n" + "".join(f'<script src="{_e(src)}"></script>' for src in scripts)
+            + "\n</body></html>\n")
+    return page, data
+
+
+_NO_SERIES = '<p class="note">No run series (CSV) to draw in this folder.</p>'
+
+
+def report_html(root: str | Path) -> str:
+    """The report page of the run folder ``root`` (see the module's docstring)."""
+    return _page(Path(root))[0]
 
 
 def write_report(root: str | Path) -> Path:
-    """Write :func:`report_html` of ``root`` to ``root/index.html`` (atomically); return the path.
-    ConfigError, before anything is written, if ``index.html`` is there and is not a plain file
-    (a folder, a link)."""
+    """Write :func:`report_html` of ``root`` to ``root/index.html`` (atomically) and the scripts it
+    loads to ``root/_page/``; return the page's path. ConfigError, before anything is written, if
+    ``index.html`` or ``_page`` is there and is not a plain file / folder (a link, ...)."""
     root = Path(root)
     target = root / INDEX
     if target.is_symlink() or (target.exists() and not target.is_file()):
         kind = "a symbolic link" if target.is_symlink() else "a folder" if target.is_dir() else "not a regular file"
         raise ConfigError(f"{shown(target)}: is {kind}, where jointlab report writes its page; remove or rename it")
-    page = report_html(root)
+    page, data = _page(root)
+    write_assets(root, data)
     return atomic_write_text(target, page)

@@ -1,0 +1,241 @@
+"""The page's own script (plain JavaScript, no build step), written to ``DIR/_page/page.js``."""
+
+SCRIPT = r"""/* jointlab report page: interactive time series (plotly, bundled beside the page), a time cursor
+   shared by the plots and videos of an experiment, the comparison table's ranking and baseline,
+   static figures full size on click, and data-loaded marks on every img/video. */
+(function () {
+  "use strict";
+  var DATA = window.JL_DATA || {};
+  var figs = {};      // experiment anchor -> [plot div, ...] (rendered)
+  var cursor = {};    // experiment anchor -> t [s]
+  var syncing = false;
+
+  function mark(el, ok) { if (el.dataset.loaded !== "1") el.dataset.loaded = ok ? "1" : "0"; }
+  document.querySelectorAll("img").forEach(function (img) {
+    if (img.complete) mark(img, img.naturalWidth > 0);
+    img.addEventListener("load", function () { mark(img, img.naturalWidth > 0); });
+    img.addEventListener("error", function () { mark(img, false); });
+  });
+  document.querySelectorAll("video").forEach(function (v) {
+    if (v.readyState >= 2) mark(v, true);
+    v.addEventListener("loadeddata", function () { mark(v, v.readyState >= 2 && v.videoWidth > 0); });
+    v.addEventListener("error", function () { mark(v, false); });
+  });
+
+  // --- time series -------------------------------------------------------------------------
+  var KEYS = {
+    q: {label: "q", unit: "rad"}, e: {label: "e", unit: "rad"},
+    u: {label: "τ_m", unit: "N·m", limit: "torque"}, speed: {label: "K_r·q̇", unit: "rad/s", limit: "speed"}
+  };
+
+  function series(run, key, j) {
+    if (key === "speed") {
+      if (!run.data.dq || !run.gear) return null;
+      var g = run.gear[j];
+      return run.data.dq[j].map(function (v) { return v === null ? null : v * g; });
+    }
+    return run.data[key] ? run.data[key][j] : null;
+  }
+
+  function build(div) {
+    if (div.dataset.rendered || !window.Plotly) return Promise.resolve();
+    var exp = div.dataset.exp, key = div.dataset.key, d = DATA[exp];
+    if (!d) { div.dataset.rendered = "0"; div.textContent = "no data for this experiment"; return Promise.resolve(); }
+    var spec = KEYS[key], n = d.n, traces = [], layout = {
+      height: Math.min(140 + 170 * n, 1400), margin: {l: 70, r: 20, t: 28, b: 40}, hovermode: "closest",
+      legend: {orientation: "h", y: 1.0, yanchor: "bottom", x: 0, font: {size: 11}},
+      shapes: [{type: "line", xref: "x", yref: "paper", x0: cursor[exp] || d.t0, x1: cursor[exp] || d.t0, y0: 0, y1: 1,
+                line: {color: "#333", width: 1.5, dash: "dot"}}],
+      font: {family: "system-ui, sans-serif", size: 12}, plot_bgcolor: "#fff", paper_bgcolor: "#fff"
+    };
+    var gap = n > 1 ? 0.06 : 0;
+    for (var j = 0; j < n; j++) {
+      var ax = j === 0 ? "" : String(j + 1);
+      var top = 1 - j / n, bottom = 1 - (j + 1) / n;
+      layout["yaxis" + ax] = {domain: [bottom + (j === n - 1 ? 0 : gap / 2), top - (j === 0 ? 0 : gap / 2)],
+                              title: {text: spec.label + "<sub>" + (j + 1) + "</sub> [" + spec.unit + "]", font: {size: 12}},
+                              zeroline: false, gridcolor: "#e6e6e6", automargin: true};
+      layout["xaxis" + ax] = {anchor: "y" + ax, showticklabels: j === n - 1, gridcolor: "#e6e6e6",
+                              title: j === n - 1 ? {text: "t [s]"} : undefined};
+      if (j > 0) layout["xaxis" + ax].matches = "x";
+      d.runs.forEach(function (run) {
+        var y = series(run, key, j);
+        if (!y) return;
+        var flagged = spec.limit && run.flags && run.flags[spec.limit];
+        traces.push({type: "scatter",
+                     mode: "lines", x: run.data.t, y: y, xaxis: "x" + ax, yaxis: "y" + ax,
+                     name: run.name + (flagged ? " ⚠ beyond drive" : ""), legendgroup: run.name, showlegend: j === 0,
+                     line: {color: run.colour, width: 1.4},
+                     hovertemplate: run.name + "<br>t = %{x:.4g} s<br>" + spec.label + (j + 1) + " = %{y:.4g} " + spec.unit + "<extra></extra>"});
+      });
+      if (key === "q" && d.runs.length && d.runs[0].data.qd) {
+        traces.push({type: "scatter", mode: "lines", x: d.runs[0].data.t, y: d.runs[0].data.qd[j], xaxis: "x" + ax, yaxis: "y" + ax,
+                     name: "q_d (target)", legendgroup: "__target", showlegend: j === 0, line: {color: "#000", width: 1, dash: "dash"},
+                     hovertemplate: "q_d<br>t = %{x:.4g} s<br>q_d" + (j + 1) + " = %{y:.4g} rad<extra></extra>"});
+      }
+      var limits = spec.limit ? d.limits[spec.limit] : null;
+      if (limits && d.runs.length) {
+        var t = d.runs[0].data.t, lim = limits[j], ends = [t[0], t[t.length - 1]];
+        [lim, -lim].forEach(function (v, k) {
+          traces.push({type: "scatter", mode: "lines", x: ends, y: [v, v], xaxis: "x" + ax, yaxis: "y" + ax,
+                       name: "drive limit ±" + lim.toPrecision(3) + " " + spec.unit, legendgroup: "__limit",
+                       showlegend: j === 0 && k === 0, line: {color: "#c00", width: 1, dash: "dot"},
+                       hovertemplate: "drive limit " + v.toPrecision(3) + " " + spec.unit + "<extra></extra>"});
+        });
+      }
+    }
+    return window.Plotly.newPlot(div, traces, layout, {responsive: true, displaylogo: false, scrollZoom: false})
+      .then(function () {
+        div.dataset.rendered = "1";
+        (figs[exp] = figs[exp] || []).push(div);
+        div.on("plotly_click", function (ev) { if (ev && ev.points && ev.points.length) seek(exp, ev.points[0].x); });
+        div.on("plotly_relayout", function (ev) { syncRange(exp, div, ev); });
+        div.on("plotly_legendclick", function (ev) { return toggleGroup(exp, ev.data[ev.curveNumber].legendgroup); });
+      });
+  }
+
+  function syncRange(exp, source, ev) {
+    if (syncing || !ev) return;
+    var update = null;
+    Object.keys(ev).forEach(function (k) {
+      var m = /^xaxis\d*\.range\[0\]$/.exec(k);
+      if (m) update = {"xaxis.range": [ev[k], ev[k.replace("[0]", "[1]")]]};
+      else if (/^xaxis\d*\.range$/.test(k)) update = {"xaxis.range": ev[k].slice()};
+      else if (/^xaxis\d*\.autorange$/.test(k)) update = {"xaxis.autorange": true};
+    });
+    if (!update) return;
+    syncing = true;
+    var pending = (figs[exp] || []).filter(function (gd) { return gd !== source; })
+      .map(function (gd) { return window.Plotly.relayout(gd, update); });
+    Promise.all(pending).then(function () { syncing = false; }, function () { syncing = false; });
+  }
+
+  function toggleGroup(exp, group) {
+    if (!group) return true;
+    var visible = null;
+    (figs[exp] || []).forEach(function (gd) {
+      var idx = [];
+      gd.data.forEach(function (tr, i) { if (tr.legendgroup === group) idx.push(i); });
+      if (!idx.length) return;
+      if (visible === null) visible = gd.data[idx[0]].visible === "legendonly" ? true : "legendonly";
+      window.Plotly.restyle(gd, {visible: visible}, idx);
+    });
+    return false;
+  }
+
+  var pendingFrame = {};
+  function setCursor(exp, t) {
+    cursor[exp] = t;
+    if (pendingFrame[exp]) return;
+    pendingFrame[exp] = true;
+    var apply = function () {
+      pendingFrame[exp] = false;
+      (figs[exp] || []).forEach(function (gd) {
+        window.Plotly.relayout(gd, {"shapes[0].x0": cursor[exp], "shapes[0].x1": cursor[exp]});
+      });
+      document.querySelectorAll('.cursor-readout[data-exp="' + exp + '"]').forEach(function (el) {
+        el.textContent = "t = " + cursor[exp].toFixed(3) + " s";
+      });
+    };
+    if (document.hidden) apply(); else window.requestAnimationFrame(apply);
+  }
+
+  function videos(exp) { return Array.prototype.slice.call(document.querySelectorAll('video[data-exp="' + exp + '"]')); }
+  function t0(exp) { return DATA[exp] ? DATA[exp].t0 : 0; }
+
+  function seek(exp, t) {
+    videos(exp).forEach(function (v) {
+      var target = Math.max(0, t - t0(exp));
+      if (isFinite(v.duration)) target = Math.min(target, v.duration);
+      v.currentTime = target;
+    });
+    setCursor(exp, t);
+  }
+
+  document.querySelectorAll("video[data-exp]").forEach(function (v) {
+    var exp = v.dataset.exp;
+    var follow = function () { setCursor(exp, t0(exp) + v.currentTime); };
+    v.addEventListener("timeupdate", follow);
+    v.addEventListener("seeked", follow);
+  });
+  document.querySelectorAll("button[data-play]").forEach(function (b) {
+    b.addEventListener("click", function () {
+      var exp = b.dataset.play, start = Math.max(0, (cursor[exp] || t0(exp)) - t0(exp));
+      videos(exp).forEach(function (v) { v.currentTime = start; v.play(); });
+    });
+  });
+  document.querySelectorAll("button[data-pause]").forEach(function (b) {
+    b.addEventListener("click", function () { videos(b.dataset.pause).forEach(function (v) { v.pause(); }); });
+  });
+
+  // --- plots drawn when they come near the screen --------------------------------------------
+  var plots = Array.prototype.slice.call(document.querySelectorAll(".tsplot"));
+  if ("IntersectionObserver" in window) {
+    var seen = new IntersectionObserver(function (entries) {
+      entries.forEach(function (en) { if (en.isIntersecting) { seen.unobserve(en.target); build(en.target); } });
+    }, {rootMargin: "400px"});
+    plots.forEach(function (p) { seen.observe(p); });
+  } else {
+    plots.forEach(build);
+  }
+
+  // --- comparison tables ----------------------------------------------------------------------
+  function fmt(v) { return isFinite(v) ? Number(v.toPrecision(4)).toString() : "—"; }
+  document.querySelectorAll("div.compare").forEach(function (box) {
+    var metric = box.querySelector('select[data-role="metric"]'), base = box.querySelector('select[data-role="baseline"]');
+    var body = box.querySelector("tbody"), head = box.querySelector("th.ratio");
+    function value(tr) { return parseFloat(tr.dataset[metric.value.replace(/_(\w)/g, function (_, c) { return c.toUpperCase(); })]); }
+    function update() {
+      var rows = Array.prototype.slice.call(body.querySelectorAll("tr"));
+      rows.sort(function (a, b) {
+        var x = value(a), y = value(b);
+        if (isNaN(x)) return isNaN(y) ? 0 : 1;
+        if (isNaN(y)) return -1;
+        return x - y;
+      });
+      var ref = rows.filter(function (tr) { return tr.dataset.name === base.value; })[0];
+      var refv = ref ? value(ref) : NaN;
+      rows.forEach(function (tr, k) {
+        body.appendChild(tr);
+        tr.querySelector("td.rank").textContent = String(k + 1);
+        tr.querySelector("td.ratio").textContent = fmt(value(tr) / refv);
+        tr.classList.toggle("baseline", tr === ref);
+      });
+      head.textContent = "÷ " + base.value + " [–]";
+      head.title = metric.options[metric.selectedIndex].text + " over " + base.value + "'s";
+    }
+    metric.addEventListener("change", update);
+    base.addEventListener("change", update);
+    update();
+  });
+
+  // --- static figures full size on click -------------------------------------------------------
+  var box = document.createElement("div");
+  box.id = "lightbox";
+  box.hidden = true;
+  box.addEventListener("click", function () { box.hidden = true; box.textContent = ""; });
+  document.addEventListener("keydown", function (ev) { if (ev.key === "Escape") { box.hidden = true; box.textContent = ""; } });
+  document.body.appendChild(box);
+  document.querySelectorAll("a.zoom").forEach(function (a) {
+    a.addEventListener("click", function (ev) {
+      ev.preventDefault();
+      box.textContent = "";
+      var img = document.createElement("img");
+      img.src = a.getAttribute("href");
+      img.alt = a.textContent || "figure";
+      var cap = document.createElement("p");
+      cap.textContent = decodeURIComponent(a.getAttribute("href")) + " (click or Esc to close)";
+      box.appendChild(img);
+      box.appendChild(cap);
+      box.hidden = false;
+    });
+  });
+
+  window.jointlab = {
+    renderAll: function () { return Promise.all(plots.map(build)); },
+    setCursor: setCursor, seek: seek,
+    cursors: function (exp) { return (figs[exp] || []).map(function (gd) { return gd.layout.shapes[0].x0; }); },
+    figures: function (exp) { return (figs[exp] || []).slice(); }
+  };
+})();
+"""
