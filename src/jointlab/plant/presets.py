@@ -140,9 +140,10 @@ _2R_SOURCES = {
         "RK4", "not a device value: the integration the spring was checked with (see substeps)"),
     "substeps": Sourced(
         2,
-        "not a device value: the spring's two-mass frequency √(k(1/J_rotor + 1/J_link)) is at most "
-        "8.1e2 rad/s on this arm (J_rotor = 0.16 kg·m², J_link >= 3.3 kg·m²); RK4 in 2 substeps of "
-        "0.5 ms has ω·h = 0.40, where it damps the oscillation by < 0.01 % a step"),
+        "not a device value: the springs' fastest coupled mode with the arm (K v = ω² M(q) v over links "
+        "and rotors, jointlab.plant.safety.spring_modes) is at most 8.8e2 rad/s on this arm (at q2 = 0; "
+        "the scalar two-mass √(k(1/J_rotor + 1/M_jj)) would say 8.1e2); RK4 in 2 substeps of 0.5 ms has "
+        "ω·h = 0.44, where it damps the oscillation by < 0.01 % a step"),
 }
 _2R_PAYLOAD = Sourced(
     {"mass": 5.0, "offset": [0.0, 0.0, 0.0]},
@@ -207,9 +208,10 @@ _IIWA_SOURCES = {
         "RK4", "not a device value: the integration the springs were checked with (see substeps)"),
     "substeps": Sourced(
         2,
-        "not a device value: the stiffest spring against the lightest link is joint 7's, "
-        "√(2000·(1/0.256 + 1/0.001)) = 1.4e3 rad/s; RK4 in 2 substeps of 0.5 ms has ω·h = 0.71, where "
-        "it damps the oscillation by 0.08 % a step (against the 5 % of critical of joint_damping)"),
+        "not a device value: the springs' fastest coupled mode with the arm (K v = ω² M(q) v over links "
+        "and rotors, jointlab.plant.safety.spring_modes) stretches joint 7's spring, at 1.5e3 rad/s along "
+        "the shipped tasks; RK4 in 2 substeps of 0.5 ms has ω·h = 0.75, where it damps the oscillation by "
+        "0.13 % a step (against the 5 % of critical of joint_damping)"),
 }
 _IIWA_PAYLOAD = Sourced(
     {"mass": 14.0, "offset": [0.0, 0.0, 0.0]},

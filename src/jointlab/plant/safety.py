@@ -4,7 +4,8 @@ fine enough for its springs? Each finding carries the figure that shows it.
 * A torque limit below the gravity load (motor side, g(q)/K_r at the start and along the
   reference, from the plant's own model) means the drive cannot hold the arm there: reported as
   a warning, since it may be what a study wants to see.
-* An elastic joint is a spring between two inertias, ω² = k(1/J_rotor + 1/J_link). An integrator
+* An elastic joint is a spring between the rotor and the arm; the fastest mode of all of them
+  together, ω² the largest eigenvalue of K v = ω² M(q) v (links and rotors), sets the step. An integrator
   is unstable past ω·h ≈ 2 (semi-implicit Euler) or 2.8 (RK4), and inaccurate well before: past
   :data:`ACCURATE_OMEGA_H` a warning, past the stability bound an error naming the substeps needed.
 """
@@ -59,28 +60,61 @@ def check_plant(plant, q: np.ndarray) -> list[str]:
     return findings
 
 
-def _spring_findings(plant, q: np.ndarray) -> list[str]:
-    m, opts = plant.model, plant.options
+def spring_stiffness(plant) -> np.ndarray:
+    """The springs' stiffness matrix K [N·m/rad] over MuJoCo's degrees of freedom (links and
+    rotors): −∂(passive force)/∂qpos, by central differences at rest (the tendon springs are linear,
+    so the difference is exact to rounding). Hinge joints only: qpos and qvel share addresses."""
+    m = plant.model
     d = mujoco.MjData(m)
-    k = opts.per_joint("joint_stiffness", plant.n)
-    h = float(m.opt.timestep)
-    J_link = np.zeros(plant.n)
+    K = np.zeros((m.nv, m.nv))
+    step = 1e-6
+    for i in range(m.nv):
+        col = []
+        for sign in (1.0, -1.0):
+            d.qpos[:], d.qvel[:] = m.qpos0, 0.0
+            d.qpos[i] += sign * step
+            mujoco.mj_forward(m, d)
+            col.append(d.qfrc_passive.copy())
+        K[:, i] = -(col[0] - col[1]) / (2 * step)
+    return 0.5 * (K + K.T)
+
+
+def spring_modes(plant, q: np.ndarray) -> tuple[float, int]:
+    """The fastest vibration mode of the elastic drives over the poses ``q`` (rows, n): its angular
+    frequency ω [rad/s], from the coupled eigenproblem K v = ω² M(q) v of the whole arm (links and
+    rotors, MuJoCo's mass matrix with the rotors' armature), and the joint whose spring it stretches
+    most. On the coupled 2R this is 873 rad/s where the scalar √(k(1/J_rotor + 1/M_jj)) gives 809."""
+    from scipy.linalg import eigh
+
+    m = plant.model
+    d = mujoco.MjData(m)
+    K = spring_stiffness(plant)
     M = np.zeros((m.nv, m.nv))
-    for qi in q[:: max(1, len(q) // 50)]:  # the smallest link inertia along the run: the fastest spring
+    best, joint = 0.0, 0
+    for qi in np.atleast_2d(q)[:: max(1, len(q) // 50)]:
         d.qpos[:], d.qvel[:] = plant.full_state(qi, None)
         mujoco.mj_forward(m, d)
         mujoco.mj_fullM(m, d, M)
-        diag = M[plant.link_adr, plant.link_adr]
-        J_link = diag if not J_link.any() else np.minimum(J_link, diag)
-    J_rotor = M[plant.rotor_adr, plant.rotor_adr]
-    omega = np.sqrt(k * (1.0 / J_rotor + 1.0 / J_link))
+        w2, vec = eigh(K, M)
+        top = int(np.argmax(w2))
+        if w2[top] > best ** 2:
+            stretch = np.abs(vec[plant.rotor_adr, top] - vec[plant.link_adr, top])
+            best, joint = math.sqrt(max(w2[top], 0.0)), int(np.argmax(stretch))
+    return best, joint
+
+
+def _spring_findings(plant, q: np.ndarray) -> list[str]:
+    m, opts = plant.model, plant.options
+    k = opts.per_joint("joint_stiffness", plant.n)
+    h = float(m.opt.timestep)
+    omega, j = spring_modes(plant, q)  # the whole arm's fastest mode along the run
     out = []
-    j = int(np.argmax(omega))
-    wh = omega[j] * h
+    wh = omega * h
     stable = STABLE_OMEGA_H[opts.integrator]
-    figure = (f"joint {j + 1}'s spring (k = {k[j]:.4g} N·m/rad) swings at {omega[j] / (2 * math.pi):.4g} Hz "
-              f"(ω = {omega[j]:.4g} rad/s) against a physics step of {h:.3g} s: ω·h = {wh:.3g}")
-    periods = omega[j] * opts.control_period / ACCURATE_OMEGA_H
+    figure = (f"the fastest mode of the elastic drives (joint {j + 1}'s spring, k = {k[j]:.4g} N·m/rad, stretched "
+              f"most) swings at {omega / (2 * math.pi):.4g} Hz (ω = {omega:.4g} rad/s) against a physics step of "
+              f"{h:.3g} s: ω·h = {wh:.3g}")
+    periods = omega * opts.control_period / ACCURATE_OMEGA_H
     if not math.isfinite(periods) or periods > MAX_SUBSTEPS:  # no substep count resolves this spring
         raise ConfigError(f"plant.joint_stiffness: {figure}; resolving it would take more than {MAX_SUBSTEPS} substeps "
                           f"a period (plant.substeps' bound); expected a softer spring or a shorter control_period")
