@@ -123,7 +123,9 @@ seeds = [2]
 
 def test_the_shipped_ladder_file_loads_with_each_arm_its_own_values():
     sweep = load_sweep(EXPERIMENTS / "realism_ladder.toml")
-    assert sweep.plants[0] == "ideal" and sweep.plants[-1] == "everything" and len(sweep.plants) == 8
+    assert sweep.plants[0] == "ideal" and sweep.plants[-1] == "everything" and len(sweep.plants) == 9
+    fast = sweep.plant_options[0][sweep.plants.index("elastic_joints_0.5ms")]
+    assert fast.control_period == 0.0005 and fast.joint_stiffness == sweep.plant_options[0][sweep.plants.index("elastic_joints")].joint_stiffness
     assert {e.n for e in sweep.experiments} == {2, 7}
     assert sweep.total == len(sweep.experiments) * len(sweep.plants) * 8
     everything = sweep.plants.index("everything")

@@ -4,7 +4,11 @@ from __future__ import annotations
 
 import math
 
+import pytest
+
 from jointlab.studies.realism_report import realism_markdown, verdicts
+
+from conftest import REPO
 
 NAN = math.nan
 
@@ -63,3 +67,42 @@ def test_page_names_command_and_commit_first_and_counts_every_verdict():
 
 def test_empty_table():
     assert verdicts({"controller": []}, tolerance=0.01, plants=["ideal"]) == []
+
+
+# --- the shipped ladder, fresh -------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def ladder(tmp_path_factory):
+    """`jointlab sweep experiments/realism_ladder.toml --out DIR`, run now."""
+    from jointlab.cli.main import main
+
+    out = tmp_path_factory.mktemp("ladder") / "realism_ladder"
+    code = main(["sweep", str(REPO / "experiments" / "realism_ladder.toml"), "--out", str(out)])
+    assert code == 0
+    return out
+
+
+@pytest.mark.slow
+def test_docs_realism_is_the_ladders_own_page(ladder):
+    fresh = (ladder / "realism.md").read_text().splitlines()[1:]
+    shipped = (REPO / "docs" / "realism.md").read_text().splitlines()[1:]
+    assert shipped == fresh
+
+
+@pytest.mark.slow
+def test_the_ladders_verdicts_from_a_fresh_sweep(ladder):
+    from jointlab.studies.realism_report import elastic_predictions
+    from jointlab.studies.sweep import load_sweep, read_results
+
+    sweep = load_sweep(REPO / "experiments" / "realism_ladder.toml")
+    cols = read_results(ladder / "results.csv")
+    vs = verdicts(cols, tolerance=sweep.tolerance, plants=list(sweep.plants))
+    # the gains were tuned on the ideal twin: nothing diverges there
+    assert all(v.verdict != "diverges" for v in vs if v.plant == "ideal")
+    # the elastic 2R's divergences are a sampled-data bound: halving the control period removes some
+    slow = {v.controller for v in vs if v.arm == "2R" and v.plant == "elastic_joints" and v.verdict == "diverges"}
+    fast = {v.controller for v in vs if v.arm == "2R" and v.plant == "elastic_joints_0.5ms" and v.verdict == "diverges"}
+    assert slow and fast < slow
+    # and theory predicts them: the linear sampled-data loop agrees with MuJoCo in >= 90 % of cases
+    preds = [p for p in elastic_predictions(sweep, cols) if p.measured_stable is not None]
+    agree = sum((p.spectral_radius < 1.0) == p.measured_stable for p in preds)
+    assert preds and agree >= 0.9 * len(preds)

@@ -50,7 +50,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         print(path)
     from jointlab.studies.realism_report import write_realism
 
-    page = write_realism(sweep.plants, sweep.tolerance, outcome.results, out,
+    page = write_realism(sweep, outcome.results, out,
                          command=f"jointlab sweep {args.file} --out {out}")
     if page is not None:  # a sweep over plants: the ladder's verdicts, computed from results.csv
         print(page)

@@ -21,6 +21,8 @@ from collections import defaultdict
 from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
+import numpy as np
+
 #: The three verdicts, from best to worst.
 VERDICTS = ("survives", "misses", "diverges")
 
@@ -128,7 +130,8 @@ def _ratio(v: float | None) -> str:
 
 
 def realism_markdown(columns: Mapping[str, Sequence[Any]], *, tolerance: float, plants: Sequence[str],
-                     command: str, commit: str, plant_notes: Mapping[str, str] | None = None) -> str:
+                     command: str, commit: str, plant_notes: Mapping[str, str] | None = None,
+                     predictions: Sequence["Prediction"] = ()) -> str:
     """The page: its first line names ``command`` and ``commit``; then the counts per plant and arm,
     and every (arm, plant, controller) verdict with the figures that decide it."""
     vs = verdicts(columns, tolerance=tolerance, plants=plants)
@@ -179,6 +182,7 @@ def realism_markdown(columns: Mapping[str, Sequence[Any]], *, tolerance: float, 
                 lines.append(f"| {v.controller} | {v.verdict} | {v.met} / {v.met_ideal} of {v.tasks} | "
                              f"{_ratio(v.rms_ratio)} | {v.saturated:.2f} | {_why(v)} |")
             lines.append("")
+    lines += predictions_markdown(predictions)
     return "\n".join(lines).rstrip() + "\n"
 
 
@@ -190,17 +194,94 @@ def _why(v: RungVerdict) -> str:
     return "every task met on the reference is met"
 
 
-def write_realism(plants: Sequence[str], tolerance: float, results: Any, out: Any, *, command: str) -> Any:
-    """``out/realism.md`` from the table at ``results`` (a sweep over ``plants``, the first the
-    reference); returns its path, or None when the sweep has a single plant (no ladder to judge)."""
+def write_realism(sweep: Any, results: Any, out: Any, *, command: str) -> Any:
+    """``out/realism.md`` from the table at ``results`` (a sweep over its plants, the first the
+    reference), with the elastic rungs' predictions; returns its path, or None when the sweep has a
+    single plant (no ladder to judge)."""
     from pathlib import Path
 
     from jointlab.io.outputs import atomic_write_text
     from jointlab.provenance import source_commit
     from jointlab.studies.sweep import read_results
 
-    if len(plants) < 2:
+    if len(sweep.plants) < 2:
         return None
-    text = realism_markdown(read_results(results), tolerance=tolerance, plants=list(plants), command=command,
-                            commit=source_commit())
+    columns = read_results(results)
+    text = realism_markdown(columns, tolerance=sweep.tolerance, plants=list(sweep.plants), command=command,
+                            commit=source_commit(), predictions=elastic_predictions(sweep, columns))
     return atomic_write_text(Path(out) / "realism.md", text)
+
+
+# --- where theory predicts the verdict: the elastic rungs' linear sampled-data loop ------------------
+@dataclass(frozen=True)
+class Prediction:
+    """One regulation task on one elastic plant: the linear sampled-data loop's spectral radius at
+    the law's rest point (jointlab.analysis.linear_loop; > 1: unstable), beside what MuJoCo did."""
+
+    plant: str
+    experiment: str
+    controller: str
+    control_period: float
+    spectral_radius: float
+    measured_stable: bool | None
+
+
+def elastic_predictions(sweep: Any, columns: Mapping[str, Sequence[Any]]) -> list[Prediction]:
+    """The prediction of every (elastic plant, regulation task, controller) of ``sweep`` (a
+    :class:`~jointlab.studies.sweep.Sweep`), with the measured outcome from its results
+    (``measured_stable``: the run completed and its final |e| shrank below its initial |e|; None
+    when the table has no such row)."""
+    import dataclasses
+
+    from jointlab.analysis import linear_loop
+    from jointlab.experiments.runner import prepare
+    from jointlab.sim.references import Constant
+
+    rows = {(str(r["plant"]), str(r["experiment"]), str(r["controller"])): r for r in _rows(columns)}
+    out = []
+    for pi, plant_name in enumerate(sweep.plants):
+        for ei, exp in enumerate(sweep.experiments):
+            opts = sweep.plant_options[ei][pi] if sweep.plant_options else None
+            if opts is None or not opts.elastic or not isinstance(exp.reference, Constant):
+                continue
+            prepared = prepare(dataclasses.replace(exp, plant=opts))
+            q_d = np.asarray(exp.reference.sample(np.zeros(1)).q[0])
+            for ctype in sweep.controllers[ei]:
+                ctrl = next((c for label, c, _ in prepared.built if label == ctype), None) or \
+                    next((c for _, c, _ in prepared.built if c.name == ctype), None)
+                if ctrl is None:
+                    continue
+                loop = linear_loop(ctrl, prepared.plant, q_d=q_d, margins=False)
+                row = rows.get((plant_name, exp.name, ctype))
+                measured = None if row is None else bool(row["complete"]) and row["final_error"] < float(
+                    np.abs(q_d - np.asarray(exp.q0)).max())
+                out.append(Prediction(plant_name, exp.name, ctype, opts.control_period, float(loop.spectral_radius),
+                                      measured))
+    return out
+
+
+def predictions_markdown(preds: Sequence[Prediction]) -> list[str]:
+    """The section of realism.md that sets the elastic rungs' predictions beside the runs."""
+    if not preds:
+        return []
+    agree = [p for p in preds if p.measured_stable is not None and (p.spectral_radius < 1.0) == p.measured_stable]
+    known = [p for p in preds if p.measured_stable is not None]
+    lines = ["", "## Where theory predicts the verdict: the elastic rungs", "",
+             "The encoder of an elastic drive reads the rotor. Above the spring's frequency the motor's loop sees the "
+             "rotor alone, and a sampled velocity loop on an inertia J is stable only while its velocity gain k_d "
+             "keeps k_d·dt/J below about 2: a bound of sampled-data feedback at this control period, not of the "
+             "spring (continuous-time feedback on the rotor is stable at every gain). The prediction below is the "
+             "spectral radius ρ of the whole linear sampled-data loop (arm linearized at the law's rest point, the "
+             "two-mass drives, zero-order hold, the law's own gains: `jointlab.analysis.linear_loop`, "
+             "docs/boundaries.md); ρ < 1 predicts stable. Measured: the run completed and ended closer to q_d "
+             "than it started (kind: prediction by analysis, measurement on MuJoCo).", "",
+             f"Prediction and run agree in {len(agree)} of {len(known)} cases.", "",
+             "| plant | control period [ms] | task | controller | predicted ρ | predicted | measured | agree |",
+             "|---|---:|---|---|---:|---|---|---|"]
+    for p in preds:
+        predicted = "stable" if p.spectral_radius < 1.0 else "unstable"
+        measured = "—" if p.measured_stable is None else ("stable" if p.measured_stable else "unstable")
+        ok = "—" if p.measured_stable is None else ("yes" if (p.spectral_radius < 1.0) == p.measured_stable else "**no**")
+        lines.append(f"| `{p.plant}` | {p.control_period * 1e3:g} | {p.experiment} | {p.controller} | "
+                     f"{p.spectral_radius:.4f} | {predicted} | {measured} | {ok} |")
+    return lines
