@@ -245,3 +245,64 @@ def test_a_diverging_run_is_kept_or_raised(tmp_path):
 def test_run_refuses_what_is_not_an_experiment():
     with pytest.raises(jointlab.ConfigError, match="expected an Experiment"):
         jointlab.run("regulation")
+
+
+# --- notebooks: tables, inline figures, temporary folders ---------------------------------------
+def test_results_show_as_an_html_table_with_units(results):
+    page = results._repr_html_()
+    assert page.count("<tr>") == 1 + 3  # the header and one row per controller
+    for header in ("controller", "rms_e1 [rad]", "max_error [rad]", "settling_time [s]", "effort [N²·m²·s]",
+                   "peak_torque [N·m]"):
+        assert f"<th>{header}</th>" in page
+    table = results.summary()
+    assert f"<td>{table.loc['pd', 'final_error']:.4g}</td>" in page
+    assert "<td>pp_sm</td>" in page and str(results.folder) in page
+
+
+def test_figures_display_as_png_in_an_ipython_shell(results):
+    """The formatter Jupyter's inline display would need %matplotlib for: registered on first plot."""
+    shell_mod = pytest.importorskip("IPython.core.interactiveshell")
+    shell = shell_mod.InteractiveShell.instance()
+    try:
+        fig = results.plot("positions")
+        data, _ = shell.display_formatter.format(fig)
+        assert data["image/png"][:8] == b"\x89PNG\r\n\x1a\n"
+    finally:
+        shell_mod.InteractiveShell.clear_instance()
+
+
+def test_a_temporary_folder_goes_with_its_results():
+    exp = short(jointlab.load("regulation", controllers=["pd"]), 0.05)
+    res = jointlab.run(exp)
+    folder = res.folder.parent
+    assert res.temporary and folder.name.startswith("jointlab-regulation-") and (res.folder / "pd.csv").is_file()
+    q = res["pd"].q
+    res.close()
+    assert not folder.exists() and q.shape == (51, 2)  # the arrays stay
+    with pytest.raises(jointlab.ConfigError, match=r"^folder: .* was removed .*expected run\(exp, out=\.\.\.\)"):
+        res.plot("errors")
+    res.close()  # twice is fine
+    again = jointlab.run(exp)
+    folder = again.folder.parent
+    del again
+    import gc
+
+    gc.collect()
+    assert not folder.exists(), "garbage collection removes it too"
+    with jointlab.run(exp) as inside:
+        folder = inside.folder.parent
+        assert folder.is_dir()
+    assert not folder.exists()
+
+
+def test_a_folder_given_as_out_is_kept(tmp_path):
+    exp = short(jointlab.load("regulation", controllers=["pd"]), 0.05)
+    with jointlab.run(exp, out=tmp_path) as res:
+        assert not res.temporary
+    assert (tmp_path / "regulation" / "pd.csv").is_file()
+
+
+def test_api_errors_name_the_argument_not_the_flag():
+    with pytest.raises(jointlab.ConfigError, match=r"^controllers: unknown controller 'nope' in regulation; expected some of: ") as info:
+        jointlab.load("regulation", controllers=["nope"])
+    assert "--controllers" not in str(info.value)

@@ -403,3 +403,81 @@ def test_a_controller_that_gives_no_law_is_one_line():
 
     with pytest.raises(ConfigError, match=r"^lawless: .*Lawless gives no law; expected a kernel .* or a static law\(p, k, x, out\)$"):
         Lawless(PdGains(), ControllerModel.from_params(ArmParams()), dt=1e-3)
+
+
+# --- the model-based example of the guide: Slotine–Li on the model helpers -------------------------
+SL_LAM = 50.0  # examples/slotine_li.toml's lam [1/s]
+
+
+def test_slotine_li_runs_from_its_file(tmp_path):
+    """From another folder, as a file names it; the logged s is ė + Λe of the logged state, and under
+    the file's mismatch it tracks within a few fbl errors and far better than pd."""
+    out = tmp_path / "out"
+    proc = jointlab("run", str(EXAMPLES / "slotine_li.toml"), "--out", str(out), "--no-video", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    folder = out / "slotine_li"
+    sl, fbl, pd = (read_csv(folder / f"{c}.csv") for c in ("slotine_li", "fbl", "pd"))
+    assert len(sl["t"]) == len(fbl["t"]) == 1001
+    for j in (1, 2):
+        e, de = sl[f"qd{j}"] - sl[f"q{j}"], sl[f"dqd{j}"] - sl[f"dq{j}"]
+        np.testing.assert_allclose(sl[f"s{j}"], de + SL_LAM * e, rtol=1e-9, atol=1e-9)
+    peak = lambda run: max(np.abs(run["e1"]).max(), np.abs(run["e2"]).max())  # noqa: E731
+    assert peak(sl) < 0.05 and peak(sl) < 0.1 * peak(pd) and peak(sl) < 5 * peak(fbl)
+    assert (folder / "plots" / "passivity_vs_computed_torque.png").is_file()
+
+
+def test_slotine_li_from_python_tracks_on_an_exact_model(tmp_path):
+    """jointlab.run with the class itself: on the exact model s starts and stays at zero, so the error
+    is only the 1 ms sampling's (below 1e-3 rad), and it follows the 50 rad/s slope Λ."""
+    import dataclasses
+
+    sys.path.insert(0, str(EXAMPLES))
+    try:
+        import jointlab
+        from slotine_li import SlotineLi, SlotineLiGains
+    finally:
+        sys.path.remove(str(EXAMPLES))
+    exp = jointlab.load(EXAMPLES / "slotine_li.toml", controllers=["pd"])
+    exp = dataclasses.replace(exp, duration=0.8, mismatch=None)  # the exact model
+    exp = jointlab.with_controller(exp, SlotineLi, SlotineLiGains(lam=SL_LAM, kd=400.0), name="sl")
+    with pytest.raises(ConfigError, match=r"slotine_li\.lam: expected values > 0, got -1\.0"):
+        jointlab.run(jointlab.with_controller(exp, SlotineLi, {"lam": -1.0}, name="bad"))
+    with jointlab.run(exp) as res:
+        run, pd = res["sl"], res["pd"]
+        assert run.complete and run.type == "slotine_li"
+        assert np.abs(run.e).max() < 1e-3 < np.abs(pd.e).max()
+        assert res.temporary and res.folder.is_dir()
+    assert not res.folder.exists()
+
+
+def test_slotine_li_sweeps_on_local_workers(tmp_path):
+    out = tmp_path / "sweep"
+    proc = jointlab("sweep", str(EXAMPLES / "slotine_li_sweep.toml"), "--out", str(out), "--workers", "2", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    rows = results(out / "results.csv")
+    mine = [r for r in rows if r["controller"] == "slotine_li"]
+    assert len(mine) == 3 * 3 and len(rows) == 2 * len(mine)
+    assert {r["type"] for r in mine} == {"slotine_li:SlotineLi"}
+    assert all(r["complete"] == "true" for r in rows)
+    exact = [float(r["max_error"]) for r in mine if float(r["n_r"]) == 0.0]
+    worst = [float(r["max_error"]) for r in mine if float(r["n_r"]) == 0.4]
+    assert max(exact) < 1e-3 and max(exact) < min(worst)  # mismatch is what costs accuracy
+
+
+def test_jointlab_examples_copies_the_examples_and_refuses_to_overwrite(tmp_path):
+    dest = tmp_path / "ex"
+    proc = jointlab("examples", str(dest), cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    names = sorted(p.name for p in dest.iterdir())
+    assert {"tutorial.ipynb", "user_ct.py", "slotine_li.py", "slotine_li.toml", "slotine_li_sweep.toml"} <= set(names)
+    assert not [n for n in names if n.startswith("__")]
+    (dest / "slotine_li.toml").write_text("# mine\n")
+    proc = jointlab("examples", str(dest), cwd=tmp_path)
+    assert proc.returncode == 2
+    assert proc.stderr.startswith("jointlab: error: DIR: ") and "slotine_li.toml" in proc.stderr and "pass --force" in proc.stderr
+    assert proc.stderr.count("\n") == 1 and (dest / "slotine_li.toml").read_text() == "# mine\n"
+    proc = jointlab("examples", str(dest), "--force", cwd=tmp_path)
+    assert proc.returncode == 0 and (dest / "slotine_li.toml").read_bytes() == (EXAMPLES / "slotine_li.toml").read_bytes()
+    (tmp_path / "afile").write_text("x")
+    proc = jointlab("examples", str(tmp_path / "afile"), cwd=tmp_path)
+    assert proc.returncode == 2 and "is not a folder" in proc.stderr

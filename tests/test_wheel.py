@@ -25,13 +25,13 @@ pytestmark = pytest.mark.slow
 
 
 def _copy_sources(dest: Path) -> Path:
-    """What a build reads: pyproject.toml, README.md, src/ (links kept), models/, experiments/."""
+    """What a build reads: pyproject.toml, README.md, src/ (links kept), models/, experiments/, examples/."""
     dest.mkdir()
     for name in ("pyproject.toml", "README.md"):
         shutil.copy2(REPO / name, dest / name)
     ignore = shutil.ignore_patterns("__pycache__", "*.egg-info", "*.pyc")
     shutil.copytree(SRC, dest / "src", symlinks=True, ignore=ignore)
-    for name in ("models", "experiments"):
+    for name in ("models", "experiments", "examples"):
         shutil.copytree(REPO / name, dest / name, ignore=ignore)
     return dest
 
@@ -96,6 +96,8 @@ def test_the_wheel_carries_models_experiments_and_an_spdx_license(wheel):
     for name in ("regulation", "tracking_mismatch", "iiwa14_regulation", "robustness_sweep"):
         assert f"jointlab/_data/experiments/{name}.toml" in names
     assert "jointlab/_data/experiments/bench/sweep_100.toml" in names
+    for name in ("tutorial.ipynb", "user_ct.py", "user_ct.toml", "slotine_li.py", "slotine_li.toml", "slotine_li_sweep.toml"):
+        assert f"jointlab/_data/examples/{name}" in names
     assert "License-Expression: MIT" in meta
 
 
@@ -127,3 +129,24 @@ def test_check_and_a_shipped_experiment_by_name_from_an_empty_folder(venv, tmp_p
     proc = subprocess.run([jointlab, "run", "iiwa14_regulation", "--no-video", "--out", "out7", "--controllers", "pd"],
                           cwd=empty, env=_env(tmp_path), capture_output=True, text=True, timeout=900)
     assert proc.returncode == 0, proc.stdout + proc.stderr  # a [robot] file: its MJCF/URDF found beside it, in the package
+
+
+def test_the_examples_are_copied_out_and_run_from_the_installed_package(venv, tmp_path):
+    """``jointlab examples DIR`` copies the shipped examples; the copy runs like the checkout's
+    (the user's module found beside its file); a second copy without --force is one line, exit 2."""
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    jointlab = str(venv / "bin" / "jointlab")
+    proc = subprocess.run([jointlab, "examples", "ex"], cwd=empty, env=_env(tmp_path), capture_output=True, text=True,
+                          timeout=300)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    copied = sorted(p.name for p in (empty / "ex").iterdir())
+    assert copied == sorted(p.name for p in (REPO / "examples").iterdir() if p.suffix in (".py", ".toml", ".ipynb"))
+    assert (empty / "ex" / "slotine_li.py").read_bytes() == (REPO / "examples" / "slotine_li.py").read_bytes()
+    again = subprocess.run([jointlab, "examples", "ex"], cwd=empty, env=_env(tmp_path), capture_output=True, text=True,
+                           timeout=300)
+    assert again.returncode == 2 and again.stderr.count("\n") == 1 and "pass --force" in again.stderr
+    proc = subprocess.run([jointlab, "run", "ex/slotine_li.toml", "--no-video", "--out", "out", "--controllers", "slotine_li"],
+                          cwd=empty, env=_env(tmp_path), capture_output=True, text=True, timeout=900)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert (empty / "out" / "slotine_li" / "slotine_li.csv").is_file()

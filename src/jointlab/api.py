@@ -11,15 +11,29 @@ Five names do it, all importable from :mod:`jointlab`::
     res.plot("positions"); res.video()                                       # a figure; a video inline
 
 A controller is a built-in name, ``"module:Class"``, an entry-point name or a
-:class:`~jointlab.control.Controller` subclass itself (see :mod:`jointlab.control`). Runs are
-written, as ``jointlab run`` writes them, into ``out`` or a fresh temporary folder
-(:attr:`Results.folder`), which the figures and videos are drawn from.
+:class:`~jointlab.control.Controller` subclass itself (see :mod:`jointlab.control` and
+docs/controllers.md, the controller author's guide). Runs are written, as ``jointlab run`` writes
+them, into ``out`` or a fresh temporary folder (:attr:`Results.folder`), which the figures and videos
+are drawn from. A temporary folder is removed when its :class:`Results` is closed
+(:meth:`Results.close`, or ``with jointlab.run(exp) as res:``), garbage collected, or at the
+interpreter's exit: pass ``out=`` to keep the files.
+
+Signs and units: SI throughout; the tracking error is e = q_d − q [rad] (positive when the joint
+is behind its reference: the opposite of the q − q_d of many textbooks); ``u`` is the motor torque
+tau_m [N·m], ``tau`` = K_r·tau_m the joint torque.
+
+In Jupyter, :class:`Results` shows its metrics table, and the figures :meth:`Results.plot` returns
+display inline as PNG without ``%matplotlib``.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import html
+import io
+import shutil
 import tempfile
+import weakref
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Iterator, Sequence
@@ -66,7 +80,13 @@ def load(source: str | Path, *, controllers: Sequence[str] | None = None) -> Exp
     if controllers is not None:
         if isinstance(controllers, str):
             raise ConfigError(f"controllers: expected a list of names, got the string {controllers!r}")
-        exp = exp.select(list(controllers))
+        try:
+            exp = exp.select(list(controllers))
+        except ConfigError as exc:  # the selection's message names the command line's flag
+            message = str(exc)
+            if not message.startswith("--controllers:"):
+                raise
+            raise ConfigError("controllers" + message[len("--controllers"):]) from None
     return exp
 
 
@@ -213,7 +233,7 @@ class Run:
     def frame(self):
         """The run as a pandas DataFrame indexed by t [s], one column per :meth:`columns` entry.
 
-        Needs pandas (``pip install pandas``).
+        Needs pandas (``pip install 'jointlab[notebook]'``).
 
         Examples
         --------
@@ -230,6 +250,11 @@ class Results(Mapping):
 
     ``results["fbl"]`` is a :class:`Run`; iteration gives the labels in the file's order.
 
+    In Jupyter it shows as a table of the metrics (units in the headers). When :func:`run` wrote
+    into a temporary folder (no ``out=``), :meth:`close` removes it, and so does garbage collection
+    or the interpreter's exit; ``with run(exp) as res:`` closes at the block's end. The arrays stay
+    readable after that, the figures and videos (drawn from the folder) do not.
+
     Attributes
     ----------
     experiment : Experiment
@@ -237,13 +262,35 @@ class Results(Mapping):
     folder : pathlib.Path
         ``<out>/<experiment name>/``: CSV and JSON per run, summary, plant.xml, and the plots and
         videos once drawn.
+    temporary : bool
+        Whether the folder is a temporary one this object removes.
     """
 
-    def __init__(self, experiment: Experiment, folder: Path, runs: Sequence[Run], result: Any):
+    def __init__(self, experiment: Experiment, folder: Path, runs: Sequence[Run], result: Any, *,
+                 temporary: Path | None = None):
         self.experiment = experiment
         self.folder = Path(folder)
         self._runs = {r.label: r for r in runs}
         self._result = result
+        self.temporary = temporary is not None
+        self._cleanup = (weakref.finalize(self, shutil.rmtree, str(temporary), ignore_errors=True)
+                         if temporary is not None else None)
+
+    def close(self) -> None:
+        """Remove the temporary folder now (nothing for a folder given as ``out=``)."""
+        if self._cleanup is not None:
+            self._cleanup()
+
+    def __enter__(self) -> "Results":
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        self.close()
+
+    def _check_folder(self) -> None:
+        if not self.folder.is_dir():
+            raise ConfigError(f"folder: {self.folder} was removed (a temporary folder of a closed Results); "
+                              "expected run(exp, out=...) to keep the files for figures and videos")
 
     def __getitem__(self, label: str) -> Run:
         try:
@@ -262,11 +309,24 @@ class Results(Mapping):
 
         return f"{self.experiment.name}: {self.experiment.description}\n{format_summary(self._result)}"
 
+    def _repr_html_(self) -> str:
+        """The metrics table as HTML (what Jupyter shows), one row per controller, units in the headers."""
+        rows = [{"controller": r.label, "type": r.type, **r.metrics} for r in self._runs.values()]
+        keys: list[str] = []
+        for row in rows:
+            keys += [k for k in row if k not in keys]
+        head = "".join(f"<th>{html.escape(_header(k))}</th>" for k in keys)
+        body = "".join("<tr>" + "".join(f"<td>{html.escape(_cell(row.get(k)))}</td>" for k in keys) + "</tr>"
+                       for row in rows)
+        title = html.escape(f"{self.experiment.name}: {self.experiment.description}")
+        return (f'<div class="jointlab-results"><p><b>{title}</b></p><table><thead><tr>{head}</tr></thead>'
+                f"<tbody>{body}</tbody></table><p><code>{html.escape(str(self.folder))}</code></p></div>")
+
     def summary(self):
         """The metrics of every run as a pandas DataFrame, one row per controller (index: label).
 
         Columns: type, rms_e1..n, max_error, final_error [rad], settling_time [s], effort
-        [N²·m²·s], peak_torque [N·m], complete, failure. Needs pandas.
+        [N²·m²·s], peak_torque [N·m], complete, failure. Needs pandas (``pip install 'jointlab[notebook]'``).
 
         Examples
         --------
@@ -283,6 +343,8 @@ class Results(Mapping):
         from jointlab.io.runs import load_experiment as load_folder
         from jointlab.viz.plots import build_figures, read_plot_config
 
+        self._check_folder()
+        _inline_figures()
         title, comparisons = read_plot_config(self.folder)
         return build_figures(load_folder(self.folder), title=title, comparisons=comparisons)
 
@@ -355,6 +417,7 @@ class Results(Mapping):
         """
         from jointlab.viz.video import render_directory
 
+        self._check_folder()
         names = list(self._runs) if controllers is None else [str(c) for c in controllers]
         unknown = [c for c in names if c not in self._runs]
         if unknown or not names:
@@ -391,8 +454,9 @@ def run(exp: Experiment, *, out: str | Path | None = None, raise_on_failure: boo
     exp : Experiment
         From :func:`load` / :func:`with_controller`.
     out : str or pathlib.Path, optional
-        Folder to write ``<out>/<experiment name>/`` into (as ``jointlab run --out``); default a
-        new temporary folder (its path is :attr:`Results.folder`).
+        Folder to write ``<out>/<experiment name>/`` into (as ``jointlab run --out``), kept. By
+        default a new temporary folder (:attr:`Results.folder`), removed when the Results is
+        closed, garbage collected or at the interpreter's exit.
     raise_on_failure : bool
         Raise :class:`~jointlab.errors.SimulationDiverged` if a run stopped early (its state left
         the bounded region, its torque was not finite, or its law raised); by default such a run
@@ -419,8 +483,14 @@ def run(exp: Experiment, *, out: str | Path | None = None, raise_on_failure: boo
         raise ConfigError(f"exp: expected an Experiment (from jointlab.load), got {type(exp).__name__}")
     from jointlab.experiments.runner import run_and_write
 
-    base = Path(out) if out is not None else Path(tempfile.mkdtemp(prefix=f"jointlab-{exp.name}-"))
-    result = run_and_write(exp, base, echo=lambda _line: None)
+    temporary = None if out is not None else Path(tempfile.mkdtemp(prefix=f"jointlab-{exp.name}-"))
+    base = Path(out) if out is not None else temporary
+    try:
+        result = run_and_write(exp, base, echo=lambda _line: None)
+    except BaseException:
+        if temporary is not None:
+            shutil.rmtree(temporary, ignore_errors=True)
+        raise
     runs = [
         Run(label=r.label, type=r.controller.name, trajectory=r.trajectory, metrics=r.metrics.row(), warnings=tuple(r.warnings))
         for r in result.runs
@@ -434,12 +504,60 @@ def run(exp: Experiment, *, out: str | Path | None = None, raise_on_failure: boo
                     f"{exp.name}/{r.label}: {traj.failure}", step=step, time=step * r.controller.dt,
                     label=r.label, kind=traj.failure_kind or "diverged",
                 )
-    return Results(exp, base / exp.name, runs, result)
+    return Results(exp, base / exp.name, runs, result, temporary=temporary)
+
+
+#: Units of the metrics, for the table's headers.
+_UNITS = {"max_error": "rad", "final_error": "rad", "settling_time": "s", "effort": "N²·m²·s",
+          "peak_torque": "N·m"}
+
+
+def _header(key: str) -> str:
+    unit = "rad" if key.startswith("rms_e") else _UNITS.get(key)
+    return f"{key} [{unit}]" if unit else key
+
+
+def _cell(value: Any) -> str:
+    if value is None:
+        return "—"
+    if isinstance(value, (bool, np.bool_)):
+        return "yes" if value else "no"
+    if isinstance(value, (float, np.floating)):
+        return "—" if not np.isfinite(value) else f"{float(value):.4g}"
+    return str(value)
+
+
+def _figure_png(fig) -> bytes:
+    """A matplotlib Figure as PNG bytes (Agg canvas; no pyplot)."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    return buf.getvalue()
+
+
+def _inline_figures() -> None:
+    """In an IPython kernel, display matplotlib Figures as PNG (what ``%matplotlib inline`` does for
+    them), unless a formatter for Figures is already there; outside IPython, nothing."""
+    import sys
+
+    if "IPython" not in sys.modules:
+        return
+    from IPython import get_ipython
+
+    shell = get_ipython()
+    if shell is None:
+        return
+    from matplotlib.figure import Figure
+
+    png = shell.display_formatter.formatters["image/png"]
+    try:
+        png.lookup_by_type(Figure)
+    except KeyError:
+        png.for_type(Figure, _figure_png)
 
 
 def _pandas():
     try:
         import pandas
     except ImportError:
-        raise ImportError("this needs pandas: pip install pandas (or jointlab[test])") from None
+        raise ImportError("this needs pandas: pip install 'jointlab[notebook]' (or pandas)") from None
     return pandas

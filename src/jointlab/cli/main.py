@@ -18,7 +18,7 @@ import sys
 from pathlib import Path
 from typing import Sequence
 
-from jointlab.cli import bench, boundaries, calibrate, check, plot, report, reproduce, run, sweep, tune, video
+from jointlab.cli import bench, boundaries, calibrate, check, examples, plot, report, reproduce, run, sweep, tune, video
 from jointlab.cli.flags import hold_lock, release_locks
 from jointlab.errors import JointlabError, one_line
 from jointlab.usercode import user_code_cause
@@ -26,7 +26,7 @@ from jointlab.io.outputs import claim_ownership
 from jointlab.experiments import EXPERIMENTS_DIR, REPORT_EXPERIMENTS  # noqa: F401  (kept importable from here)
 
 #: The command modules, in the order ``jointlab --help`` lists them. Add a line per command.
-COMMANDS = (check, run, reproduce, report, plot, video, calibrate, tune, sweep, boundaries, bench)
+COMMANDS = (check, run, reproduce, report, plot, video, calibrate, tune, sweep, boundaries, bench, examples)
 
 
 class Terminated(BaseException):

@@ -175,6 +175,13 @@ class LawParams:
 class Controller(ABC):
     """One controller of one simulation: gains checked and designed on its model, and its law.
 
+    Signs and units: SI; the tracking error is e = q_d − q [rad] (positive when the joint is behind
+    its reference), ė = q̇_d − q̇; the law writes the *motor* torque tau_m = tau / K_r [N·m]
+    (``self.gear`` is K_r). Life cycle: the constructor (gains checked, designs on ``model``, ``dt``),
+    :meth:`setup` per simulation and reference, :meth:`prepare` once per stacked batch, then
+    :meth:`law` every control period on (B, n) arrays; docs/controllers.md is the author's guide,
+    :mod:`jointlab.control.model_helpers` the model terms a law calls (M̂v, Ĉv, ĝ, F̂_v v).
+
     Subclasses set :attr:`name`, :attr:`gains_type`, optionally :attr:`internal_names` and
     :attr:`per_row`, implement :meth:`setup`, and give their law once: a :attr:`kernel` with its
     :meth:`kernel_args`, or a static :meth:`law` of their own.
@@ -384,8 +391,9 @@ def affine(p: LawParams, k: int, x: np.ndarray, out: np.ndarray) -> None:
 def each_model(p: LawParams, fn: Callable[..., np.ndarray], out: np.ndarray, *arrays: np.ndarray) -> None:
     """out[i] = fn(model_i, data_i, *(a[i] for a in arrays)) for every live simulation i.
 
-    ``fn`` is a Pinocchio algorithm (``pin.rnea``, ``pin.computeGeneralizedGravity``, ...) taking
-    one to three (n,) arrays; each of ``arrays`` is a (B, n) array or a list of its B row views
+    ``fn`` is a Pinocchio algorithm (``pin.rnea``, ``pin.computeGeneralizedGravity``, ...) or any
+    function ``fn(model, data, *rows)`` returning an (n,) array, taking as many (n,) arrays as
+    ``arrays`` gives (any number); each of ``arrays`` is a (B, n) array or a list of its B row views
     (``p.q_rows``, ``p.dq_rows`` or :meth:`LawParams.rows` of a buffer: cheaper, no view per call). A call that raises ends only simulation i: its row becomes NaN and
     ``p.errors[i]`` says why.
     """
