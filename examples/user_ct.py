@@ -10,8 +10,15 @@ exact model the error obeys ë + K_d ė + K_p e = 0 on every joint.
 Use it from an experiment file beside this one (``type = "user_ct:ComputedTorque"``), or from Python::
 
     import jointlab
-    from user_ct import ComputedTorque, CtGains
-    exp = jointlab.load("regulation").with_controller(ComputedTorque, CtGains(kp=900.0, kd=60.0))
+    from user_ct import ComputedTorque, CtGains     # examples/ on sys.path, or beside the notebook
+    exp = jointlab.load("regulation", controllers=["fbl"])
+    exp = jointlab.with_controller(exp, ComputedTorque, CtGains(kp=900.0, kd=60.0))
+    res = jointlab.run(exp)                         # a temporary folder, removed with res
+    res.summary()
+
+The model terms used here by hand have helpers in :mod:`jointlab.control.model_helpers`
+(``inverse_dynamics(p, q, dq, y, out)`` is this rnea call plus the friction); see
+docs/controllers.md and examples/slotine_li.py.
 """
 
 from __future__ import annotations
