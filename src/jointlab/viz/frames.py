@@ -96,21 +96,38 @@ def _font(px: int) -> ImageFont.ImageFont:
         return ImageFont.load_default()
 
 
+#: Caption font size [px]: 1/11 of the frame's height, at least CAPTION_MIN_PX and at most
+#: CAPTION_MAX_PX (a 240 px grid cell gets 21 px, where it had 9), then made smaller only as far
+#: as the longest line needs to fit the frame's width: the labels of a grid video's cells stay readable.
+CAPTION_MIN_PX = 9
+CAPTION_MAX_PX = 22
+
+
+def _caption_px(height: int) -> int:
+    return min(CAPTION_MAX_PX, max(CAPTION_MIN_PX, height // 11))
+
+
 def caption_height(height: int) -> int:
     """Height [px] of the two-line caption strip at the top of a frame ``height`` px tall."""
-    return 2 * max(9, height // 28) + 8
+    return 2 * _caption_px(height) + 10
 
 
 def draw_caption(frame: np.ndarray, lines: tuple[str, ...]) -> np.ndarray:
-    """Frame with a dark strip at the top holding ``lines`` in white (returns a new array)."""
-    h = frame.shape[0]
-    px = max(9, h // 28)
+    """Frame with a dark strip at the top holding ``lines`` in white (returns a new array); the
+    first line (the run's name) a little brighter and heavier than the second."""
+    h, w = frame.shape[:2]
+    px = _caption_px(h)
     strip = caption_height(h)
     image = Image.fromarray(frame)
     draw = ImageDraw.Draw(image)
-    draw.rectangle((0, 0, frame.shape[1], strip - 1), fill=(30, 30, 35))
-    for k, text in enumerate(lines[:2]):
-        draw.text((5, 3 + k * (px + 2)), text, fill=(245, 245, 245), font=_font(px))
+    draw.rectangle((0, 0, w, strip - 1), fill=(20, 20, 24))
+    shown = lines[:2]
+    size = px
+    while size > CAPTION_MIN_PX - 2 and shown and max(draw.textlength(text, font=_font(size)) for text in shown) > w - 10:
+        size -= 1
+    for k, text in enumerate(shown):
+        draw.text((5, 3 + k * (px + 3)), text, fill=(255, 255, 255) if k == 0 else (225, 225, 225), font=_font(size),
+                  stroke_width=1 if k == 0 and size >= 12 else 0, stroke_fill=(20, 20, 24))
     return np.asarray(image)
 
 

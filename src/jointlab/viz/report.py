@@ -447,8 +447,9 @@ def _anchor(name: str, used: set[str]) -> str:
     return anchor
 
 
-def _page(root: Path) -> tuple[str, dict[str, dict[str, Any]]]:
-    """(the page's HTML, experiment anchor -> its data for ``_page/data-<anchor>.js``)."""
+def _page(root: Path) -> tuple[str, dict[str, tuple[dict[str, Any], dict[str, Any]]]]:
+    """(the page's HTML, experiment anchor -> (its data for ``_page/data-<anchor>.js``, its meta
+    record) for the data files to write; those still current are left as they are)."""
     if not root.is_dir():
         raise ConfigError(f"{root}: not a directory; expected a run folder (jointlab run or reproduce --out)")
     exps = experiment_dirs(root)
@@ -478,7 +479,10 @@ def _page(root: Path) -> tuple[str, dict[str, dict[str, Any]]]:
         body.append('<section id="reproduction"><h2>Reproduction</h2>')
         body.append(markdown_html(re.sub(r"\A#[^\n]*\n", "", repro_text), heading_shift=2))
         body.append(f'<p class="note">Source: <a href="{_e(_href(repro, root))}">{_e(repro.name)}</a></p></section>')
-    data: dict[str, dict[str, Any]] = {}
+    data: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {}  # anchor -> (payload, meta) to write
+    drawn: list[str] = []  # anchors with a data file (written now or still current)
+    cache = root / ASSETS
+    cache = cache if cache.is_dir() and not cache.is_symlink() else None
     for anchor, exp_dir in anchors:
         runs = _run_metadata(exp_dir)
         name = exp_dir.name if exp_dir != root else anchor
@@ -488,9 +492,12 @@ def _page(root: Path) -> tuple[str, dict[str, dict[str, Any]]]:
         summary = exp_dir / "summary.csv"
         has_summary = summary.is_file() and _inside(summary, root)
         rows = summary_rows(_read_text(summary, "summary")) if has_summary else None
-        part = interactive(exp_dir, root, anchor, runs, rows, colour=colour_for, inside=_inside, compact=_compact)
+        part = interactive(exp_dir, root, anchor, runs, rows, colour=colour_for, inside=_inside, compact=_compact,
+                           cache=cache)
         if part.data is not None:
-            data[anchor] = part.data
+            data[anchor] = (part.data, part.meta)
+        if part.data is not None or part.cached:
+            drawn.append(anchor)
         body.append("<h3>Comparison</h3>")
         if not has_summary:
             body.append(_gap(exp_dir, root, runs))
@@ -504,10 +511,10 @@ def _page(root: Path) -> tuple[str, dict[str, dict[str, Any]]]:
                     f'<aside class="side">{side}</aside></div>')
         if more_videos:
             body.append("<h3>Videos</h3>" + more_videos)
-        replaced = REPLACED if part.data is not None else ()
+        replaced = REPLACED if anchor in drawn else ()
         body.append("<h3>Static figures</h3>" + _plots_section(exp_dir, root, replaced=replaced))
         body.append("<h3>Metadata</h3>" + _metadata_section(runs) + "</section>")
-    scripts = ([f"{ASSETS}/{PLOTLY}"] if data else []) + [f"{ASSETS}/data-{a}.js" for a in data] + [f"{ASSETS}/{PAGE_SCRIPT}"]
+    scripts = ([f"{ASSETS}/{PLOTLY}"] if drawn else []) + [f"{ASSETS}/data-{a}.js" for a in drawn] + [f"{ASSETS}/{PAGE_SCRIPT}"]
     page = ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
             "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">"
             f"<title>jointlab report: {_e(root.resolve().name)}</title><style>{_STYLE}</style></head>\n<body>\n"

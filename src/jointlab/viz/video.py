@@ -135,7 +135,7 @@ class _Track:
             trail = np.vstack([self.trail_tip[lo:hi], self.current_tip[k][None]])
         err = float(np.linalg.norm(self.run.e[row]))
         ended = " (ended)" if self.times[k] > self.run.t[-1] + 1e-9 else ""
-        lines = (self.title, f"t = {t_row:.3f} s{ended}   |e| = {err:.4f} rad")
+        lines = (self.title, f"t {t_row:.3f} s{ended}  |e| {err:.3g} rad")
         qd = self.run.qd[row]
         return self.run.q[row], (qd if np.isfinite(qd).all() else None), trail, lines
 

@@ -4,7 +4,10 @@
   copied once and again only when the installed copy differs in size;
 * ``page.js``: the page's own script (:mod:`.script`);
 * ``data-<anchor>.js``: each experiment's thinned series, ``window.JL_DATA["<anchor>"] = {...}``
-  (a script, not JSON read by ``fetch``: browsers refuse ``fetch`` of ``file://`` pages).
+  (a script, not JSON read by ``fetch``: browsers refuse ``fetch`` of ``file://`` pages);
+* ``meta-<anchor>.json``: what the page's tables need from those series (peaks, flags, gaps) and
+  the digest of the CSV and JSON files they were made from: a report written again over
+  unchanged runs reuses both instead of reading every CSV again.
 """
 
 from __future__ import annotations
@@ -51,16 +54,21 @@ def _plain_target(path: Path) -> None:
         raise ConfigError(f"{path}: is not a regular file, where jointlab report writes; remove or rename it")
 
 
-def write_assets(root: Path, data: dict[str, dict[str, Any]]) -> bool:
-    """Write the page's scripts under ``root/_page``; True when plotly.js is there (the plots can draw)."""
+def write_assets(root: Path, data: dict[str, tuple[dict[str, Any], dict[str, Any]]]) -> bool:
+    """Write the page's scripts under ``root/_page``: its script, plotly.js, and for each anchor of
+    ``data`` (payload, meta) its data file and meta record (the meta last: a data file without a
+    current meta is made again next time). True when plotly.js is there (the plots can draw)."""
     folder = assets_dir(root)
-    for name in (PLOTLY, PAGE_SCRIPT, *(f"data-{a}.js" for a in data)):
+    for name in (PLOTLY, PAGE_SCRIPT, *(f"{kind}-{a}.{ext}" for a in data for kind, ext in (("data", "js"), ("meta", "json")))):
         _plain_target(folder / name)
-    atomic_write_text(folder / PAGE_SCRIPT, SCRIPT)
-    for anchor, payload in data.items():
+    if not (folder / PAGE_SCRIPT).is_file() or (folder / PAGE_SCRIPT).read_text(encoding="utf-8", errors="replace") != SCRIPT:
+        atomic_write_text(folder / PAGE_SCRIPT, SCRIPT)
+    for anchor, (payload, meta) in data.items():
+        (folder / f"meta-{anchor}.json").unlink(missing_ok=True)
         text = json.dumps(payload, separators=(",", ":"), allow_nan=False)
         atomic_write_text(folder / f"data-{anchor}.js",
                           f"window.JL_DATA = window.JL_DATA || {{}};\nwindow.JL_DATA[{json.dumps(anchor)}] = {text};\n")
+        atomic_write_text(folder / f"meta-{anchor}.json", json.dumps(meta, allow_nan=False))
     source, target = plotly_source(), folder / PLOTLY
     if source is None:
         return target.is_file()

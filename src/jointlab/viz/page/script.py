@@ -28,13 +28,28 @@ SCRIPT = r"""/* jointlab report page: interactive time series (plotly, bundled b
     u: {label: "τ_m", unit: "N·m", limit: "torque"}, speed: {label: "K_r·q̇", unit: "rad/s", limit: "speed"}
   };
 
+  function unpack(b64) {  // base64 of little-endian float32 (jointlab.viz.page.series.packed)
+    var bin = window.atob(b64), bytes = new Uint8Array(bin.length);
+    for (var i = 0; i < bin.length; i++) bytes[i] = bin.charCodeAt(i);
+    return new Float32Array(bytes.buffer);
+  }
+  function column(run, key, j) {
+    var memo = run.decoded = run.decoded || {}, name = key + (j === undefined ? "" : j);
+    if (!(name in memo)) {
+      var raw = j === undefined ? run.data[key] : (run.data[key] ? run.data[key][j] : undefined);
+      memo[name] = raw === undefined ? null : unpack(raw);
+    }
+    return memo[name];
+  }
+  function times(run) { return column(run, "t"); }
   function series(run, key, j) {
     if (key === "speed") {
-      if (!run.data.dq || !run.gear) return null;
+      var dq = column(run, "dq", j);
+      if (!dq || !run.gear) return null;
       var g = run.gear[j];
-      return run.data.dq[j].map(function (v) { return v === null ? null : v * g; });
+      return dq.map(function (v) { return v * g; });
     }
-    return run.data[key] ? run.data[key][j] : null;
+    return column(run, key, j);
   }
 
   function build(div) {
@@ -63,19 +78,19 @@ SCRIPT = r"""/* jointlab report page: interactive time series (plotly, bundled b
         if (!y) return;
         var flagged = spec.limit && run.flags && run.flags[spec.limit];
         traces.push({type: "scatter",
-                     mode: "lines", x: run.data.t, y: y, xaxis: "x" + ax, yaxis: "y" + ax,
+                     mode: "lines", x: times(run), y: y, xaxis: "x" + ax, yaxis: "y" + ax,
                      name: run.name + (flagged ? " ⚠ beyond drive" : ""), legendgroup: run.name, showlegend: j === 0,
                      line: {color: run.colour, width: 1.4},
                      hovertemplate: run.name + "<br>t = %{x:.4g} s<br>" + spec.label + (j + 1) + " = %{y:.4g} " + spec.unit + "<extra></extra>"});
       });
       if (key === "q" && d.runs.length && d.runs[0].data.qd) {
-        traces.push({type: "scatter", mode: "lines", x: d.runs[0].data.t, y: d.runs[0].data.qd[j], xaxis: "x" + ax, yaxis: "y" + ax,
+        traces.push({type: "scatter", mode: "lines", x: times(d.runs[0]), y: column(d.runs[0], "qd", j), xaxis: "x" + ax, yaxis: "y" + ax,
                      name: "q_d (target)", legendgroup: "__target", showlegend: j === 0, line: {color: "#000", width: 1, dash: "dash"},
                      hovertemplate: "q_d<br>t = %{x:.4g} s<br>q_d" + (j + 1) + " = %{y:.4g} rad<extra></extra>"});
       }
       var limits = spec.limit ? d.limits[spec.limit] : null;
       if (limits && d.runs.length) {
-        var t = d.runs[0].data.t, lim = limits[j], ends = [t[0], t[t.length - 1]];
+        var t = times(d.runs[0]), lim = limits[j], ends = [t[0], t[t.length - 1]];
         [lim, -lim].forEach(function (v, k) {
           traces.push({type: "scatter", mode: "lines", x: ends, y: [v, v], xaxis: "x" + ax, yaxis: "y" + ax,
                        name: "drive limit ±" + lim.toPrecision(3) + " " + spec.unit, legendgroup: "__limit",

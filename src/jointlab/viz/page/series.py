@@ -4,14 +4,14 @@ joint speeds q̇ [rad/s], thinned for the screen, and their peaks over the whole
 
 Thinning keeps peaks: a run longer than :data:`FULL_ROWS` rows is cut into :data:`BUCKETS` equal
 spans of rows, and each span keeps its first and last row and the rows of the smallest and largest
-value of every plotted series, so a spike one row wide is still drawn. Numbers are rounded to
-:data:`DIGITS` significant digits of each series' largest magnitude (the plots' resolution).
+value of every plotted series, so a spike one row wide is still drawn. Numbers go to the page as
+float32 (7 significant digits, the plots' resolution is far coarser).
 """
 
 from __future__ import annotations
 
+import base64
 import io
-import math
 import re
 import warnings
 from dataclasses import dataclass
@@ -24,8 +24,6 @@ import numpy as np
 FULL_ROWS = 4000
 #: Spans of rows a longer run is thinned to (each keeps up to 2 + 2 per series rows).
 BUCKETS = 1000
-#: Significant digits kept of each series (relative to its largest magnitude).
-DIGITS = 5
 #: Largest CSV read for the page [bytes]; a larger one is a marked gap.
 MAX_CSV_BYTES = 512 * 1024 * 1024
 
@@ -123,27 +121,20 @@ def thin_rows(series: RunSeries, keys: tuple[str, ...]) -> np.ndarray:
     return np.unique(np.concatenate(keep))
 
 
-def rounded(values: np.ndarray, digits: int = DIGITS) -> list:
-    """``values`` as a list rounded to ``digits`` significant digits of its largest finite
-    magnitude (each row on its own for a 2-D array); non-finite values become None (a gap in the
-    line)."""
-    if values.ndim == 2:
-        return [rounded(row, digits) for row in values]
-    finite = np.isfinite(values)
-    big = float(np.max(np.abs(values[finite]))) if finite.any() else 0.0
-    decimals = digits - 1 - (int(math.floor(math.log10(big))) if big > 0 else 0)
-    out = np.round(np.where(finite, values, 0.0), max(-300, min(decimals, 15)))
-    listed = out.tolist()
-    if finite.all():
-        return listed
-    return [v if ok else None for v, ok in zip(listed, finite.tolist())]
+def packed(values: np.ndarray) -> str:
+    """``values`` (1-D) as base64 of little-endian float32 (7 significant digits, NaN a gap in the
+    line): the page decodes it into a ``Float32Array``. Text of the same numbers takes several
+    times longer to write and to parse."""
+    return base64.b64encode(np.ascontiguousarray(values, dtype="<f4").tobytes()).decode("ascii")
 
 
 def payload(series: RunSeries) -> dict[str, Any]:
-    """The thinned, rounded series of one run, per joint: ``{"t": [...], "q": [[joint 1], ...], ...}``."""
+    """The thinned series of one run, packed (:func:`packed`) per joint:
+    ``{"t": "...", "q": ["joint 1", ...], "qd": [...], ...}``."""
     keys = tuple(k for k in ("q", "qd", "e", "u", "dq") if k in series.columns)
     rows = thin_rows(series, keys)
-    out: dict[str, Any] = {"t": rounded(series.t[rows], 9)}
+    out: dict[str, Any] = {"t": packed(series.t[rows])}
     for key in keys:
-        out[key] = rounded(series.columns[key][rows].T)
+        values = series.columns[key][rows]
+        out[key] = [packed(values[:, j]) for j in range(values.shape[1])]
     return out

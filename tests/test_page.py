@@ -1,0 +1,393 @@
+"""The report page's interactive parts, driven in headless Chromium through the DevTools protocol
+(``--remote-debugging-pipe``: JSON messages over two pipes, no WebSocket client needed).
+
+The folder is made by the project's commands (``jointlab run regulation`` of fbl, pd and pp, its
+videos at a small size, ``jointlab report``). Checked: every plot is a plotly figure in the DOM;
+every request the page makes is a ``file://`` inside the folder; a video's time moves every
+plot's cursor and a click on a plot seeks every video; a legend click hides a controller in
+every figure; the table re-ranks and re-bases; fbl's motor torque, three orders above the 2R's
+100 N·m drive class, is flagged in the table and on the plot; a folder with a corrupt CSV gets a
+marked gap, not a traceback; the page reads well in a 1280×900 screenshot.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import select
+import shutil
+import subprocess
+import sys
+import time
+from html.parser import HTMLParser
+from pathlib import Path
+from urllib.parse import unquote
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from jointlab.viz.page import drives
+from jointlab.viz.page.series import BUCKETS, FULL_ROWS, RunSeries, thin_rows
+from jointlab.viz.report import report_html, write_report
+
+CHROMIUM = shutil.which("chromium")
+needs_chromium = pytest.mark.skipif(CHROMIUM is None, reason="headless Chromium not found on PATH as 'chromium' "
+                                    "(Debian: apt-get install chromium; .ci/run installs it)")
+FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
+         "--disable-sync", "--no-first-run", "--disable-quic", "--hide-scrollbars", "--mute-audio")
+
+
+def jointlab(*args: str, cwd: Path) -> None:
+    env = dict(os.environ, MPLBACKEND="Agg", MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
+    proc = subprocess.run([sys.executable, "-m", "jointlab.cli.main", *args], capture_output=True, text=True, cwd=cwd, env=env)
+    assert proc.returncode == 0, proc.stderr
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory) -> Path:
+    root = tmp_path_factory.mktemp("page")
+    out = root / "out"
+    jointlab("run", "regulation", "--out", str(out), "--no-video", "--controllers", "fbl,pd,pp", cwd=root)
+    jointlab("video", str(out / "regulation"), "--size", "160x120", "--fps", "10", cwd=root)
+    jointlab("report", str(out), cwd=root)
+    return out
+
+
+# --- a DevTools client over --remote-debugging-pipe ---------------------------------------------------
+class Browser:
+    """Headless Chromium driven through the DevTools protocol on fds 3 (commands) and 4 (replies)."""
+
+    def __init__(self, profile: Path, size: tuple[int, int] = (1280, 900)):
+        to_chrome_r, self._out = os.pipe()
+        self._in, from_chrome_w = os.pipe()
+
+        def fds():  # (copies first: a pipe's own fd may be 3 or 4 already)
+            a, b = os.dup(to_chrome_r), os.dup(from_chrome_w)
+            os.dup2(a, 3)
+            os.dup2(b, 4)
+
+        self.proc = subprocess.Popen([CHROMIUM, *FLAGS, f"--user-data-dir={profile}", "--remote-debugging-pipe",
+                                      f"--window-size={size[0]},{size[1]}", "about:blank"],
+                                     preexec_fn=fds, close_fds=False, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        os.close(to_chrome_r)
+        os.close(from_chrome_w)
+        self._buf, self._id, self.events = b"", 0, []
+        target = next(t for t in self.call("Target.getTargets")["targetInfos"] if t["type"] == "page")
+        self.session = self.call("Target.attachToTarget", targetId=target["targetId"], flatten=True)["sessionId"]
+        for domain in ("Page", "Runtime", "Network"):
+            self.call(f"{domain}.enable", session=True)
+        self.call("Emulation.setDeviceMetricsOverride", session=True, width=size[0], height=size[1],
+                  deviceScaleFactor=1, mobile=False)
+
+    def _read(self, timeout: float) -> dict | None:
+        end = time.monotonic() + timeout
+        while b"\0" not in self._buf:
+            left = end - time.monotonic()
+            if left <= 0 or not select.select([self._in], [], [], left)[0]:
+                return None
+            chunk = os.read(self._in, 1 << 20)
+            if not chunk:
+                raise RuntimeError("Chromium closed the DevTools pipe")
+            self._buf += chunk
+        msg, _, self._buf = self._buf.partition(b"\0")
+        return json.loads(msg)
+
+    def call(self, method: str, *, session: bool = False, timeout: float = 60.0, **params) -> dict:
+        self._id += 1
+        msg = {"id": self._id, "method": method, "params": params}
+        if session:
+            msg["sessionId"] = self.session
+        os.write(self._out, json.dumps(msg).encode() + b"\0")
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            reply = self._read(end - time.monotonic())
+            if reply is None:
+                break
+            if reply.get("id") == self._id:
+                assert "error" not in reply, reply["error"]
+                return reply.get("result", {})
+            self.events.append(reply)
+        raise TimeoutError(method)
+
+    def wait(self, event: str, timeout: float = 60.0) -> dict:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            for k, e in enumerate(self.events):
+                if e.get("method") == event:
+                    return self.events.pop(k)
+            reply = self._read(end - time.monotonic())
+            if reply is not None:
+                self.events.append(reply)
+        raise TimeoutError(event)
+
+    def open(self, page: Path) -> None:
+        self.call("Page.navigate", session=True, url=page.resolve().as_uri())
+        self.wait("Page.loadEventFired")
+
+    def js(self, expression: str):
+        result = self.call("Runtime.evaluate", session=True, expression=expression, awaitPromise=True, returnByValue=True)
+        assert "exceptionDetails" not in result, result["exceptionDetails"]
+        return result["result"].get("value")
+
+    def requests(self) -> list[str]:
+        return [e["params"]["request"]["url"] for e in self.events if e.get("method") == "Network.requestWillBeSent"]
+
+    def errors(self) -> list[dict]:
+        return [e["params"] for e in self.events if e.get("method") == "Runtime.exceptionThrown"]
+
+    def close(self) -> None:
+        try:
+            self.call("Browser.close", timeout=10)
+        except (TimeoutError, RuntimeError, OSError):
+            pass
+        try:
+            self.proc.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
+        os.close(self._out)
+        os.close(self._in)
+
+
+@pytest.fixture
+def browser(tmp_path):
+    b = Browser(tmp_path / "profile")
+    yield b
+    b.close()
+
+
+RENDER = "jointlab.renderAll().then(() => document.querySelectorAll('.tsplot.js-plotly-plot').length)"
+
+
+# --- without a browser -------------------------------------------------------------------------------------
+class _Links(HTMLParser):
+    def __init__(self):
+        super().__init__()
+        self.links: list[str] = []
+
+    def handle_starttag(self, tag, attrs):
+        self.links += [v for k, v in attrs if k in ("src", "href") and v is not None]
+
+
+def test_every_link_is_relative_inside_the_folder_and_the_scripts_are_bundled(folder):
+    page = (folder / "index.html").read_text()
+    parser = _Links()
+    parser.feed(page)
+    files = [link for link in parser.links if not link.startswith("#")]
+    assert "_page/plotly.min.js" in files and "_page/data-regulation.js" in files and "_page/page.js" in files
+    for link in files:
+        assert "://" not in link and not link.startswith("/") and ".." not in link, link
+        assert (folder / unquote(link)).is_file(), link
+    bundled = (folder / "_page" / "plotly.min.js").read_text()
+    assert len(bundled) > 1_000_000 and "plotly.js" in bundled[:200]  # the library itself, not a loader
+
+
+def test_fbl_motor_peak_is_flagged_against_the_2r_drive_class(folder):
+    page = (folder / "index.html").read_text()
+    row = page[page.index('<tr data-name="fbl"'):]
+    row = row[:row.index("</tr>")]
+    assert 'class="num over"' in row and "× drive" in row
+    # the summary's peak against the drive class: at least a thousand times its 100 N·m
+    summary = (folder / "regulation" / "summary.csv").read_text().splitlines()
+    header = summary[0].split(",")
+    fbl = dict(zip(header, next(line for line in summary[1:] if line.startswith("fbl,")).split(",")))
+    assert float(fbl["peak_torque"]) / drives.CLASSES["2R"]["torque"][0] > 1e3
+    assert "settling time to 1 mrad [s]" in page  # fbl settles: the column stays, with its band
+
+
+def test_drive_classes_are_the_presets_values():
+    from jointlab.arm.params import ArmParams
+    from jointlab.paths import MODELS_DIR
+    from jointlab.plant.presets import preset
+
+    two = preset("realistic", arm=ArmParams()).values
+    assert tuple(np.broadcast_to(two["torque_limit"].value, 2)) == drives.CLASSES["2R"]["torque"]
+    assert tuple(np.broadcast_to(two["speed_limit"].value, 2)) == drives.CLASSES["2R"]["speed"]
+    iiwa = preset("realistic", mjcf=MODELS_DIR / "iiwa14.xml").values
+    assert tuple(iiwa["torque_limit"].value) == drives.CLASSES["iiwa14"]["torque"]
+    assert tuple(iiwa["speed_limit"].value) == drives.CLASSES["iiwa14"]["speed"]
+
+
+def test_thinning_keeps_every_peak_of_a_long_run():
+    rows = 50 * FULL_ROWS
+    t = np.arange(rows) * 1e-3
+    rng = np.random.default_rng(3)
+    q = rng.normal(size=(rows, 2))
+    spikes = rng.choice(rows, 7, replace=False)
+    q[spikes, 1] = 100.0 + np.arange(7)
+    kept = thin_rows(RunSeries(t=t, columns={"q": q}, n=2), ("q",))
+    assert len(kept) <= BUCKETS * (2 + 2 * 2) and len(kept) < rows / 10
+    assert set(spikes) <= set(kept.tolist()) and kept[0] == 0 and kept[-1] == rows - 1
+    assert np.argmin(q[:, 0]) in kept and np.argmax(q[:, 0]) in kept
+
+
+def test_a_corrupt_or_missing_csv_is_a_marked_gap(folder, tmp_path):
+    broken = tmp_path / "broken"
+    shutil.copytree(folder, broken)
+    (broken / "regulation" / "pd.csv").write_text("t,q1,q2\n0,zero,1\n")
+    (broken / "regulation" / "pp.csv").unlink()
+    write_report(broken)
+    page = (broken / "index.html").read_text()
+    assert page.count("Not drawn:") == 2 and "pd.csv: not a table of numbers" in page and "pp.csv: missing" in page
+    assert '<tr data-name="pd"' in page  # its row of the table stays, from summary.csv
+    data = (broken / "_page" / "data-regulation.js").read_text()
+    assert '"name":"fbl"' in data and '"name":"pd"' not in data
+
+
+def test_a_report_written_again_reuses_its_data_files_and_notices_a_changed_run(folder, tmp_path):
+    again = tmp_path / "again"
+    shutil.copytree(folder, again)
+    write_report(again)
+    data = again / "_page" / "data-regulation.js"
+    before = data.stat().st_mtime_ns
+    write_report(again)
+    assert data.stat().st_mtime_ns == before  # unchanged runs: the file stays
+    csv = again / "regulation" / "pd.csv"
+    csv.write_text(csv.read_text().replace("\n0.001,", "\n0.00100,", 1))
+    write_report(again)
+    assert data.stat().st_mtime_ns != before
+
+
+def test_an_assets_folder_that_is_a_link_is_refused_with_one_line(folder, tmp_path, capsys):
+    from jointlab.cli.main import main
+
+    other = tmp_path / "elsewhere"
+    other.mkdir()
+    copy = tmp_path / "copy"
+    shutil.copytree(folder / "regulation", copy)
+    (copy / "_page").symlink_to(other)
+    capsys.readouterr()
+    assert main(["report", str(copy)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "_page: is a symbolic link" in err and not any(other.iterdir())
+
+
+# --- in Chromium -----------------------------------------------------------------------------------------------
+@needs_chromium
+def test_plots_are_interactive_and_nothing_is_fetched_from_the_network(folder, browser):
+    browser.open(folder / "index.html")
+    assert browser.js(RENDER) == 4  # positions, errors, torques, motor speeds
+    figures = browser.js("""Array.from(document.querySelectorAll('.tsplot')).map(gd => ({
+        key: gd.dataset.key, names: [...new Set(gd.data.map(t => t.legendgroup))],
+        matched: Object.keys(gd.layout).filter(k => /^xaxis\\d+$/.test(k)).every(k => gd.layout[k].matches === 'x'),
+        hover: gd.data[0].hovertemplate, points: gd.data[0].x.length}))""")
+    assert {f["key"] for f in figures} == {"q", "e", "u", "speed"}
+    for fig in figures:
+        assert {"fbl", "pd", "pp"} <= set(fig["names"]) and fig["matched"] and fig["points"] == 2001
+    units = {f["key"]: f["hover"] for f in figures}
+    assert "rad" in units["q"] and "N·m" in units["u"] and "rad/s" in units["speed"] and " s<br>" in units["e"]
+    requests = browser.requests()
+    inside = folder.resolve().as_uri() + "/"
+    assert requests and all(url.startswith((inside, "data:")) for url in requests), requests  # data: plotly's icons
+    assert any(url == inside + "_page/plotly.min.js" for url in requests)
+    assert not browser.errors()
+
+
+@needs_chromium
+def test_the_torque_plot_shows_the_drive_limit_and_flags_fbl(folder, browser):
+    browser.open(folder / "index.html")
+    browser.js(RENDER)
+    names = browser.js("document.querySelector('.tsplot[data-key=\"u\"]').data.map(t => t.name)")
+    assert "fbl ⚠ beyond drive" in names and any(n.startswith("drive limit ±100") for n in names)
+    limit = browser.js("document.querySelector('.tsplot[data-key=\"u\"]').data.filter(t => t.legendgroup === '__limit')"
+                       ".map(t => t.y[0])")
+    assert sorted(limit) == [-100.0, -100.0, 100.0, 100.0]
+
+
+@needs_chromium
+def test_a_video_moves_every_cursor_and_a_click_seeks_every_video(folder, browser):
+    browser.open(folder / "index.html")
+    browser.js(RENDER)
+    cursors = browser.js("""new Promise(done => {
+        const v = document.querySelector('video[data-exp="regulation"]');
+        v.addEventListener('seeked', () => setTimeout(() => done(jointlab.cursors('regulation')), 300), {once: true});
+        v.currentTime = 0.75; })""")
+    assert len(cursors) == 4 and np.allclose(cursors, 0.75, atol=1e-9)
+    times = browser.js("""new Promise(done => {
+        const gd = document.querySelector('.tsplot[data-key="e"]');
+        gd.emit('plotly_click', {points: [{x: 1.25}]});
+        setTimeout(() => done({videos: Array.from(document.querySelectorAll('video[data-exp="regulation"]'))
+                                  .map(v => v.currentTime), cursors: jointlab.cursors('regulation')}), 300); })""")
+    assert len(times["videos"]) == 4 and np.allclose(times["videos"], 1.25, atol=1e-6)  # the grid and each run's
+    assert np.allclose(times["cursors"], 1.25, atol=1e-9)
+
+
+@needs_chromium
+def test_a_legend_click_hides_a_controller_in_every_figure(folder, browser):
+    browser.open(folder / "index.html")
+    browser.js(RENDER)
+    visible = browser.js("""new Promise(done => {
+        const gd = document.querySelector('.tsplot[data-key="q"]');
+        const i = gd.data.findIndex(t => t.legendgroup === 'pd');
+        gd.emit('plotly_legendclick', {curveNumber: i, data: gd.data});
+        setTimeout(() => done(Array.from(document.querySelectorAll('.tsplot')).map(g =>
+            g.data.filter(t => t.legendgroup === 'pd').map(t => t.visible))), 300); })""")
+    assert len(visible) == 4 and all(v and set(v) == {"legendonly"} for v in visible)
+
+
+@needs_chromium
+def test_the_table_reranks_and_rebases_on_the_page(folder, browser):
+    browser.open(folder / "index.html")
+    table = browser.js("""(() => {
+        const box = document.querySelector('div.compare[data-exp="regulation"]');
+        const rows = () => Array.from(box.querySelectorAll('tbody tr')).map(tr => [tr.dataset.name,
+            tr.querySelector('td.ratio').textContent]);
+        const first = rows();
+        const base = box.querySelector('select[data-role="baseline"]'); base.value = 'pd';
+        base.dispatchEvent(new Event('change'));
+        const rebased = rows();
+        const metric = box.querySelector('select[data-role="metric"]'); metric.value = 'effort';
+        metric.dispatchEvent(new Event('change'));
+        return {first, rebased, effort: rows(), head: box.querySelector('th.ratio').textContent}; })()""")
+    summary = (folder / "regulation" / "summary.csv").read_text().splitlines()
+    header = summary[0].split(",")
+    rows = {r[0]: dict(zip(header, r)) for r in (line.split(",") for line in summary[1:])}
+    norm = {n: np.hypot(float(r["rms_e1"]), float(r["rms_e2"])) for n, r in rows.items()}
+    assert [n for n, _ in table["first"]] == sorted(norm, key=norm.get)
+    ratios = {n: float(v) for n, v in table["rebased"]}
+    for n in norm:
+        assert ratios[n] == pytest.approx(norm[n] / norm["pd"], rel=1e-3)
+    effort = {n: float(r["effort"]) for n, r in rows.items()}
+    assert [n for n, _ in table["effort"]] == sorted(effort, key=effort.get) and table["head"] == "÷ pd [–]"
+
+
+@needs_chromium
+def test_a_static_figure_opens_full_size_on_click(folder, browser):
+    browser.open(folder / "index.html")
+    shown = browser.js("""new Promise(done => {
+        const a = document.querySelector('a.zoom'); a.click();
+        const img = document.querySelector('#lightbox img');
+        const check = () => img.complete ? done({hidden: document.getElementById('lightbox').hidden,
+            src: img.getAttribute('src'), width: img.naturalWidth, href: a.getAttribute('href')}) : setTimeout(check, 50);
+        check(); })""")
+    assert not shown["hidden"] and shown["src"] == shown["href"]
+    with Image.open(folder / unquote(shown["href"])) as im:
+        assert shown["width"] == im.width  # drawn at its own size, not a thumbnail
+
+
+@needs_chromium
+def test_screenshot_at_1280x900_shows_the_table_and_a_drawn_plot(folder, browser, tmp_path):
+    browser.open(folder / "index.html")
+    browser.js(RENDER)
+    time.sleep(0.5)
+    shot = tmp_path / "report.png"
+    import base64
+
+    shot.write_bytes(base64.b64decode(browser.call("Page.captureScreenshot", session=True, format="png")["data"]))
+    image = np.asarray(Image.open(shot).convert("RGB")).astype(int)
+    assert image.shape[:2] == (900, 1280)
+    # the plots' lines are in the first screen: pixels of fbl's blue and pd's orange
+    for hex_colour in ("#0072B2", "#E69F00"):
+        rgb = np.array([int(hex_colour[k:k + 2], 16) for k in (1, 3, 5)])
+        assert (np.abs(image - rgb).sum(axis=2) < 30).sum() > 200, hex_colour
+    if os.environ.get("JOINTLAB_GALLERY"):  # `JOINTLAB_GALLERY=1 pytest tests/test_page.py -k screenshot` updates it
+        shutil.copyfile(shot, Path(__file__).resolve().parents[1] / "media" / "report.png")
+
+
+def test_report_html_reads_but_writes_nothing(folder, tmp_path):
+    copy = tmp_path / "copy"
+    shutil.copytree(folder, copy)
+    before = sorted((p.relative_to(copy), p.stat().st_mtime_ns) for p in copy.rglob("*"))
+    assert "regulation" in report_html(copy)
+    assert sorted((p.relative_to(copy), p.stat().st_mtime_ns) for p in copy.rglob("*")) == before
