@@ -163,3 +163,19 @@ def test_shipped_table_agrees_for_90_percent_of_rows(tmp_path, capsys):
     for r in rows:
         if not r["within_10pct"]:
             assert r["note"], r
+
+
+def test_dask_executor_brackets_as_the_local_one(tmp_path):
+    # one Dask worker process: the rows travel as specs and are rebuilt there; same brackets as local
+    distributed = pytest.importorskip("distributed")
+    from jointlab.analysis.files import load_rows
+    from jointlab.analysis.study import measure_rows
+
+    path = tmp_path / "one.toml"
+    path.write_text(HEADER + row("fbl", "delay_periods", 0, 100))
+    rows = load_rows(path).rows
+    local = measure_rows(rows)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        host_port = cluster.scheduler_address.removeprefix("tcp://")
+        remote = measure_rows(rows, executor=f"dask://{host_port}")
+    assert [(b.stable_value, b.unstable_value) for b in remote] == [(b.stable_value, b.unstable_value) for b in local]

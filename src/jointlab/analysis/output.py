@@ -43,6 +43,19 @@ def _bracket_file(out: Path, row, value: float | None, side: str, commit: str) -
     return rel
 
 
+def _timed_predictions(rows) -> tuple[list, float]:
+    start = time.perf_counter()
+    return predict_rows(rows), time.perf_counter() - start
+
+
+def _predictor():
+    """One worker process for the predictions (spawned: it inherits no MuJoCo threads)."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    return ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
+
+
 def write_study(study: Study, out: Path, *, executor: str = "local", command: str = "jointlab boundaries",
                 echo: Callable[[str], None] = print) -> list[dict[str, Any]]:
     """Predict and measure every row of ``study``, write the outputs under ``out``; the rows of
@@ -52,13 +65,16 @@ def write_study(study: Study, out: Path, *, executor: str = "local", command: st
 
     commit = source_commit()
     start = time.perf_counter()
-    predicted = predict_rows(study.rows)
-    predict_s = time.perf_counter() - start
-    echo(f"{study.name}: {len(study.rows)} rows predicted in {predict_s:.1f} s")
-    progress = Progress()
-    measured = measure_rows(study.rows, executor=executor, progress=progress)
-    echo(f"{study.name}: bracketed in {progress.steps} steps, {progress.trials} runs as {progress.batches} batches "
-         f"({progress.batch_seconds:.1f} s)")
+    # the predictions (python-control: its import alone takes seconds) run in a process of their
+    # own while this one measures: the linear model and MuJoCo's batches use both cores
+    with _predictor() as pool:
+        future = pool.submit(_timed_predictions, study.rows)
+        progress = Progress()
+        measured = measure_rows(study.rows, executor=executor, progress=progress)
+        echo(f"{study.name}: bracketed in {progress.steps} steps, {progress.trials} runs as {progress.batches} batches "
+             f"({progress.batch_seconds:.1f} s)")
+        predicted, predict_s = future.result()
+    echo(f"{study.name}: {len(study.rows)} rows predicted in {predict_s:.1f} s (beside the runs)")
     rows = []
     for row, p, m in zip(study.rows, predicted, measured):
         stable = _bracket_file(out, row, m.stable_value if m.found else None, "stable", commit)

@@ -17,7 +17,7 @@ the figures in the explanation below come from the tests named beside them.
 `[[rows]]` entry names a base experiment file, one of its controllers, a feature and the range
 searched, and may add `[plant]` keys, gains or a pose `q_d` over the base file's. For each row the
 command predicts the boundary on the linear model (`predict_boundary`, bisection of the spectral
-radius to 0.1 %), then brackets it on MuJoCo: a bisection to a relative bracket of `rel_tol` (2 %;
+radius to a quarter of `rel_tol`, 0.5 %; in a worker process of its own, beside the runs), then brackets it on MuJoCo: a bisection to a relative bracket of `rel_tol` (2 %;
 adjacent whole numbers for delays) whose trials are short runs from the variant's rest point moved
 by `perturbation` (0.02 rad) on every joint, for `duration` (3 s) or 200 control periods, judged
 by the `stable` column of a run's summary. The rows' bisections advance together: each step's

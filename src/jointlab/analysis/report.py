@@ -158,3 +158,30 @@ def markdown(rows: Sequence[dict], *, command: str, commit: str, figure_path: st
             + "\n\n## Predicted against measured\n\n" + page.TABLE_INTRO.format(command=command) + "\n\n"
             + table(rows) + "\n\n" + findings(rows) + cost + f"\n\n![predicted against measured]({figure_path})\n\n"
             + page.OUTRO)
+
+
+def render_docs(folder: Path, page: Path, media: Path) -> Path:
+    """docs/boundaries.md from a ``jointlab boundaries`` output folder: its boundaries.json and
+    cost.json (the command and commit that wrote them), the figure copied to ``media`` and linked
+    from the page's folder. ``python -m jointlab.analysis.report DIR`` does this for the repository."""
+    import json
+    import os
+    import shutil
+
+    folder = Path(folder)
+    rows = json.loads((folder / "boundaries.json").read_text())
+    cost = json.loads((folder / "cost.json").read_text())
+    media.parent.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(folder / "boundaries.png", media)
+    link = os.path.relpath(media, page.parent)
+    text = markdown(rows, command=cost["command"], commit=cost["commit"], figure_path=link, measured=cost)
+    page.write_text(text)
+    return page
+
+
+if __name__ == "__main__":  # pragma: no cover
+    import sys
+
+    from jointlab.bench.suite import REPO
+
+    print(render_docs(Path(sys.argv[1]), REPO / "docs" / "boundaries.md", REPO / "media" / "boundaries.png"))

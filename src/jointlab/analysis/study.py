@@ -79,7 +79,12 @@ class Built:
     experiment: Any
 
 
+#: Features that leave the rest point where it is: a delay, the speed filter and the measured-q̈
+#: filter act on motion only (at rest they pass zero), so one rest point serves every value.
+SAME_REST = ("delay_periods", "velocity_cutoff_hz", "acceleration_cutoff_hz")
+
 _PLANTS: dict[str, Any] = {}
+_RESTS: dict[tuple, np.ndarray] = {}
 _BUILT: dict[str, Built] = {}
 
 
@@ -132,10 +137,14 @@ def trial(row: RowSpec, value: float) -> tuple[Any, Any, np.ndarray, float, dict
 
     base = build(row)
     c, p = variant(base.controller, base.plant, row.feature, value)
-    try:
-        rest = rest_point(c, p, base.q_d).q
-    except ConfigError:  # no equilibrium: the run shows what happens instead
-        rest = np.asarray(base.q_d, float)
+    same = row.feature in SAME_REST
+    key = (row.name, json.dumps(row.document, sort_keys=True, default=str), None if same else float(value))
+    if key not in _RESTS:
+        try:
+            _RESTS[key] = rest_point(c, p, base.q_d).q
+        except ConfigError:  # no equilibrium: the run shows what happens instead
+            _RESTS[key] = np.asarray(base.q_d, float)
+    rest = _RESTS[key]
     q0 = np.asarray(rest, float) + row.perturbation
     steps = periods(row, p.control_period)
     duration = steps * p.control_period
@@ -177,9 +186,16 @@ def group_key(row: RowSpec, value: float) -> str:
     return json.dumps([row.plant_key, own, row.duration], sort_keys=True, default=str)
 
 
-def run_trials(items: Sequence[tuple[RowSpec, float]], nthread: int = 2) -> list[tuple[bool, float, str]]:
+#: Fewest simulations a batch steps on two threads: below it the threads' hand-over each step
+#: costs more than it saves (a batch of one stepped ~30x slower on 2 threads than on 1 here).
+THREADED_BATCH = 32
+
+
+def run_trials(items: Sequence[tuple[RowSpec, float]], nthread: int | None = None) -> list[tuple[bool, float, str]]:
     """Every (row, value) of one group as one batch (they share a plant and a horizon): per item
-    (stable, growth per period, kind) by :func:`~jointlab.analysis.stability.run_verdict`."""
+    (stable, growth per period, kind) by :func:`~jointlab.analysis.stability.run_verdict`.
+    ``nthread``: the batch's threads (default 2 from :data:`THREADED_BATCH` simulations, else 1)."""
+    nthread = nthread if nthread is not None else (2 if len(items) >= THREADED_BATCH else 1)
     from jointlab.analysis.stability import run_verdict
     from jointlab.sim.batch import simulate_batch
     from jointlab.sim.references import Constant
@@ -300,10 +316,15 @@ def measure_rows(rows: Sequence[RowSpec], *, executor: str = "local", progress: 
     return [results[i] for i in range(len(rows))]
 
 
+#: The prediction's bracket, as a fraction of the measured one's (0.5 % for a 2 % bracket).
+PREDICTION_TOLERANCE = 0.25
+
+
 def predict_rows(rows: Sequence[RowSpec]) -> list[Boundary]:
     """Every row's boundary on its linear sampled-data model (:func:`predict_boundary`)."""
     out = []
     for row in rows:
         b = build(row)
-        out.append(predict_boundary(b.controller, b.plant, row.feature, q_d=b.q_d, lo=row.lo, hi=row.hi))
+        out.append(predict_boundary(b.controller, b.plant, row.feature, q_d=b.q_d, lo=row.lo, hi=row.hi,
+                                    rel_tol=row.rel_tol * PREDICTION_TOLERANCE))
     return out
