@@ -1,7 +1,8 @@
 """The model writers: MJCF through mujoco.MjSpec (jointlab.arm.mjcf, jointlab.arm.iiwa), URDF through
 xml.etree.ElementTree (jointlab.arm.urdf). The compiled MuJoCo model holds the parameters exactly,
-the written text reads back to the very numbers the spec compiled to, and Pinocchio's model of the
-URDF has MuJoCo's M(q) and bias."""
+the written text (MuJoCo's 6-digit writer, every number put back at full precision from the compiled
+model) reads back to the very numbers the spec compiled to, and Pinocchio's model of the URDF has
+MuJoCo's M(q) and bias."""
 
 from __future__ import annotations
 
@@ -19,6 +20,7 @@ from jointlab.arm.urdf import arm_urdf, drives_from_urdf, params_from_urdf
 from jointlab.errors import ModelError
 from jointlab.model.pinocchio_model import ControllerModel
 from jointlab.plant.mujoco_plant import Plant
+from jointlab.plant.options import Payload, PlantOptions
 
 #: Agreement of Pinocchio and MuJoCo on M(q) and the bias, relative to the largest entry.
 ENGINE_RTOL = 1e-12
@@ -103,17 +105,100 @@ def test_mjcf_text_leaves_mujocos_own_precision_alone() -> None:
     spec = mujoco.MjSpec()
     spec.worldbody.add_body(name="b", pos=[1 / 3, 0, 0]).add_geom(size=[0.1, 0, 0])
     before = spec.to_xml()
-    arm_mjcf(ArmParams())
-    assert spec.to_xml() == before  # MuJoCo's default (6 digits) is back after the writer
-    assert 'pos="0.333333 0 0"' in before
+    assert 'pos="0.333333 0 0"' in before  # MuJoCo's writer: 6 significant digits
+    assert 'pos="0.3333333333333333 0 0"' in mjcf_text(spec)  # jointlab's: every digit
+    assert spec.to_xml() == before  # and MuJoCo's own writer is as it was
 
 
 def test_a_writer_that_loses_digits_is_refused(monkeypatch) -> None:
-    monkeypatch.setattr(mjcf, "_libmujoco", lambda: None)  # MuJoCo's default 6 digits
+    monkeypatch.setattr(mjcf, "_restore_digits", lambda text, spec, model: text)  # MuJoCo's 6 digits as they are
     with pytest.raises(ModelError, match=r"wrote numbers that read back changed: \[.*'body_mass'"):
         mjcf_text(arm_spec(_awkward_params()))
     with pytest.raises(ModelError, match=r"'body_inertia'"):  # even the nominal arm's m l²/12 = 0.8333...
         mjcf_text(arm_spec(ArmParams()))
+
+
+#: Every realism option that edits the spec, with values that need all 17 digits.
+_AWKWARD_PLANTS = {
+    "dry friction": PlantOptions(coulomb=(1 / 3, 2 / 7)),
+    "payload": PlantOptions(payload=Payload(5 / 3, (0.1 / 3, 0.0, 0.2 / 7))),
+    "elastic": PlantOptions(joint_stiffness=(1e5 / 3, 1e4 / 7), joint_damping=(1 / 3, 2 / 11)),
+    "everything": PlantOptions(coulomb=(1 / 3, 2 / 7), payload=Payload(5 / 3), joint_stiffness=(1e5 / 3, 1e4 / 7),
+                               control_period=1e-3 / 3, substeps=3),
+}
+
+
+@pytest.mark.parametrize("options", _AWKWARD_PLANTS.values(), ids=_AWKWARD_PLANTS.keys())
+def test_a_plant_with_realism_is_written_exactly(options: PlantOptions) -> None:
+    plant = Plant.from_params(_awkward_params(), options=options)  # rotor bodies, tendons, a payload
+    spec = arm_spec(_awkward_params())
+    options.apply(spec)
+    from jointlab.plant import realism
+    realism.apply(spec, options)
+    assert _numeric_fields(mujoco.MjModel.from_xml_string(plant.xml)) == _numeric_fields(spec.compile())
+    assert plant.xml == mjcf_text(mujoco.MjSpec.from_string(plant.xml))  # the text is a fixed point
+
+
+#: A user's file: unnamed bodies and geoms (placed by order), a tiny entry MuJoCo's writer prints as
+#: 0, a quaternion to normalize, float rgba, a fixed tendon, a light and a camera.
+_USER_FILE = """<mujoco model="user">
+  <option timestep="0.0003333333333333333" gravity="0 0.1111111111111111 -9.812345678901234"/>
+  <worldbody>
+    <light pos="0.1111111111111111 0 3" dir="0 0.3333333333333333 -1"/>
+    <camera pos="1e-17 -2.718281828459045 1" xyaxes="1 0 0 0 0.7 0.7"/>
+    <body pos="1e-17 0 1.0000000000000002" quat="1 0.3333333333333333 0 0">
+      <joint type="hinge" axis="0 -1 0" damping="0.3333333333333333" armature="0.14285714285714285"/>
+      <geom type="capsule" fromto="0 0 0 0.7071067811865476 0 0" size="0.012345678901234" rgba="0.3333333 0.1 0.2 1"/>
+      <body pos="0.7071067811865476 0 0">
+        <joint name="b" type="hinge" axis="0 -1 0"/>
+        <geom type="sphere" size="0.0999999999" mass="1.2345678901234567"/>
+      </body>
+    </body>
+  </worldbody>
+  <tendon><fixed stiffness="333.3333333333333"><joint joint="b" coef="0.7777777777777778"/></fixed></tendon>
+  <actuator><motor joint="b" gear="3.3333333333333335"/></actuator>
+</mujoco>"""
+
+
+def test_a_users_file_is_written_exactly() -> None:
+    spec = mujoco.MjSpec.from_string(_USER_FILE)
+    assert "0.333333 " in spec.to_xml() or "0.333333\"" in spec.to_xml()  # MuJoCo's writer alone loses digits
+    text = mjcf_text(spec)  # raises ModelError unless every compiled number reads back bit for bit
+    assert _numeric_fields(mujoco.MjModel.from_xml_string(text)) == _numeric_fields(mujoco.MjModel.from_xml_string(_USER_FILE))
+
+
+def test_a_number_the_writer_cannot_place_is_refused() -> None:
+    # A default class's value is written in <default> alone (the joint inherits it): no object to take it from.
+    spec = mujoco.MjSpec.from_string('<mujoco><default><joint damping="0.3333333333333333"/></default><worldbody>'
+                                     '<body><joint/><geom size="0.1"/></body></worldbody></mujoco>')
+    with pytest.raises(ModelError, match=r"wrote numbers that read back changed: \['dof_damping'\]"):
+        mjcf_text(spec)
+
+
+@pytest.mark.parametrize("value, vectors, expected", [
+    ("0.333333 0 1", [np.array([1 / 3, 0.0, 1.0])], "0.3333333333333333 0 1"),
+    ("0 0.707107", [np.array([-0.0, np.sqrt(0.5)])], "-0 0.7071067811865476"),  # -0.0 kept signed
+    ("0 1", [np.array([1e-17, 1.0])], "1e-17 1"),  # the writer's 0 for an entry negligible beside 1
+    ("0.333333", [np.array([1 / 3], dtype=np.float32)], "0.33333334"),  # a float field: float's shortest
+    ("0.5 1", [np.array([0.5, 1.0, 7.0])], "0.5 1"),  # already exact: left as written
+    ("0.333333", [np.array([1 / 3]), np.array([1 / 3 + 1e-12])], None),  # two values fit: not guessed
+    ("0.25", [np.array([1 / 3])], None),  # none fits
+    ("capsule", [np.array([1.0])], None),  # not numbers
+])
+def test_exact_text_takes_the_one_vector_that_prints_as_the_digits(value, vectors, expected) -> None:
+    assert mjcf._exact_text("pos", value, ([(f"field{i}", v) for i, v in enumerate(vectors)], [])) == expected
+
+
+def test_exact_text_prefers_the_field_named_as_the_attribute() -> None:
+    fields = [("wind", np.zeros(3)), ("gravity", np.array([0.0, 0.0, -0.0]))]  # a gravity of 0 along -z
+    assert mjcf._exact_text("gravity", "0 0 0", (fields, [])) == "0 0 -0"
+    assert mjcf._exact_text("magnetic", "0 0 0", (fields, [])) is None  # unnamed: two distinct values fit
+
+
+def test_exact_text_prefers_the_elements_own_field_to_a_derived_one() -> None:
+    own, derived = np.array([0.0, 0.9578262852211513]), np.array([0.0, 0.9578262852211515])  # light_dir, light_dir0
+    assert mjcf._exact_text("dir", "0 0.957826", ([("direction", own)], [("dir0", derived)])) == "0 0.9578262852211513"
+    assert mjcf._exact_text("dir", "0 0.957826", ([], [("dir0", derived)])) == "0 0.9578262852211515"
 
 
 def test_a_spec_mujoco_rejects_is_a_model_error() -> None:

@@ -8,22 +8,20 @@ the motor torque tau_m [N·m] and the joint torque is K_r·tau_m. The timestep i
 step. Geometry is visual only (no contacts).
 
 The model is assembled as an ``MjSpec`` (:func:`arm_spec`), compiled to check it, and written out
-by MuJoCo's own XML writer (:func:`mjcf_text`). That writer prints 6 significant digits by
-default; :func:`mjcf_text` has it print every number as the shortest text that reads back as the
-same double, and checks that the text compiles to the very numbers the spec did. The text is
-MuJoCo's: geoms given by ``fromto`` appear as ``pos``/``quat``/``size``, camera and light
-orientations as compiled, and a ``motor`` as the ``general`` actuator it stands for (gain 1, no
-bias). The helpers below the planar arm (scene options, materials, motors) are shared with
-:mod:`jointlab.arm.iiwa`.
+by MuJoCo's own XML writer (:func:`mjcf_text`). That writer prints 6 significant digits and has no
+public setting for more, so :func:`mjcf_text` puts each number back at full precision from the
+compiled model (public fields only: ``body_mass``, ``geom_quat``, ``model.opt``, ...), as the
+shortest text that reads back as the same value, and checks that the text compiles to the very
+numbers the spec did. The text is MuJoCo's: geoms given by ``fromto`` appear as
+``pos``/``quat``/``size``, camera and light orientations as compiled, and a ``motor`` as the
+``general`` actuator it stands for (gain 1, no bias). The helpers below the planar arm (scene
+options, materials, motors) are shared with :mod:`jointlab.arm.iiwa`.
 """
 
 from __future__ import annotations
 
-import contextlib
-import ctypes
-import functools
+import re
 from collections.abc import Iterator, Sequence
-from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -181,16 +179,17 @@ def set_xyaxes(camera: mujoco.MjsCamera, axes: Sequence[float]) -> None:
 def mjcf_text(spec: mujoco.MjSpec) -> str:
     """``spec`` compiled (ModelError if MuJoCo rejects it) and written as MJCF, every number exact.
 
-    Raises :class:`ModelError` if the text does not compile to the same numbers as the spec, bit
-    for bit (every field of :func:`compiled_numbers`), e.g. under a MuJoCo whose writer cannot
-    print full precision.
+    MuJoCo's writer (``MjSpec.to_xml``) gives the structure and 6 significant digits; each number
+    is then put back at full precision from the compiled model and the spec (:func:`_restore_digits`). Raises
+    :class:`ModelError` if the text does not compile to the same numbers as the spec, bit for bit
+    (every field of :func:`compiled_numbers`): a number the restoring cannot place (e.g. in a
+    ``<default>`` class of a user's file) is refused, never silently rounded.
     """
     try:
         model = spec.compile()
     except ValueError as exc:
         raise ModelError(f"MJCF {spec.modelname!r}: MuJoCo rejected the model: {library_message(exc)}") from None
-    with _exact_numbers():
-        text = spec.to_xml()
+    text = _restore_digits(spec.to_xml(), spec, model)
     try:
         reread = mujoco.MjModel.from_xml_string(text)
     except ValueError as exc:  # e.g. a chain nested deeper than MuJoCo's XML reader allows
@@ -207,49 +206,241 @@ def compiled_numbers(model: mujoco.MjModel) -> dict[str, bytes]:
     """Every numeric field of a compiled model, and of its ``opt``, ``stat`` and ``vis`` groups,
     as raw bytes ("body_mass", "opt.timestep", "vis.global_.offwidth", ...): equal dicts mean
     bit-identical numbers."""
-    owners = [("", model), ("opt.", model.opt), ("stat.", model.stat)]
-    owners += [(f"vis.{name}.", getattr(model.vis, name)) for name in dir(model.vis) if name[0].islower()]
     out = {}
-    for prefix, owner in owners:
-        for name in dir(owner):
-            if name.startswith("_"):
-                continue
-            value = getattr(owner, name)
-            if isinstance(value, (np.ndarray, int, float)) and not isinstance(value, bool):
+    for prefix, owner in _owners(model):
+        for name, value in _fields(owner):
+            if isinstance(value, (np.ndarray, int, float)):
                 out[prefix + name] = np.asarray(value).tobytes()
     return out
 
 
-@contextlib.contextmanager
-def _exact_numbers() -> Iterator[None]:
-    """Within the block, MuJoCo's XML writer prints each number as the shortest round-trip text.
+def _owners(model: mujoco.MjModel) -> list[tuple[str, object]]:
+    """The model and its groups of fields, each with the prefix :func:`compiled_numbers` gives it."""
+    owners = [("", model), ("opt.", model.opt), ("stat.", model.stat)]
+    return owners + [(f"vis.{name}.", getattr(model.vis, name)) for name in dir(model.vis) if name[0].islower()]
 
-    MuJoCo exports the setting (thread-local, precision 0 = shortest exact text) as
-    ``_mjPRIVATE__set_xml_precision``, which its own tests use; without it the default
-    6 digits remain and :func:`mjcf_text`'s check reports the loss.
+
+def _fields(owner: object) -> Iterator[tuple[str, object]]:
+    """Public data attributes of ``owner`` that are numbers or arrays (booleans left out)."""
+    for name in dir(owner):
+        if not name.startswith("_"):
+            value = getattr(owner, name)
+            if isinstance(value, (np.ndarray, int, float)) and not isinstance(value, bool):
+                yield name, value
+
+
+# --- full precision from the compiled model --------------------------------------------------
+# MuJoCo's XML writer prints C's "%g" (6 significant digits; an entry far below the largest of its
+# vector prints as 0) and has no public setting for more. Each element it writes is matched to its
+# object (by name, else by its place among the elements of its kind: the depth-first order the
+# compiler numbers them in, which the spec's lists and ``id`` share), and each numeric attribute to
+# the one field of that object, in the compiled model or in the spec, whose leading entries print as
+# those very digits. Where exactly one value fits, its shortest exact text replaces the digits; where
+# none or several distinct values fit, the digits stay and mjcf_text's check decides.
+
+#: Element tag → (MuJoCo object type, model field prefix, count attribute, spec list) in <worldbody>.
+_BODY_ELEMENTS = {
+    "body": (mujoco.mjtObj.mjOBJ_BODY, "body_", "nbody", "bodies"),
+    "joint": (mujoco.mjtObj.mjOBJ_JOINT, "jnt_", "njnt", "joints"),  # and its first dof's rows (dof_damping, ...)
+    "geom": (mujoco.mjtObj.mjOBJ_GEOM, "geom_", "ngeom", "geoms"),
+    "site": (mujoco.mjtObj.mjOBJ_SITE, "site_", "nsite", "sites"),
+    "camera": (mujoco.mjtObj.mjOBJ_CAMERA, "cam_", "ncam", "cameras"),
+    "light": (mujoco.mjtObj.mjOBJ_LIGHT, "light_", "nlight", "lights"),
+}
+#: Section → the same for each of its child elements, whatever their tag.
+_SECTIONS = {
+    "actuator": (mujoco.mjtObj.mjOBJ_ACTUATOR, "actuator_", "nu", "actuators"),
+    "tendon": (mujoco.mjtObj.mjOBJ_TENDON, "tendon_", "ntendon", "tendons"),
+    "sensor": (mujoco.mjtObj.mjOBJ_SENSOR, "sensor_", "nsensor", "sensors"),
+    "equality": (mujoco.mjtObj.mjOBJ_EQUALITY, "eq_", "neq", "equalities"),
+    "keyframe": (mujoco.mjtObj.mjOBJ_KEY, "key_", "nkey", "keys"),
+}
+#: Asset tag → the same.
+_ASSETS = {
+    "material": (mujoco.mjtObj.mjOBJ_MATERIAL, "mat_", "nmat", "materials"),
+    "texture": (mujoco.mjtObj.mjOBJ_TEXTURE, "tex_", "ntex", "textures"),
+    "mesh": (mujoco.mjtObj.mjOBJ_MESH, "mesh_", "nmesh", "meshes"),
+    "hfield": (mujoco.mjtObj.mjOBJ_HFIELD, "hfield_", "nhfield", "hfields"),
+}
+_DOF = ("dof_", "nv")
+_WRAP = ("wrap_", "nwrap")
+#: Attributes that hold names, never numbers, whatever they look like.
+_NAMES = frozenset({"name", "class", "childclass", "joint", "joint1", "joint2", "body", "body1", "body2", "site", "site1",
+                    "site2", "tendon", "tendon1", "tendon2", "target", "material", "texture", "mesh", "hfield", "geom",
+                    "geom1", "geom2", "objname", "refname", "actuator", "camera", "light", "prefix", "file", "model"})
+#: Relative size below which MuJoCo's writer prints an entry of a vector as 0.
+_WRITER_ZERO = 1e-10
+#: Candidate vectors in tiers, tried in turn: the compiled model's fields of the element, its spec's
+#: (values the compiler consumes, such as a geom's ``mass``), then what the compiler derived.
+Tiers = tuple[list[tuple[str, np.ndarray]], ...]
+#: Derived fields whose names do not end in 0 (as ``light_dir0``, ``dof_M0``, ``cam_pos0`` do).
+_DERIVED = frozenset({"subtreemass"})
+
+_TAG = re.compile(r"<!--.*?-->|<(/?)([\w:-]+)((?:\s+[\w:-]+=\"[^\"]*\")*)\s*(/?)>", re.S)
+_ATTRIBUTE = re.compile(r"(\s+)([\w:-]+)=\"([^\"]*)\"")
+
+
+def _restore_digits(text: str, spec: mujoco.MjSpec, model: mujoco.MjModel) -> str:
+    """``text``, MuJoCo's 6-digit MJCF of ``spec`` (compiled to ``model``), with each number that
+    can be placed made exact."""
+    rows = _Rows(spec, model)
+    open_elements: list[tuple[str, int | None]] = []  # (tag, body id for a <body>, else None)
+    counts: dict[str, int] = {}
+
+    def element(match: re.Match) -> str:
+        closing, tag, attributes, empty = match.groups()
+        if tag is None:  # a comment
+            return match.group(0)
+        if closing:
+            open_elements.pop()
+            return match.group(0)
+        name = next((value for _, key, value in _ATTRIBUTE.findall(attributes) if key == "name"), None)
+        body = next((b for t, b in reversed(open_elements) if t == "body"), 0)  # innermost open body
+        vectors, body = _vectors_of(rows, [t for t, _ in open_elements], tag, name, counts, body)
+        if not empty:
+            open_elements.append((tag, body))
+        if not any(vectors):
+            return match.group(0)
+
+        def attribute(a: re.Match) -> str:
+            exact = None if a.group(2) in _NAMES else _exact_text(a.group(2), a.group(3), vectors)
+            return a.group(0) if exact is None else f'{a.group(1)}{a.group(2)}="{exact}"'
+
+        whole, (start, end) = match.group(0), (i - match.start() for i in match.span(3))
+        return whole[:start] + _ATTRIBUTE.sub(attribute, attributes) + whole[end:]
+
+    return _TAG.sub(element, text)
+
+
+def _vectors_of(rows: "_Rows", path: list[str], tag: str, name: str | None, counts: dict[str, int],
+                body: int) -> tuple[Tiers, int | None]:
+    """The model rows an element's numbers may come from (:func:`_tiers`), and its body id if it
+    is a <body>.
+
+    ``path`` is the open elements above it (``["mujoco", "worldbody", "body", ...]``), ``body`` the
+    id of the innermost open body (0, the world, at the top of <worldbody>).
     """
-    lib = _libmujoco()
-    if lib is None:
-        yield
-        return
-    previous = lib._mjPRIVATE__get_xml_precision()
-    lib._mjPRIVATE__set_xml_precision(0)
+    model = rows.model
+    section = path[1] if len(path) > 1 else None
+    if path == ["mujoco"]:
+        owner = {"option": model.opt, "statistic": model.stat}.get(tag)
+        return _tiers([] if owner is None else _vectors(owner)), None
+    if path == ["mujoco", "visual"]:
+        owner = getattr(model.vis, "global_" if tag == "global" else tag, None)
+        return _tiers([] if owner is None else _vectors(owner)), None
+    if section == "worldbody" and tag == "inertial":
+        return _tiers(rows.of("body_", "nbody", body), rows.spec_element("bodies", body)), None
+    if section == "tendon" and len(path) == 3:  # a wrap of the open tendon: wrap ids run on within it
+        place = counts.get(_WRAP[0], 0)
+        counts[_WRAP[0]] = place + 1
+        return _tiers(rows.of(*_WRAP, place)), None
+    if section == "worldbody":
+        kind = _BODY_ELEMENTS.get(tag)
+    elif section in _SECTIONS and len(path) == 2:
+        kind = _SECTIONS[section]
+    elif section == "asset" and len(path) == 2:
+        kind = _ASSETS.get(tag)
+    else:
+        kind = None
+    if kind is None:
+        return ([], []), None
+    objtype, prefix, count, spec_list = kind
+    place = counts.get(prefix, 1 if prefix == "body_" else 0)  # body 0 is the world, not written as <body>
+    counts[prefix] = place + 1
+    ident = mujoco.mj_name2id(model, objtype, name) if name else -1
+    ident = place if ident < 0 else ident
+    vectors = rows.of(prefix, count, ident)
+    if prefix == "jnt_" and 0 <= ident < model.njnt:
+        vectors += rows.of(*_DOF, int(model.jnt_dofadr[ident]))
+    if prefix == "tendon_" and 0 <= ident < model.ntendon:
+        counts[_WRAP[0]] = int(model.tendon_adr[ident])
+    return _tiers(vectors, rows.spec_element(spec_list, ident)), (ident if prefix == "body_" else None)
+
+
+class _Rows:
+    """Rows of a compiled model's float fields by object: ``of("geom_", "ngeom", 3)`` is geom 3's
+    ``geom_pos``, ``geom_quat``, ``geom_size``, ... (named, each a flat array of the field's dtype);
+    ``spec_element("geoms", 3)`` the float fields of the spec's geom 3."""
+
+    def __init__(self, spec: mujoco.MjSpec, model: mujoco.MjModel) -> None:
+        self.spec, self.model = spec, model
+        self._elements: dict[str, dict[int, object]] = {}
+        self._by_prefix: dict[str, list[tuple[str, np.ndarray]]] = {}
+        for name, value in _fields(model):
+            if isinstance(value, np.ndarray) and value.dtype.kind == "f" and value.ndim and "_" in name:
+                self._by_prefix.setdefault(name[:name.index("_") + 1], []).append((name, value))
+
+    def of(self, prefix: str, count: str, index: int) -> list[tuple[str, np.ndarray]]:
+        n = getattr(self.model, count)
+        if not 0 <= index < n:
+            return []
+        return [(name.removeprefix(prefix), value[index].ravel()) for name, value in self._by_prefix.get(prefix, ())
+                if value.shape[0] == n]
+
+    def spec_element(self, spec_list: str, index: int) -> list[tuple[str, np.ndarray]]:
+        if spec_list not in self._elements:
+            self._elements[spec_list] = {element.id: element for element in getattr(self.spec, spec_list)}
+        element = self._elements[spec_list].get(index)
+        return [] if element is None else _vectors(element)
+
+
+def _vectors(owner: object) -> list[tuple[str, np.ndarray]]:
+    """Each float field of a group (``model.opt``, ``model.vis.headlight``, ...) as a flat array."""
+    return [(name, np.asarray(value).ravel()) for name, value in _fields(owner) if np.asarray(value).dtype.kind == "f"]
+
+
+
+def _tiers(named: list[tuple[str, np.ndarray]], from_spec: list[tuple[str, np.ndarray]] = ()) -> Tiers:
+    """The model's named vectors split around the spec's: (own fields, ``from_spec``, derived), the
+    derived being names that end in 0 and :data:`_DERIVED` (names without the object's prefix)."""
+    derived = [name.endswith("0") or name in _DERIVED for name, _ in named]
+    return ([nv for nv, d in zip(named, derived) if not d], list(from_spec), [nv for nv, d in zip(named, derived) if d])
+
+
+def _exact_text(attribute: str, value: str, vectors: Tiers) -> str | None:
+    """The ``attribute="value"`` with full precision from the one vector whose leading entries
+    print as its numbers; None where it holds no numbers, or no vector or several distinct ones fit.
+
+    A field named as the attribute (``pos`` for ``pos``, ``damping`` for a joint's ``damping``) is
+    tried first, then the tiers in turn: the element's own fields before what the compiler derived
+    from them (``light_dir`` before ``light_dir0``, which can differ in the last bits).
+    """
+    tokens = value.split(" ")
     try:
-        yield
-    finally:
-        lib._mjPRIVATE__set_xml_precision(previous)
+        written = [float(t) for t in tokens]
+    except ValueError:
+        return None
+    named = [[(name, v) for tier in vectors for name, v in tier if name == attribute]]
+    for tier in (*named, *vectors):
+        fits: dict[bytes, np.ndarray] = {}
+        for _, vector in tier:
+            if vector.size >= len(tokens):
+                head = vector[:len(tokens)]
+                if all(_prints_as(t, float(x), head) for t, x in zip(tokens, head)):
+                    fits[head.tobytes()] = head
+        if fits:
+            break
+    if len(fits) != 1:
+        return None
+    (head,) = fits.values()
+    return " ".join(t if _reads_as(w, x) else _shortest(x) for t, w, x in zip(tokens, written, head))
 
 
-@functools.cache
-def _libmujoco() -> ctypes.CDLL | None:
-    """The MuJoCo library the ``mujoco`` package loaded, if it exports the precision setting."""
-    for path in sorted(Path(mujoco.__file__).parent.glob("libmujoco*")):
-        try:
-            lib = ctypes.CDLL(str(path))
-        except OSError:
-            continue
-        if hasattr(lib, "_mjPRIVATE__set_xml_precision") and hasattr(lib, "_mjPRIVATE__get_xml_precision"):
-            lib._mjPRIVATE__get_xml_precision.restype = ctypes.c_int
-            lib._mjPRIVATE__set_xml_precision.argtypes = [ctypes.c_int]
-            return lib
-    return None
+def _prints_as(token: str, x: float, vector: np.ndarray) -> bool:
+    """Whether MuJoCo's writer prints ``x``, an entry of ``vector``, as ``token``."""
+    if format(x, ".6g") == token:
+        return True
+    if token in ("0", "-0"):  # -0.0 and entries negligible beside the vector's largest print as 0
+        return x == 0 or abs(x) <= _WRITER_ZERO * float(np.abs(vector).max())
+    return False
+
+
+def _reads_as(written: float, x: np.generic) -> bool:
+    """Whether the written number reads back as ``x`` bit for bit (in ``x``'s own precision)."""
+    return np.asarray(written, dtype=x.dtype).tobytes() == np.asarray(x).tobytes()
+
+
+def _shortest(x: np.generic) -> str:
+    """The shortest text that reads back as ``x`` in its own precision ("-0" and "4" for -0.0, 4.0)."""
+    text = str(x) if x.dtype == np.float32 else repr(float(x))
+    return text[:-2] if text.endswith(".0") else text
