@@ -74,6 +74,8 @@ class _Media(HTMLParser):
         self.media: list[tuple[str, str, str | None]] = []
         self.tables: list[dict] = []
         self.scripts = 0
+        self.script_src: list[str] = []
+        self.links: list[str] = []
         self.bold = 0
         self._in_th = False
 
@@ -90,6 +92,9 @@ class _Media(HTMLParser):
             self.tables[-1]["rows"] += 1
         elif tag == "script":
             self.scripts += 1
+            self.script_src.append(a.get("src", ""))
+        elif tag == "a" and a.get("href") and not a["href"].startswith("#"):
+            self.links.append(a["href"])
         elif tag == "b":
             self.bold += 1
 
@@ -125,15 +130,20 @@ def test_page_links_only_the_folders_files_relatively(run_folder):
     page = (run_folder / "index.html").read_text()
     got = parse(page)
     assert "http://" not in page.replace('xmlns="http://www.w3.org/2000/svg"', "") and "https://" not in page
-    assert got.scripts == 1 and got.bold == 0 and "&lt;script&gt;alert(1)&lt;/script&gt;" in page
+    # the page's scripts are files of the folder (plotly.js, the data, the page's own): none inline
+    assert got.scripts == 3 and all(src.startswith("_page/") and (run_folder / src).is_file() for src in got.script_src)
+    assert got.bold == 0 and "&lt;script&gt;alert(1)&lt;/script&gt;" in page
     sources = [src for _, src, _ in got.media]
     assert sources, "the page shows no media"
-    for src in sources:
+    for src in sources + got.links:
         assert not src.startswith(("/", "file:")) and ".." not in src
         assert (run_folder / unquote(src)).is_file(), src
     exp = run_folder / "regulation"
-    expected = {f"regulation/plots/{p.name}" for p in (exp / "plots").iterdir()} | {f"regulation/videos/{p.name}" for p in (exp / "videos").iterdir()}
+    replaced = {"positions.png", "errors.png", "torques.png"}  # drawn interactively: linked, not shown again
+    expected = ({f"regulation/plots/{p.name}" for p in (exp / "plots").iterdir() if p.name not in replaced}
+                | {f"regulation/videos/{p.name}" for p in (exp / "videos").iterdir()})
     assert {unquote(s) for s in sources} == expected
+    assert {f"regulation/plots/{name}" for name in replaced} <= {unquote(s) for s in got.links}
     assert sources.index("regulation/videos/grid.mp4") < sources.index("regulation/videos/pd.mp4")  # the synced grid first
 
 
@@ -160,7 +170,8 @@ def test_every_image_and_video_loads_in_chromium_and_the_tables_are_there(run_fo
     assert not not_loaded, f"not loaded in Chromium: {not_loaded}"
     assert {tag for tag, _, _ in got.media} == {"img", "video"}
     by_class = {t["class"]: t for t in got.tables}
-    assert by_class["summary"]["th"][:2] == ["controller", "type"] and by_class["summary"]["rows"] == 3
+    assert by_class["compare"]["th"][:3] == ["#", "controller", "type"] and by_class["compare"]["rows"] == 3
+    assert all("[" in h for h in by_class["compare"]["th"][3:])  # a unit in every header of a figure
     assert by_class["metadata"]["rows"] == 3 and "gains" in by_class["metadata"]["th"]
     assert {"package", "version"} <= set(by_class["versions"]["th"])
     reproduction = [t for t in got.tables if t["th"][1:3] == ["claim", "holds"]]
@@ -172,11 +183,11 @@ def test_every_image_and_video_loads_in_chromium_and_the_tables_are_there(run_fo
 def test_a_missing_plot_and_a_corrupt_video_are_marked_not_loaded(run_folder, tmp_path):
     broken = tmp_path / "broken"
     shutil.copytree(run_folder, broken)
-    (broken / "regulation" / "plots" / "errors.png").unlink()
+    (broken / "regulation" / "plots" / "pp_vs_pp_dr.png").unlink()
     (broken / "regulation" / "videos" / "pd.mp4").write_bytes(b"not a video")
     got = parse(dump_dom(broken / "index.html", tmp_path / "profile"))
     bad = {src for _, src, mark in got.media if mark != "1"}
-    assert bad == {"regulation/plots/errors.png", "regulation/videos/pd.mp4"}
+    assert bad == {"regulation/plots/pp_vs_pp_dr.png", "regulation/videos/pd.mp4"}
 
 
 @needs_chromium
