@@ -19,7 +19,8 @@ def register(subparsers) -> None:
     p.add_argument("--workers", type=whole_number(1, 1024), default=os.cpu_count() or 1,
                    help="local worker processes (default: the cores)")
     p.add_argument("--chunk-size", type=whole_number(1, 100_000), default=None,
-                   help="runs per chunk (default 64; a resumed sweep keeps its own)")
+                   help="runs per chunk (default: the runs shared among the workers, two chunks each when there are "
+                        "enough, at most 64; a resumed sweep keeps its own)")
     p.add_argument("--resume", action="store_true", help="run only the chunks missing from --out")
     p.add_argument("--yes", action="store_true", help="run a sweep larger than the safety bound (100,000 runs)")
     p.add_argument("--format", choices=PLOT_FORMATS, default="png", help="plot format")
@@ -48,6 +49,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         print(outcome.parquet)
     for path in plot_sweep(sweep, outcome.results, out / "plots", fmt=args.format):
         print(path)
+    say_failures(sweep, outcome.results)
     from jointlab.studies.realism_report import write_realism
 
     page = write_realism(sweep, outcome.results, out,
@@ -60,6 +62,17 @@ def cmd_sweep(args: argparse.Namespace) -> int:
               f"{outcome.results}); the other runs are complete", file=sys.stderr)
         return 1
     return 0
+
+
+def say_failures(sweep, results: Path) -> None:
+    """The line of diverged and missed runs per controller (stdout), and a warning (stderr) for
+    each gain set that diverged in every draw."""
+    from jointlab.studies.sweep import failure_summary, read_results
+
+    line, warnings = failure_summary(read_results(results), sweep)
+    print(line)
+    for text in warnings:
+        print(f"jointlab: sweep: warning: {text}", file=sys.stderr)
 
 
 def user_code_failures(results: Path) -> int:

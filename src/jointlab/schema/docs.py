@@ -116,7 +116,10 @@ def rows(model: type[Section], prefix: str = "") -> Iterator[tuple[str, ...]]:
         yield (f"`{path}`", kind, unit, _default(field), bounds, field.description or "")
         for sub in subs:
             nested.append((f"{path}[]" if _is_array(field) and doc is None else path, sub))
-    if model.OPEN:
+    if getattr(model, "OPEN_ROW", None):  # keys of a pattern the section documents itself
+        key, kind, what = model.OPEN_ROW
+        yield (f"`{prefix}{key}`", kind, "", "", "", what)
+    elif model.OPEN:
         what = ("the controller's gains, checked by its own Gains dataclass (docs/controllers.md)"
                 if model is sections.Controller else inspect.cleandoc(model.__doc__ or "").replace("\n", " "))
         yield (f"`{prefix}<name>`", "value" if model is sections.Controller else "list of 3 paths", "", "", "", what)

@@ -11,12 +11,13 @@ preset chosen for the arm) is checked by the reader of each kind with the same m
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Optional, Union
+import re
+from typing import Annotated, Any, ClassVar, Mapping, Optional, Union
 
-from pydantic import BeforeValidator, Discriminator, Field, Tag, ValidationInfo, model_validator
+from pydantic import BaseModel, BeforeValidator, Discriminator, Field, Tag, ValidationInfo, model_validator
 
 from jointlab.schema.core import (Choice, Doc, FilePath, Flag, Name, Number, Section, Seed, Strings, Text, Vector,
-                                  Whole, check_name, check_number, check_seed, check_whole, fail, is_whole,
+                                  Whole, check_name, check_number, check_seed, check_whole, fail, is_number, is_whole,
                                   resolve_path, shown)
 from jointlab.schema.boundaries import BoundariesFile
 from jointlab.schema.sections import (MAX_DURATION, Arm, Controller, Controllers, Initial, Mismatch, PlantEntry,
@@ -148,8 +149,101 @@ Gears = Annotated[Union[Annotated[Axis(lambda v: check_number(v, gt=0, le=1e6), 
                   BeforeValidator(_gears_shape), Doc("list of K_r or {min, max, count, spacing}")]
 
 
+#: A gain axis's key: ``<controller>.<gain>`` (the controller a label or a type, the gain a field name).
+GAIN_KEY = re.compile(r"^(?P<controller>[^\s]+)\.(?P<gain>[A-Za-z_][A-Za-z0-9_]*)$")
+
+
+def _gain_value(value: Any) -> Any:
+    """One value of a gain axis: a number, true/false, a string, or a (nested) list of numbers
+    (per joint, or pole pairs); what it must be is the controller's Gains' and constructor's to say."""
+    if isinstance(value, (list, tuple)):
+        if len(value) > MAX_AXIS:
+            fail(f"expected a number, a string or a list of numbers, got a list of {len(value)} values")
+        for item in value:
+            if not isinstance(item, (list, tuple)) and not (is_number(item) and not isinstance(item, bool)):
+                fail(f"expected a number, a string or a list of numbers (one per joint), got {shown(value)}")
+            _gain_value(item)
+        return value
+    if isinstance(value, (bool, str)) or is_number(value):
+        return value
+    fail(f"expected a number, a string or a list of numbers (one per joint), got {shown(value)}")
+
+
+def gain_axis(key: str, value: Any) -> tuple[Any, ...]:
+    """The values of the gain axis ``key``: a non-empty list of distinct values, in file order (the
+    sweep sorts an axis of numbers); errors name ``grid."<key>"[i]``."""
+    where = f'"{key}"'
+    if not isinstance(value, (list, tuple)) or not value:
+        fail(f"expected a non-empty list of gain values, got {shown(value)}", key=where)
+    if len(value) > MAX_AXIS:
+        fail(f"expected at most {MAX_AXIS} values, got {len(value)}", key=where)
+    out, seen = [], []
+    for i, item in enumerate(value):
+        try:
+            out.append(_gain_value(item))
+        except Exception as exc:  # noqa: BLE001 - a PydanticCustomError, named at its index
+            fail(exc.context["message"], key=f"{where}[{i}]")
+        text = repr(_frozen(item))
+        if text in seen:
+            fail(f"{item!r} is given twice; each value once", key=f"{where}[{i}]")
+        seen.append(text)
+    return tuple(out)
+
+
+def _frozen(value: Any) -> Any:
+    """``value`` with lists as tuples and numbers as floats (1 and 1.0 are one gain)."""
+    if isinstance(value, (list, tuple)):
+        return tuple(_frozen(v) for v in value)
+    return float(value) if is_number(value) and not isinstance(value, bool) else value
+
+
 class Grid(Section):
-    """The sweep's axes beyond experiments, plants and controllers."""
+    """The sweep's axes beyond experiments, plants and controllers; beside ``n_r``, ``seeds`` and
+    ``gear_ratios``, any number of gain axes ``"<controller>.<gain>" = [values]`` (the key quoted,
+    or as a table ``[grid.<controller>]`` of ``<gain> = [values]``): the controller a label of the
+    base files' ``[[controllers]]`` or a type they use, the gain a field of its Gains, each value
+    checked by that controller's own Gains and constructor (one number, one per joint, a list of
+    poles...)."""
+
+    OPEN = True
+    OPEN_ROW: ClassVar[tuple[str, str, str]] = ('"<controller>.<gain>"', "list of gain values",
+                "a gain axis: the controller a label (or type) of the base files' [[controllers]], the gain a "
+                "field of its Gains, each value checked by the controller (one number, one per joint, ...); "
+                "crossed with the other axes for that controller's runs")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _table(cls, data: Any) -> Any:
+        if isinstance(data, BaseModel):
+            return data
+        if not isinstance(data, Mapping):
+            fail(f"expected a table, got {shown(data)}")
+        out: dict[str, Any] = {}
+        for key, value in data.items():
+            if not isinstance(key, str):
+                fail(f"expected string keys, got {shown(key)}")
+            if key in cls.model_fields:
+                out[key] = value
+            elif "." not in key and isinstance(value, Mapping):  # [grid.pd] kp = [...]: the key "pd.kp"
+                for gain, values in value.items():
+                    if f"{key}.{gain}" in data or f"{key}.{gain}" in out:
+                        fail(f'is given twice (as "{key}.{gain}" and in [grid.{key}]); give each gain axis once',
+                             key=f'"{key}.{gain}"')
+                    out[f"{key}.{gain}"] = values
+            else:
+                out[key] = value
+        for key in list(out):
+            if key in cls.model_fields:
+                continue
+            if not GAIN_KEY.match(key):
+                fail(f"unknown key; expected one of: {', '.join(cls.model_fields)}, or a gain axis "
+                     '"<controller>.<gain>" = [values]', key=key if "." not in key else f'"{key}"')
+            out[key] = gain_axis(key, out[key])
+        return out
+
+    def gains(self) -> tuple[tuple[str, tuple[Any, ...]], ...]:
+        """The gain axes, ``(key, values)`` in file order."""
+        return tuple((k, v) for k, v in (self.model_extra or {}).items())
 
     n_r: Optional[Axis(lambda v: check_number(v, ge=0, le=10.0), "mismatch weights")] = Field(
         None, description="mismatch weights of eq. 29 (replace a base file's [mismatch])")

@@ -13,6 +13,7 @@ A sweep file (TOML) names base experiment files and the axes to vary::
     n_r = [0.0, 0.1, 0.2]               # mismatch weight of eq. 29 (replaces a base [mismatch])
     seeds = 20                          # or a list of seeds; one draw per (n_r, seed)
     gear_ratios = { min = 1.0, max = 100.0, count = 13, spacing = "log" }   # or a list
+    "pd.kp" = [200.0, 500.0, 1000.0]    # a gain axis: "<controller>.<gain>" = [values]
     [[plants]]                          # optional: a plant axis (else [plant], or each base file's own)
     name = "ideal"
     [[plants]]
@@ -20,13 +21,17 @@ A sweep file (TOML) names base experiment files and the axes to vary::
     preset = "realistic"                # jointlab.plant.presets, resolved for each experiment's arm
     preset_keys = ["torque_limit", "speed_limit"]
 
-One run is (experiment, plant, controller, K_r, n_r, seed). With ``gear_ratios`` the plant and the
+One run is (experiment, plant, controller, gains, K_r, n_r, seed). A gain axis ``"<c>.<g>"``
+varies gain ``g`` of the controller labelled ``c`` (or of every controller of type ``c``) and
+multiplies only that controller's runs; several are crossed with each other, and the table has one
+column per swept key, named as its key (NaN on the rows of other controllers). With ``gear_ratios`` the plant and the
 controller's model both get K_r on every joint with J_m fixed (armature K_r²·J_m), so the motor
 and the link are the same and only the transmission changes. Base files may be planar ``[arm]``
 or ``[robot]`` experiments (the 2R and the 7R in one sweep: the table has columns for the largest
 arm, NaN beyond a smaller arm's joints); gear ratios are swept on planar arms only. Runs are
-ordered by their coordinates (experiment, plant and controller in file order, then K_r, n_r, seed
-ascending), numbered,
+ordered by their coordinates (experiment, plant and controller in file order, then the gain axes in
+file order with their values ascending (file order for values that are not numbers), then K_r,
+n_r, seed ascending), numbered,
 and cut into chunks of consecutive runs; a chunk is one unit of work for an executor, written as
 ``DIR/chunks/chunk-NNNNN.csv`` atomically when it is done, so an interrupted sweep keeps every
 finished chunk and ``--resume`` runs only the others. Each run's numbers depend only on its
@@ -62,7 +67,7 @@ from jointlab.schema.sections import check_horizon
 MAX_RUNS_WITHOUT_YES = 100_000
 #: No sweep may have more runs than this.
 MAX_RUNS = 100_000_000
-#: Runs per chunk when --chunk-size is not given.
+#: The most runs per chunk when --chunk-size is not given (:func:`auto_chunk_size`).
 DEFAULT_CHUNK_SIZE = 64
 #: Default tolerance on the final |e| for "missed" [rad].
 DEFAULT_TOLERANCE = 1e-2
@@ -94,6 +99,10 @@ class Sweep:
         fingerprint: SHA-256 of the sweep and its base files, to refuse resuming another sweep.
         plants: names of the plant axis (``[[plants]]``), or (:data:`BASE_PLANT`,).
         plant_options: per experiment, the options of each plant (same order as ``plants``).
+        gain_axes: the gain axes, ``(key, values)`` in file order (``key`` is ``"<controller>.<gain>"``,
+            a column of the table; numbers sorted ascending).
+        gain_map: per experiment, per label of ``controllers``, the indices in ``gain_axes`` of the
+            axes that vary its gains (its runs are crossed with them alone).
     """
 
     name: str
@@ -110,10 +119,37 @@ class Sweep:
     source: Path | None = None
     plants: tuple[str, ...] = (BASE_PLANT,)
     plant_options: tuple[tuple[PlantOptions, ...], ...] = ()
+    gain_axes: tuple[tuple[str, tuple[Any, ...]], ...] = ()
+    gain_map: tuple[tuple[tuple[int, ...], ...], ...] = ()
 
     def __post_init__(self) -> None:
         if not self.plant_options:
             object.__setattr__(self, "plant_options", tuple((e.plant,) for e in self.experiments))
+        if not self.gain_map:
+            object.__setattr__(self, "gain_map", tuple(tuple(() for _ in labels) for labels in self.controllers))
+
+    @property
+    def gain_keys(self) -> tuple[str, ...]:
+        """The gain axes' keys (the table's gain columns, after ``seed``)."""
+        return tuple(k for k, _ in self.gain_axes)
+
+    @property
+    def columns(self) -> list[str]:
+        """The results table's columns."""
+        return columns(self.n, self.gain_keys)
+
+    def gain_field(self, key: str) -> str:
+        """The gain (a field of the controller's Gains) that the axis ``key`` varies."""
+        return key.rpartition(".")[2]
+
+    def _gain_sizes(self, e: int, c: int) -> list[int]:
+        return [len(self.gain_axes[a][1]) for a in self.gain_map[e][c]]
+
+    def _per_controller(self, e: int) -> list[int]:
+        """Runs of each controller of experiment ``e`` on one plant."""
+        g, r, s = self._axes()
+        base = len(g) * len(r) * len(s)
+        return [base * int(np.prod(self._gain_sizes(e, c), dtype=np.int64)) for c in range(len(self.controllers[e]))]
 
     @property
     def n(self) -> int:
@@ -124,8 +160,7 @@ class Sweep:
         return (self.gear_ratios or (None,), self.n_r or (None,), self.seeds or (None,))
 
     def _per_experiment(self) -> list[int]:
-        g, r, s = self._axes()
-        return [len(self.plants) * len(labels) * len(g) * len(r) * len(s) for labels in self.controllers]
+        return [len(self.plants) * sum(self._per_controller(e)) for e in range(len(self.controllers))]
 
     @property
     def total(self) -> int:
@@ -142,17 +177,28 @@ class Sweep:
             if i < count:
                 break
             i -= count
+        sizes = self._per_controller(e)
+        p, i = divmod(i, sum(sizes))
+        for c, count in enumerate(sizes):
+            if i < count:
+                break
+            i -= count
         i, s = divmod(i, len(seeds))
         i, r = divmod(i, len(nrs))
         i, g = divmod(i, len(gears))
-        p, c = divmod(i, len(self.controllers[e]))
-        return RunSpec(index, e, self.controllers[e][c], gears[g], nrs[r], seeds[s], p)
+        picked = []
+        for a in reversed(self.gain_map[e][c]):  # the first axis varies slowest
+            key, values = self.gain_axes[a]
+            i, v = divmod(i, len(values))
+            picked.append((key, values[v]))
+        return RunSpec(index, e, self.controllers[e][c], gears[g], nrs[r], seeds[s], p, tuple(reversed(picked)))
 
 
 @dataclass(frozen=True)
 class RunSpec:
     """One run's coordinates; ``experiment`` indexes :attr:`Sweep.experiments`, ``plant``
-    :attr:`Sweep.plants`; None: not swept."""
+    :attr:`Sweep.plants`; None: not swept; ``gains``: the swept gains of its controller as
+    ``(key, value)`` pairs."""
 
     index: int
     experiment: int
@@ -161,6 +207,7 @@ class RunSpec:
     n_r: float | None
     seed: int | None
     plant: int = 0
+    gains: tuple[tuple[str, Any], ...] = ()
 
 
 # --- parsing ----------------------------------------------------------------------------------
@@ -228,13 +275,110 @@ def parse_sweep(data: Mapping[str, Any], *, source: Path | None = None, fingerpr
                 except ConfigError as exc:
                     raise ConfigError(f"grid.gear_ratios: K_r = {g!r} on {e.name}: {exc}") from None
 
+    gain_axes, gain_map = _gain_axes(grid.gains(), exps, labels, options)
     sweep = Sweep(doc.name, doc.description, tuple(exps), labels, n_r, seeds, gears, doc.duration, doc.tolerance, doc.per_link,
-                  fingerprint, source, plant_names, options)
+                  fingerprint, source, plant_names, options, gain_axes, gain_map)
     if sweep.total > MAX_RUNS:
         raise ConfigError(f"grid: the sweep has {sweep.total} runs; at most {MAX_RUNS} are allowed")
     if sweep.total == 0:
         raise ConfigError("controllers: no base file has any of the listed controllers")
     return sweep
+
+
+def _numbers_only(values: tuple[Any, ...]) -> bool:
+    return all(isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool) for v in values)
+
+
+def _gain_axes(axes: tuple[tuple[str, tuple[Any, ...]], ...], exps: list[Experiment], labels: tuple[tuple[str, ...], ...],
+               options: tuple[tuple[PlantOptions, ...], ...]):
+    """Each gain axis resolved to the controllers it varies and its values checked by their Gains
+    and constructor (on each experiment's own controller model); -> (axes, map) for :class:`Sweep`.
+
+    ``"<c>.<g>"`` names a label ``c`` of the swept controllers if there is one, else every swept
+    controller whose type is ``c`` (as written, or the class's name). A ConfigError of the
+    controller's Gains or constructor is the file's error; any other failure of a design at one
+    value is left to that run (``build_error``)."""
+    if not axes:
+        return (), ()
+    from dataclasses import fields
+
+    from jointlab.control import controller_class, make_controller
+    from jointlab.experiments.models import controller_model
+    from jointlab.usercode import USER_ERRORS, is_user_class
+
+    specs = [{c.label: c for c in e.controllers} for e in exps]
+    swept = [(e, label) for e, ls in enumerate(labels) for label in ls]
+    classes: dict[tuple[int, str], type] = {}
+
+    def cls_of(e: int, label: str) -> type:
+        if (e, label) not in classes:
+            spec = specs[e][label]
+            classes[e, label] = controller_class(spec.type, where=f"{exps[e].name}: {label}.type")
+        return classes[e, label]
+
+    models: dict[int, Any] = {}
+    gain_map = [[[] for _ in ls] for ls in labels]
+    owner: dict[tuple[int, str, str], str] = {}  # (experiment, label, gain) -> the key that sweeps it
+    out = []
+    for a, (key, values) in enumerate(axes):
+        where = f'grid."{key}"'
+        name, _, gain = key.rpartition(".")
+        hits = [(e, label) for e, label in swept if label == name]
+        if not hits:
+            hits = [(e, label) for e, label in swept if str(specs[e][label].type) == name or cls_of(e, label).name == name]
+        if not hits:
+            known = sorted({label for _, label in swept} | {str(specs[e][label].type) for e, label in swept})
+            raise ConfigError(f"{where}: unknown controller {name!r}; expected a label or type of the sweep's controllers: "
+                              f"{', '.join(known)}")
+        for e, label in hits:
+            cls = cls_of(e, label)
+            names = [f.name for f in fields(cls.gains_type)]
+            if gain not in names:
+                raise ConfigError(f"{where}: unknown gain {gain!r} of {label} ({cls.gains_type.__name__}); expected one of: "
+                                  f"{', '.join(names) if names else 'no gains'}")
+            if (e, label, gain) in owner:
+                raise ConfigError(f"{where}: the gain {gain} of {label} is already swept by grid.\"{owner[e, label, gain]}\"")
+            owner[e, label, gain] = key
+            spec = specs[e][label]
+            if e not in models:
+                models[e] = controller_model(exps[e])
+            for i, value in enumerate(values):
+                try:
+                    with warnings.catch_warnings():
+                        warnings.simplefilter("ignore")
+                        make_controller(spec.type, {**spec.gains, gain: value}, models[e],
+                                        dt=options[e][0].control_period, where=label)
+                except ConfigError as exc:
+                    text = str(exc)
+                    for prefix in (f"{label}: ", f"{label}.{gain}: ", f"{cls.name}.{gain}: ", f"{label}.{gain}: "):
+                        text = text.removeprefix(prefix)
+                    raise ConfigError(f"{where}[{i}]: {text} ({label} on {exps[e].name})") from None
+                except (ModelError, ValueError, ArithmeticError, np.linalg.LinAlgError):
+                    continue  # a design that fails at this value: that run's build_error
+                except USER_ERRORS:
+                    if not is_user_class(cls):
+                        raise
+                    continue  # a user's constructor that raises: that run's user_code_error
+            c = labels[e].index(label)
+            gain_map[e][c].append(a)
+        out.append((key, tuple(sorted(values)) if _numbers_only(values) else values))
+    return tuple(out), tuple(tuple(tuple(m) for m in per) for per in gain_map)
+
+
+def gain_cell(value: Any) -> Any:
+    """A gain value as a cell of the table: a number as a float, anything else (a per-joint list,
+    poles, a string) as its JSON text, CSV-quoted."""
+    if isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool):
+        return float(value)
+    text = gain_text(value)
+    return '"' + text.replace('"', '""') + '"'
+
+
+def gain_text(value: Any) -> str:
+    """A gain value as text (what :func:`read_results` gives back for a cell that is not a number)."""
+    if isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool):
+        return f"{float(value):g}"
+    return json.dumps(value)
 
 
 def _plant_of(value: Any, exp: Experiment, where: str) -> PlantOptions:
@@ -264,10 +408,11 @@ def load_sweep(path: str | Path) -> Sweep:
 
 
 # --- one chunk of runs --------------------------------------------------------------------------
-def columns(n: int) -> list[str]:
-    """The results table's columns, in order, for an n-joint arm."""
+def columns(n: int, gain_keys: tuple[str, ...] = ()) -> list[str]:
+    """The results table's columns, in order, for an n-joint arm and the sweep's gain axes."""
     return (
         ["run", "experiment", "plant", "controller", "type", "gear", "n_r", "seed"]
+        + list(gain_keys)
         + [f"rms_e{i + 1}" for i in range(n)]
         + ["rms_e", "max_error", "final_error", "settling_time", "effort", "peak_torque", "peak_motor_speed",
            "saturated", "complete", "diverged", "missed", "failure", "fail_time"]
@@ -306,8 +451,10 @@ def _coordinates(sweep: Sweep, exp: Experiment, run: RunSpec, ctype: str, gears:
         n_r, seed = exp.mismatch.n_r, exp.mismatch.seed
     else:
         n_r, seed = 0.0, -1
+    mine = dict(run.gains)
     return {"run": run.index, "experiment": exp.name, "plant": sweep.plants[run.plant], "controller": run.controller,
-            "type": ctype, "gear": float(gear), "n_r": float(n_r), "seed": int(seed)}
+            "type": ctype, "gear": float(gear), "n_r": float(n_r), "seed": int(seed),
+            **{key: gain_cell(mine[key]) if key in mine else float("nan") for key in sweep.gain_keys}}
 
 
 def _row(coords: dict[str, Any], summary, n: int, tolerance: float) -> dict[str, Any]:
@@ -421,7 +568,8 @@ def run_chunk(task: ChunkTask) -> list[dict[str, Any]]:
                         models[key] = controller_model(_model_experiment(sweep, exp, run))
                     with warnings.catch_warnings():
                         warnings.simplefilter("ignore")
-                        ctrl = make_controller(spec.type, spec.gains, models[key], dt=dt, where=spec.label)
+                        gains = {**spec.gains, **{sweep.gain_field(k): v for k, v in run.gains}}
+                        ctrl = make_controller(spec.type, gains, models[key], dt=dt, where=spec.label)
                 except (ConfigError, ModelError, ValueError, ArithmeticError, np.linalg.LinAlgError):
                     rows[run.index] = _row(coord, None, sweep.n, sweep.tolerance)
                     continue
@@ -486,12 +634,23 @@ def manifest(sweep: Sweep, chunk_size: int) -> dict[str, Any]:
         "runs": sweep.total,
         "chunk_size": chunk_size,
         "chunks": chunk_count(sweep.total, chunk_size),
-        "columns": columns(sweep.n),
+        "columns": sweep.columns,
     }
 
 
-def prepare_output(out: Path, sweep: Sweep, chunk_size: int | None, *, resume: bool) -> int:
-    """Check or create ``out`` and its manifest ``sweep.json``; returns the chunk size to use."""
+def auto_chunk_size(total: int, workers: int, *, largest: int = DEFAULT_CHUNK_SIZE) -> int:
+    """Runs per chunk for ``total`` runs on ``workers`` workers: every worker gets a share (two
+    chunks each when there are runs enough, so that one slow chunk leaves no worker idle at the
+    end), and no chunk is longer than ``largest`` (the progress bar and ``--resume`` keep their
+    grain on large sweeps)."""
+    workers = max(1, int(workers))
+    slots = workers * (2 if total >= 4 * workers else 1)
+    return max(1, min(largest, -(-total // slots)))
+
+
+def prepare_output(out: Path, sweep: Sweep, chunk_size: int | None, *, resume: bool, workers: int = 1) -> int:
+    """Check or create ``out`` and its manifest ``sweep.json``; returns the chunk size to use
+    (``chunk_size``, else :func:`auto_chunk_size` for ``workers``; a resumed sweep keeps its own)."""
     from jointlab.io.outputs import write_json
 
     path = out / "sweep.json"
@@ -512,7 +671,7 @@ def prepare_output(out: Path, sweep: Sweep, chunk_size: int | None, *, resume: b
     if out.is_dir() and any(out.iterdir()):
         hint = "; pass --resume to finish it" if path.is_file() else ""
         raise ConfigError(f"--out: {str(out)!r} is not empty{hint}")
-    size = chunk_size or DEFAULT_CHUNK_SIZE
+    size = chunk_size or auto_chunk_size(sweep.total, workers)
     try:
         (out / "chunks").mkdir(parents=True, exist_ok=True)
         write_json(path, manifest(sweep, size))
@@ -521,10 +680,9 @@ def prepare_output(out: Path, sweep: Sweep, chunk_size: int | None, *, resume: b
     return size
 
 
-def write_chunk(out: Path, chunk: int, rows: list[dict[str, Any]], n: int) -> Path:
+def write_chunk(out: Path, chunk: int, rows: list[dict[str, Any]], cols: list[str]) -> Path:
     from jointlab.io.outputs import atomic_write_text, table_csv
 
-    cols = columns(n)
     ordered = [{k: r[k] for k in cols} for r in rows]
     return atomic_write_text(chunk_path(out, chunk), table_csv(ordered) if ordered else ",".join(cols) + "\n")
 
@@ -533,7 +691,7 @@ def concatenate(out: Path, sweep: Sweep, chunk_size: int) -> Path:
     """Join the chunk files, in order, into ``results.csv`` line by line (flat memory)."""
     from jointlab.io.outputs import atomic_target
 
-    header = ",".join(columns(sweep.n))
+    header = ",".join(sweep.columns)
     target = out / "results.csv"
     with atomic_target(target) as tmp, open(tmp, "w", encoding="utf-8") as dst:
         dst.write(header + "\n")
@@ -589,9 +747,41 @@ def _value(text: str) -> Any:
         return text
 
 
+def failure_summary(cols: Mapping[str, list[Any]], sweep: Sweep) -> tuple[str, list[str]]:
+    """What a sweep's table says of its failures: one line of the diverged and missed runs per
+    controller (in file order, over every experiment and plant), and one warning per gain set
+    (experiment, plant, controller and its swept gains, K_r) whose runs diverged in every draw."""
+    labels = list(dict.fromkeys(cols["controller"]))
+    diverged = [bool(v) for v in cols["diverged"]]
+    missed = [bool(v) for v in cols["missed"]]
+    parts = []
+    for label in labels:
+        rows = [i for i, c in enumerate(cols["controller"]) if c == label]
+        div = sum(diverged[i] for i in rows)
+        mis = sum(missed[i] for i in rows)
+        parts.append(f"{label} {div}/{len(rows)} diverged, {mis}/{len(rows)} missed")
+    line = f"{sweep.name}: " + ("; ".join(parts) if parts else "no runs") + f" (missed: diverged or final |e| > {sweep.tolerance:g} rad)"
+    warnings_out = []
+    if sweep.gain_axes:
+        groups: dict[tuple, list[int]] = {}
+        for i, c in enumerate(cols["controller"]):
+            gains = tuple((k, cols[k][i]) for k in sweep.gain_keys
+                          if not (isinstance(cols[k][i], float) and np.isnan(cols[k][i])))
+            if gains:
+                groups.setdefault((cols["experiment"][i], cols["plant"][i], c, gains, cols["gear"][i]), []).append(i)
+        for (exp, plant, label, gains, gear), rows in groups.items():
+            if all(diverged[i] for i in rows):
+                on = exp if len(sweep.plants) == 1 else f"{exp}/{plant}"
+                setting = ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}" for k, v in gains)
+                if sweep.gear_ratios is not None:
+                    setting += f", K_r = {gear:g}"
+                warnings_out.append(f"{label} with {setting} diverged in every draw ({len(rows)} of {len(rows)} runs) on {on}")
+    return line, warnings_out
+
+
 def pending_chunks(out: Path, sweep: Sweep, chunk_size: int) -> Iterator[int]:
     """Chunks whose file is missing or incomplete."""
-    header = ",".join(columns(sweep.n))
+    header = ",".join(sweep.columns)
     for c in range(chunk_count(sweep.total, chunk_size)):
         lo, hi = chunk_bounds(sweep, c, chunk_size)
         if not chunk_is_complete(chunk_path(out, c), header, hi - lo):
@@ -766,7 +956,7 @@ def run_sweep(
     for line in plant_findings(sweep):  # before any output: a spring the step cannot take raises
         echo(line)
     out = Path(out)
-    size = prepare_output(out, sweep, chunk_size, resume=resume)
+    size = prepare_output(out, sweep, chunk_size, resume=resume, workers=workers)
     for stray in (out / "chunks").glob(".*.part*"):  # temporaries of a killed run
         stray.unlink(missing_ok=True)
     todo = list(pending_chunks(out, sweep, size))
@@ -780,7 +970,7 @@ def run_sweep(
     done = [0]
 
     def on_done(task: ChunkTask, rows: list[dict[str, Any]]) -> None:
-        write_chunk(out, task.chunk, rows, sweep.n)
+        write_chunk(out, task.chunk, rows, sweep.columns)
         done[0] += len(rows)
         bar.update(len(rows))
         bar.set_postfix_str(f"{left - done[0]} left", refresh=False)

@@ -1,8 +1,14 @@
 """Figures of a sweep's results table (matplotlib Agg, imported on the first figure; files written atomically).
 
-* robustness (an n_r axis with more than one value): per experiment, one panel per controller with
+* robustness (an n_r axis, one value or more): per experiment, one panel per controller with
   box plots of the tracking error (‖rms e‖ over joints) against n_r, and one figure of the fraction
-  of runs that diverged or missed the tolerance against n_r, one line per controller;
+  of runs that diverged or missed the tolerance against n_r, one line per controller; also drawn,
+  from the table's n_r column, for a sweep whose axes call for no other figure (every grid has plots);
+* gain axes (``"<controller>.<gain>"``): per experiment and key, ‖rms e‖ and final |e| against the
+  gain's values, one curve per controller (and per value of that controller's other swept gains):
+  the median of the completed runs at each value with a band from their smallest to their largest
+  (the spread of the draws: n_r, seeds, K_r), a value where every run diverged marked ✕ at the top,
+  one where some did labelled with the count (``{experiment}-gain-{key}``);
 * gear trade-off (a K_r axis with more than one value): per experiment, final |e|, ‖rms e‖, peak
   |tau_m| and peak motor speed K_r|q̇| against K_r on log axes, one line per controller (the
   median over seeds); the title states what the data show for each controller, measured from the
@@ -24,7 +30,7 @@ from typing import TYPE_CHECKING, Any, Sequence
 import numpy as np
 
 from jointlab.viz.plots import colour_for, new_figure, save_figure
-from jointlab.studies.sweep import Sweep, read_results
+from jointlab.studies.sweep import Sweep, gain_text, read_results
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -252,6 +258,117 @@ def plant_heatmap(cols: dict[str, list[Any]], experiments: Sequence[str], plants
     return fig
 
 
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
+
+
+def _matches(column: list[Any], value: Any) -> np.ndarray:
+    """Rows of a gain column (as :func:`read_results` gives it) that hold ``value``."""
+    if _is_number(value):
+        col = np.asarray([float(v) if _is_number(v) else np.nan for v in column])
+        return np.isclose(col, float(value), rtol=1e-12, atol=0.0)
+    text = gain_text(value)
+    return np.asarray([v == text for v in column])
+
+
+def _present(column: list[Any]) -> np.ndarray:
+    return np.asarray([not (_is_number(v) and np.isnan(v)) for v in column])
+
+
+def gain_series(cols: dict[str, list[Any]], experiment: str, key: str, values: Sequence[Any], label: str,
+                metric: str, where: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """Per value of the gain axis ``key``: the median, smallest and largest ``metric`` of the
+    completed runs of ``label`` on ``experiment`` (NaN where none), and the counts of runs and of
+    diverged runs; ``where`` narrows the rows (a value of the controller's other gains)."""
+    base = _select(cols, experiment=experiment, controller=label)
+    if where is not None:
+        base &= where
+    vals = np.asarray(cols[metric], float)
+    complete = np.asarray(cols["complete"], bool)
+    diverged = np.asarray(cols["diverged"], bool)
+    out = {k: np.full(len(values), np.nan) for k in ("median", "low", "high")}
+    out["runs"] = np.zeros(len(values), int)
+    out["diverged"] = np.zeros(len(values), int)
+    for j, value in enumerate(values):
+        rows = base & _matches(cols[key], value)
+        ok = rows & complete & np.isfinite(vals)
+        out["runs"][j] = int(rows.sum())
+        out["diverged"][j] = int((rows & diverged).sum())
+        if ok.any():
+            out["median"][j] = float(np.median(vals[ok]))
+            out["low"][j], out["high"][j] = float(vals[ok].min()), float(vals[ok].max())
+    return out
+
+
+GAIN_METRICS = (("rms_e", "‖rms e‖ [rad]"), ("final_error", "final |e| [rad]"))
+_STYLES = ("-", "--", ":", "-.")
+
+
+def gain_figure(cols: dict[str, list[Any]], experiment: str, key: str, values: Sequence[Any], other_keys: Sequence[str],
+                tolerance: float) -> Figure | None:
+    """‖rms e‖ and final |e| against the gain axis ``key`` for every controller of ``experiment``
+    it varies (None if it varies none): the median over the runs at each value and a band from
+    their smallest to their largest; one curve per value of the controller's other swept gains
+    (``other_keys``); ✕ at the top: every run at that value diverged."""
+    from matplotlib.transforms import blended_transform_factory
+
+    mine = _select(cols, experiment=experiment) & _present(cols[key])
+    labels = [c for c in _labels(cols, experiment) if (mine & _select(cols, controller=c)).any()]
+    if not labels:
+        return None
+    numeric = all(_is_number(v) for v in values)
+    x = np.asarray([float(v) for v in values]) if numeric else np.arange(len(values), dtype=float)
+    log_x = numeric and len(values) > 1 and x.min() > 0 and x.max() / x.min() >= 10
+    fig = new_figure(figsize=(11, 4.2), layout="constrained")
+    axes = fig.subplots(1, 2)
+    for label in labels:
+        rows = mine & _select(cols, controller=label)
+        others = [k for k in other_keys if _present(cols[k])[rows].any()]
+        combos = list(dict.fromkeys(tuple(cols[k][i] for k in others) for i in np.flatnonzero(rows)))
+        for n_combo, combo in enumerate(combos):
+            where = np.ones(len(cols["run"]), dtype=bool)
+            for k, v in zip(others, combo):
+                where &= np.asarray([c == v for c in cols[k]])
+            name = label + (" (" + ", ".join(f"{k} = {_short(v)}" for k, v in zip(others, combo)) + ")" if others else "")
+            style = _STYLES[n_combo % len(_STYLES)]
+            for ax, (metric, _) in zip(axes, GAIN_METRICS):
+                ser = gain_series(cols, experiment, key, values, label, metric, where)
+                colour = colour_for(label)
+                ax.plot(x, ser["median"], marker="o", linestyle=style, color=colour, label=name, gid=name, markersize=4)
+                ax.fill_between(x, ser["low"], ser["high"], color=colour, alpha=0.15, linewidth=0)
+                top = blended_transform_factory(ax.transData, ax.transAxes)
+                for j in np.flatnonzero(ser["diverged"]):
+                    lost, runs = int(ser["diverged"][j]), int(ser["runs"][j])
+                    text = "✕" if lost == runs else f"{lost}/{runs} div."
+                    ax.text(x[j], 0.97 - 0.06 * n_combo, text, transform=top, ha="center", va="top", fontsize=8,
+                            color=colour)
+    for ax, (metric, ylabel) in zip(axes, GAIN_METRICS):
+        ax.set_ylabel(ylabel + " (median, range of the runs)")
+        ax.set_xlabel(key)
+        if any(line.get_ydata().size and np.nanmin(np.r_[line.get_ydata(), np.inf]) > 0 for line in ax.get_lines()):
+            ax.set_yscale("log")
+        if log_x:
+            ax.set_xscale("log")
+        if not numeric:
+            ax.set_xticks(x, [_short(gain_text(v)) for v in values], rotation=20, ha="right", fontsize=7)
+        ax.grid(True, which="both", alpha=0.3)
+    axes[1].axhline(tolerance, color="0.4", linewidth=0.8, linestyle="--")
+    axes[1].legend(fontsize=7, loc="lower right")
+    fig.suptitle(f"{experiment}: {key}; ✕ = every run at that value diverged (dashed: tolerance {tolerance:g} rad)", fontsize=9)
+    return fig
+
+
+def _short(value: Any, width: int = 24) -> str:
+    text = f"{value:g}" if _is_number(value) else str(value)
+    return text if len(text) <= width else text[: width - 1] + "…"
+
+
+def _file_part(key: str) -> str:
+    import re
+
+    return re.sub(r"[^A-Za-z0-9_.-]", "_", key)
+
+
 def plot_sweep(sweep: Sweep, results: str | Path, out_dir: str | Path, *, fmt: str = "png") -> list[Path]:
     """Every figure the sweep's axes call for, written to ``out_dir``; returns the paths."""
     cols = read_results(results)
@@ -264,10 +381,15 @@ def plot_sweep(sweep: Sweep, results: str | Path, out_dir: str | Path, *, fmt: s
         for plant in plants:
             sub = cols if len(plants) == 1 else _subset(cols, _select(cols, plant=plant))
             stem = exp if len(plants) == 1 else f"{exp}-{plant}"
-            if sweep.n_r is not None and len(sweep.n_r) > 1:
-                figs.update({k.replace(exp, stem, 1): v for k, v in robustness_figures(sub, exp, sweep.tolerance).items()})
+            drawn = len(figs)
             if sweep.gear_ratios is not None and len(sweep.gear_ratios) > 1:
                 figs[f"{stem}-gear-tradeoff"] = gear_figure(sub, exp)
+            for key, values in sweep.gain_axes:
+                fig = gain_figure(sub, exp, key, values, [k for k in sweep.gain_keys if k != key], sweep.tolerance)
+                if fig is not None:
+                    figs[f"{stem}-gain-{_file_part(key)}"] = fig
+            if sweep.n_r is not None or (len(figs) == drawn and len(plants) == 1):  # every grid draws something
+                figs.update({k.replace(exp, stem, 1): v for k, v in robustness_figures(sub, exp, sweep.tolerance).items()})
         for name, fig in figs.items():
             paths.append(save_figure(fig, out_dir / f"{name}.{fmt}", fmt))
     if len(plants) > 1:
