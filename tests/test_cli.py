@@ -52,7 +52,8 @@ def test_every_command_has_its_module_and_help():
     from jointlab.cli.main import COMMANDS, build_parser
 
     names = [m.__name__.rsplit(".", 1)[1] for m in COMMANDS]
-    assert names == ["check", "run", "reproduce", "report", "plot", "video", "calibrate", "tune", "sweep", "bench"]
+    assert names == ["check", "run", "reproduce", "report", "plot", "video", "calibrate", "tune", "sweep", "boundaries",
+                     "bench", "examples"]
     sub = next(a for a in build_parser()._actions if a.dest == "command")
     assert list(sub.choices) == names
 
