@@ -152,7 +152,8 @@ def markdown(rows: Sequence[dict], *, command: str, commit: str, figure_path: st
     if measured:
         cost = (f"\n\nThe bisection ran {measured['trials']} trials in {measured['steps']} steps as {measured['batches']} "
                 f"batches (largest {measured['largest_batch']} runs); {measured['wall_s']:.1f} s in all, of which "
-                f"{measured['batch_s']:.1f} s in the batches and {measured['predict_s']:.1f} s predicting.")
+                f"{measured['batch_s']:.1f} s in the batches, and beside them, in a worker process, {measured['predict_s']:.1f} s "
+                "predicting.")
     return (f"*Written by `{command}` at commit {commit}, from its boundaries.json (not by hand).*\n\n"
             + page.INTRO.format(command=command)
             + "\n\n## Predicted against measured\n\n" + page.TABLE_INTRO.format(command=command) + "\n\n"
