@@ -58,8 +58,10 @@ def _labels(cols: dict[str, list[Any]], experiment: str) -> list[str]:
     return seen
 
 
-def robustness_figures(cols: dict[str, list[Any]], experiment: str, tolerance: float) -> dict[str, Figure]:
-    """Box plots of ‖rms e‖ against n_r per controller, and failure fractions against n_r."""
+def robustness_figures(cols: dict[str, list[Any]], experiment: str, tolerance: float, *,
+                       over: str = "seeds") -> dict[str, Figure]:
+    """Box plots of ‖rms e‖ against n_r per controller, and failure fractions against n_r; ``over``
+    names what each box pools (the seeds, and the swept gains of a sweep with gain axes)."""
     labels = _labels(cols, experiment)
     n_r = np.asarray(cols["n_r"], float)
     err = np.asarray(cols["rms_e"], float)
@@ -88,7 +90,7 @@ def robustness_figures(cols: dict[str, list[Any]], experiment: str, tolerance: f
         ax.set_ylabel("‖rms e‖ [rad] (completed runs)")
     for ax in axes.flat[len(labels):]:
         ax.set_visible(False)
-    box.suptitle(f"{experiment}: tracking error against model mismatch n_r (one box per n_r, over seeds)")
+    box.suptitle(f"{experiment}: tracking error against model mismatch n_r (one box per n_r, over {over})")
 
     frac = new_figure(figsize=(9, 3.6), layout="constrained")
     a1, a2 = frac.subplots(1, 2, sharey=True)
@@ -389,7 +391,9 @@ def plot_sweep(sweep: Sweep, results: str | Path, out_dir: str | Path, *, fmt: s
                 if fig is not None:
                     figs[f"{stem}-gain-{_file_part(key)}"] = fig
             if sweep.n_r is not None or (len(figs) == drawn and len(plants) == 1):  # every grid draws something
-                figs.update({k.replace(exp, stem, 1): v for k, v in robustness_figures(sub, exp, sweep.tolerance).items()})
+                over = "seeds and swept gains" if sweep.gain_axes else "seeds"
+                figs.update({k.replace(exp, stem, 1): v for k, v in
+                             robustness_figures(sub, exp, sweep.tolerance, over=over).items()})
         for name, fig in figs.items():
             paths.append(save_figure(fig, out_dir / f"{name}.{fmt}", fmt))
     if len(plants) > 1:
