@@ -352,6 +352,13 @@ def test_gains_of_one_controller_cross_and_a_table_form_is_the_same(tmp_path):
     combos = {r.gains for r in (quoted.run(i) for i in range(quoted.total)) if r.controller == "pd"}
     assert combos == {(("pd.kp", kp), ("pd.kd", kd)) for kp in (200.0, 500.0) for kd in (50.0, 100.0)}
     assert quoted.columns[8:10] == ["pd.kp", "pd.kd"]
+    # crossed with gear ratios and plants too, where they exist: every coordinate once
+    crossed = load_sweep(write(tmp_path, text.replace("n_r = [0.2]", "gear_ratios = [2.0, 4.0]\nn_r = [0.2]")
+                               + '[[plants]]\nname = "ideal"\n[[plants]]\nname = "slow"\ndelay_periods = 1\n', "crossed.toml"))
+    assert crossed.total == 2 * 2 * quoted.total
+    keys = [(r.plant, r.controller, r.gains, r.gear, r.seed) for r in (crossed.run(i) for i in range(crossed.total))]
+    assert len(set(keys)) == crossed.total
+    assert {k[3] for k in keys} == {2.0, 4.0} and {k[0] for k in keys} == {0, 1}
 
 
 def test_a_gain_set_that_diverges_in_every_draw_is_warned(tmp_path, capsys):
