@@ -391,3 +391,40 @@ def test_report_html_reads_but_writes_nothing(folder, tmp_path):
     before = sorted((p.relative_to(copy), p.stat().st_mtime_ns) for p in copy.rglob("*"))
     assert "regulation" in report_html(copy)
     assert sorted((p.relative_to(copy), p.stat().st_mtime_ns) for p in copy.rglob("*")) == before
+
+
+# --- the matplotlib figures: titles that fit, distinct colour-blind-safe colours ---------------------------
+def test_a_long_title_fits_inside_every_figure(folder):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.text import Text
+
+    from jointlab.io.runs import load_experiment
+    from jointlab.viz.plots import build_figures
+
+    title = "Regulation to q_d = (pi/2, -pi/2), nominal model, with a long description (report 4.2, Figs. 7-8)"
+    figures = build_figures(load_experiment(folder / "regulation"), title=title,
+                            comparisons=[("fbl_vs_pd", ["fbl", "pd"])])
+    for name, fig in figures.items():
+        canvas = FigureCanvasAgg(fig)
+        canvas.draw()
+        renderer = canvas.get_renderer()
+        texts = [t for t in fig.findobj(Text) if t.get_text() == fig.get_suptitle() and t.get_text()]
+        assert texts, name
+        box = texts[0].get_window_extent(renderer)
+        width, height = fig.bbox.width, fig.bbox.height
+        assert box.x0 >= 0 and box.x1 <= width and box.y1 <= height, (name, box, width)
+        top_of_axes = max(ax.get_window_extent(renderer).y1 for ax in fig.axes)
+        assert box.y0 > top_of_axes, name  # above the axes, not over them
+        assert " ".join(fig.get_suptitle().split()).startswith(title[:60])
+
+
+def test_known_controllers_get_distinct_colours_from_the_safe_palettes():
+    from jointlab.viz.plots import CONTROLLER_COLOURS, FALLBACK_COLOURS, colour_for
+
+    okabe_ito = {"#E69F00", "#56B4E9", "#009E73", "#F0E442", "#0072B2", "#D55E00", "#CC79A7"}
+    tol_muted = {"#CC6677", "#332288", "#DDCC77", "#117733", "#88CCEE", "#882255", "#44AA99", "#999933", "#AA4499"}
+    colours = list(CONTROLLER_COLOURS.values())
+    assert len(set(colours)) == len(colours) and not set(colours) & set(FALLBACK_COLOURS)
+    assert {c for c in colours if c != "#777777"} <= okabe_ito | tol_muted
+    shipped_extra = ["pd_stiff", "pp_dr_ff", "pp_dr_meas"]  # labels of the shipped tracking experiment
+    assert len({colour_for(n) for n in shipped_extra}) == 3

@@ -222,11 +222,37 @@ def _tame_spikes(ax, runs: Sequence[RunData], key: str, j: int) -> None:
         ax.set_ylabel(f"{ax.get_ylabel()} (symlog)")
 
 
+#: Suptitle font size [pt] and the average glyph width of the default font [em]: what
+#: :func:`fitted_title` wraps with.
+TITLE_PT = 13.0
+_GLYPH_EM = 0.56
+
+
+def fitted_title(title: str, width_in: float, *, fontsize: float = TITLE_PT) -> str:
+    """``title`` wrapped at spaces (at most 3 lines, the rest cut with "…") so that it fits a figure
+    ``width_in`` inches wide at ``fontsize`` points: a long experiment title is not clipped."""
+    import textwrap
+
+    chars = max(20, int((width_in - 0.3) * 72 / (fontsize * _GLYPH_EM)))
+    lines = textwrap.wrap(title, chars, break_on_hyphens=False) or [""]
+    if len(lines) > 3:
+        lines = lines[:3]
+        lines[-1] = lines[-1][:chars - 1] + "…"
+    return "\n".join(lines)
+
+
+def _suptitle(fig: Figure, title: str) -> None:
+    fig.suptitle(fitted_title(title, fig.get_size_inches()[0]), fontsize=TITLE_PT)
+
+
 def _fixed_layout(fig: Figure, *, left: float, wspace: float = 0.0) -> None:
     """Margins in inches turned into fractions: a fixed layout costs one draw, where a layout
-    engine ("constrained", "tight") draws every figure twice -- most of the time of a reproduce."""
+    engine ("constrained", "tight") draws every figure twice -- most of the time of a reproduce.
+    The top margin grows with the lines of the suptitle."""
     w, h = fig.get_size_inches()
-    fig.subplots_adjust(left=left / w, right=1 - 0.15 / w, bottom=0.55 / h, top=1 - 0.55 / h, hspace=0.22,
+    lines = fig.get_suptitle().count("\n") + 1 if fig.get_suptitle() else 1
+    top = 0.35 + 0.24 * lines
+    fig.subplots_adjust(left=left / w, right=1 - 0.15 / w, bottom=0.55 / h, top=1 - top / h, hspace=0.22,
                         wspace=wspace)
 
 
@@ -241,7 +267,7 @@ def _series_figure(runs: Sequence[RunData], key: str, title: str, *, targets: bo
         ax.set_ylabel(_YLABELS[key].format(j=j + 1))
         _tame_spikes(ax, runs, key, j)
     axes[0, 0].legend(loc="best", fontsize="small", ncols=2 if len(runs) > 4 else 1)
-    fig.suptitle(title)
+    _suptitle(fig, title)
     _fixed_layout(fig, left=0.85)
     return fig
 
@@ -261,7 +287,7 @@ def _comparison_figure(runs: Sequence[RunData], title: str, *, reuse: bool = Fal
         # the automatic placement gives the same pixels at a quarter of the figure's draw time)
         axes[0, c].set_title(heading, fontsize="medium", y=1.0)
     axes[0, 0].legend(loc="best", fontsize="small")
-    fig.suptitle(title)
+    _suptitle(fig, title)
     _fixed_layout(fig, left=0.85, wspace=0.28)
     return fig
 

@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
 
-from jointlab.viz.plots import colour_for, new_figure, save_figure
+from jointlab.viz.plots import colour_for, fitted_title, new_figure, save_figure
 from jointlab.studies.sweep import Sweep, gain_text, read_results
 
 if TYPE_CHECKING:
@@ -41,6 +41,12 @@ GEAR_METRICS = (
     ("peak_torque", "peak |τ_m| [N·m]"),
     ("peak_motor_speed", "peak motor speed K_r|q̇| [rad/s]"),
 )
+
+
+def _title(fig, text: str, *, fontsize: float = 12.0) -> None:
+    """A suptitle each of whose lines is wrapped to the figure's width (never clipped at its sides)."""
+    width = fig.get_size_inches()[0]
+    fig.suptitle("\n".join(fitted_title(line, width, fontsize=fontsize) for line in text.split("\n")), fontsize=fontsize)
 
 
 def _select(cols: dict[str, list[Any]], **where: Any) -> np.ndarray:
@@ -90,7 +96,7 @@ def robustness_figures(cols: dict[str, list[Any]], experiment: str, tolerance: f
         ax.set_ylabel("‖rms e‖ [rad] (completed runs)")
     for ax in axes.flat[len(labels):]:
         ax.set_visible(False)
-    box.suptitle(f"{experiment}: tracking error against model mismatch n_r (one box per n_r, over {over})")
+    _title(box, f"{experiment}: tracking error against model mismatch n_r (one box per n_r, over {over})")
 
     frac = new_figure(figsize=(9, 3.6), layout="constrained")
     a1, a2 = frac.subplots(1, 2, sharey=True)
@@ -108,7 +114,7 @@ def robustness_figures(cols: dict[str, list[Any]], experiment: str, tolerance: f
         ax.grid(True, alpha=0.3)
     a1.set_ylabel("fraction of runs")
     a2.legend(fontsize=8)
-    frac.suptitle(f"{experiment}: failures against model mismatch n_r")
+    _title(frac, f"{experiment}: failures against model mismatch n_r")
     return {f"{experiment}-error-vs-nr": box, f"{experiment}-failures-vs-nr": frac}
 
 
@@ -164,7 +170,7 @@ def gear_figure(cols: dict[str, list[Any]], experiment: str) -> Figure:
     for label, f in findings.items():
         lines.append(f"{label}: final|e| ×{f['final_error']:.2g}, rms ×{f['rms_e']:.2g}, "
                      f"motor speed ×{f['peak_motor_speed']:.2g}")
-    fig.suptitle(f"{experiment}: change from the smallest to the largest K_r (median over runs)\n" + "\n".join(lines), fontsize=9)
+    _title(fig, f"{experiment}: change from the smallest to the largest K_r (median over runs)\n" + "\n".join(lines), fontsize=9)
     return fig
 
 
@@ -255,7 +261,7 @@ def plant_heatmap(cols: dict[str, list[Any]], experiments: Sequence[str], plants
     if image is not None:
         bar = fig.colorbar(image, ax=axes, shrink=0.8, pad=0.01)
         bar.set_label(f"{HEATMAP_METRICS[metric]} (median of completed runs)")
-    fig.suptitle((title + "\n" if title else "") + f"colour: {HEATMAP_METRICS[metric]}; ✕ on grey: diverged; red frame: missed "
+    _title(fig, (title + "\n" if title else "") + f"colour: {HEATMAP_METRICS[metric]}; ✕ on grey: diverged; red frame: missed "
                  f"(diverged or final |e| > {tolerance:g} rad)", fontsize=9)
     return fig
 
