@@ -37,8 +37,9 @@ hi = 100.0
 """
 
 
-def runs_alone(path: Path, rows_json: list[dict]) -> tuple[float, int]:
-    """(seconds, count) of the command's trials run one by one with ``simulate`` (that call timed only)."""
+def runs_alone(path: Path, rows_json: list[dict]) -> tuple[float, float, int]:
+    """(wall seconds, CPU seconds, count) of the command's trials run one by one with ``simulate``
+    (that call timed only)."""
     import numpy as np
 
     from jointlab.analysis.files import load_rows
@@ -47,18 +48,19 @@ def runs_alone(path: Path, rows_json: list[dict]) -> tuple[float, int]:
     from jointlab.sim.references import Constant
 
     specs = {s.name: s for s in load_rows(path).rows}
-    total, count = 0.0, 0
+    total, cpu, count = 0.0, 0.0, 0
     for r in rows_json:
         spec = specs[r["row"]]
         for value, _, _ in r["trials"]:
             c, p, q0, duration, _ = trial(spec, value)
             ref = Constant(build(spec).q_d)
             with np.errstate(over="ignore", invalid="ignore", divide="ignore", under="ignore"), mujoco_warnings_to_the_run():
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.process_time()
                 simulate(p, c, ref, duration=duration, q0=q0)
                 total += time.perf_counter() - t0
+                cpu += time.process_time() - c0
             count += 1
-    return total, count
+    return total, cpu, count
 
 
 def boundaries_target(*, quick: bool) -> Target:
@@ -78,15 +80,18 @@ def boundaries_target(*, quick: bool) -> Target:
                           measured=job, note=f"the command failed: {job.get('error', '')}")
         rows = json.loads((out / "boundaries.json").read_text())
         cost = json.loads((out / "cost.json").read_text())
-        alone, count = runs_alone(path, rows)
+        alone, alone_cpu, count = runs_alone(path, rows)
     ratio = job["wall_s"] / alone if alone > 0 else float("nan")
+    cpu_ratio = job["cpu_s"] / alone_cpu if alone_cpu > 0 else float("nan")
     scope = "quick: 2 rows of the 2R" if quick else f"experiments/boundaries.toml ({len(rows)} rows)"
     return target(
         "boundaries", "jointlab boundaries within 2x the raw cost of its runs", ratio, 2.0,
         measured={"command": job["command"], "wall_s": job["wall_s"], "cpu_s": job["cpu_s"], "trials": cost["trials"],
-                  "batches": cost["batches"], "predict_s": cost["predict_s"], "batch_s": cost["batch_s"]},
+                  "batches": cost["batches"], "predict_s": cost["predict_s"], "batch_s": cost["batch_s"],
+                  "cpu_ratio": cpu_ratio},
         baseline={"what": "the same trials, each one simulate() call in the bench's process, only that call timed",
-                  "seconds": alone, "runs": count},
+                  "seconds": alone, "cpu_s": alone_cpu, "runs": count},
         profile=(f"predictions on the linear model {cost['predict_s']:.1f} s, batched runs {cost['batch_s']:.1f} s, "
                  f"of {job['wall_s']:.1f} s wall; the rest is start-up, rest points, files and the figure"),
-        note=f"{_machine()}; {scope}; one process timed")
+        note=f"{_machine()}; {scope}; one process timed; the value is wall over wall (cpu_ratio: the command's CPU "
+             "time, its worker's included, over the runs' own)")
