@@ -481,3 +481,23 @@ def test_jointlab_examples_copies_the_examples_and_refuses_to_overwrite(tmp_path
     (tmp_path / "afile").write_text("x")
     proc = jointlab("examples", str(tmp_path / "afile"), cwd=tmp_path)
     assert proc.returncode == 2 and "is not a folder" in proc.stderr
+
+
+def test_slotine_li_runs_unchanged_on_the_iiwa14():
+    """The same class on a 7R arm (a [robot] file): Λ = 20 1/s, so an initial error is down by
+    e^(−20·0.8) long before the end; the final error is below 1e-3 rad on every joint."""
+    import dataclasses
+
+    sys.path.insert(0, str(EXAMPLES))
+    try:
+        import jointlab
+        from slotine_li import SlotineLi, SlotineLiGains
+    finally:
+        sys.path.remove(str(EXAMPLES))
+    exp = jointlab.load("iiwa14_tracking", controllers=["fbl"])
+    exp = dataclasses.replace(jointlab.with_controller(exp, SlotineLi, SlotineLiGains(lam=20.0, kd=100.0)), duration=1.0)
+    with jointlab.run(exp) as res:
+        run = res["slotine_li"]
+        assert run.complete and run.q.shape == (1001, 7)
+        assert np.abs(run.e[-1]).max() < 1e-3
+        assert run.frame()[[f"s{j}" for j in range(1, 8)]].shape == (1001, 7)
