@@ -19,6 +19,7 @@ from jointlab.arm.params import ArmParams, perturb
 from jointlab.arm.urdf import arm_urdf, drives_from_urdf, params_from_urdf
 from jointlab.errors import ModelError
 from jointlab.model.pinocchio_model import ControllerModel
+from jointlab.plant import realism
 from jointlab.plant.mujoco_plant import Plant
 from jointlab.plant.options import Payload, PlantOptions
 
@@ -133,7 +134,6 @@ def test_a_plant_with_realism_is_written_exactly(options: PlantOptions) -> None:
     plant = Plant.from_params(_awkward_params(), options=options)  # rotor bodies, tendons, a payload
     spec = arm_spec(_awkward_params())
     options.apply(spec)
-    from jointlab.plant import realism
     realism.apply(spec, options)
     assert _numeric_fields(mujoco.MjModel.from_xml_string(plant.xml)) == _numeric_fields(spec.compile())
     assert plant.xml == mjcf_text(mujoco.MjSpec.from_string(plant.xml))  # the text is a fixed point
@@ -162,9 +162,11 @@ _USER_FILE = """<mujoco model="user">
 
 def test_a_users_file_is_written_exactly() -> None:
     spec = mujoco.MjSpec.from_string(_USER_FILE)
-    assert "0.333333 " in spec.to_xml() or "0.333333\"" in spec.to_xml()  # MuJoCo's writer alone loses digits
+    assert 'damping="0.333333"' in spec.to_xml()  # MuJoCo's writer alone loses digits
     text = mjcf_text(spec)  # raises ModelError unless every compiled number reads back bit for bit
-    assert _numeric_fields(mujoco.MjModel.from_xml_string(text)) == _numeric_fields(mujoco.MjModel.from_xml_string(_USER_FILE))
+    assert 'damping="0.3333333333333333"' in text and 'mass="1.2345678901234567"' in text  # the geom's, from the spec
+    expected = _numeric_fields(mujoco.MjModel.from_xml_string(_USER_FILE))
+    assert _numeric_fields(mujoco.MjModel.from_xml_string(text)) == expected
 
 
 def test_a_number_the_writer_cannot_place_is_refused() -> None:

@@ -20,8 +20,9 @@ options, materials, motors) are shared with :mod:`jointlab.arm.iiwa`.
 
 from __future__ import annotations
 
+import functools
 import re
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 
 import mujoco
 import numpy as np
@@ -229,7 +230,7 @@ def _fields(owner: object) -> Iterator[tuple[str, object]]:
                 yield name, value
 
 
-# --- full precision from the compiled model --------------------------------------------------
+# --- full precision from the compiled model and the spec -------------------------------------
 # MuJoCo's XML writer prints C's "%g" (6 significant digits; an entry far below the largest of its
 # vector prints as 0) and has no public setting for more. Each element it writes is matched to its
 # object (by name, else by its place among the elements of its kind: the depth-first order the
@@ -270,9 +271,11 @@ _NAMES = frozenset({"name", "class", "childclass", "joint", "joint1", "joint2", 
                     "geom1", "geom2", "objname", "refname", "actuator", "camera", "light", "prefix", "file", "model"})
 #: Relative size below which MuJoCo's writer prints an entry of a vector as 0.
 _WRITER_ZERO = 1e-10
-#: Candidate vectors in tiers, tried in turn: the compiled model's fields of the element, its spec's
-#: (values the compiler consumes, such as a geom's ``mass``), then what the compiler derived.
-Tiers = tuple[list[tuple[str, np.ndarray]], ...]
+#: Candidate (name, vector) pairs in tiers, tried in turn: the compiled model's fields of the element,
+#: its spec's (values the compiler consumes, such as a geom's ``mass``; read only when needed, as
+#: reading a spec element's fields is slow), then what the compiler derived.
+Named = list[tuple[str, np.ndarray]]
+Tiers = tuple[Named | Callable[[], Named], ...]
 #: Derived fields whose names do not end in 0 (as ``light_dir0``, ``dof_M0``, ``cam_pos0`` do).
 _DERIVED = frozenset({"subtreemass"})
 
@@ -365,55 +368,58 @@ class _Rows:
     def __init__(self, spec: mujoco.MjSpec, model: mujoco.MjModel) -> None:
         self.spec, self.model = spec, model
         self._elements: dict[str, dict[int, object]] = {}
-        self._by_prefix: dict[str, list[tuple[str, np.ndarray]]] = {}
+        self._by_prefix: dict[str, Named] = {}
         for name, value in _fields(model):
             if isinstance(value, np.ndarray) and value.dtype.kind == "f" and value.ndim and "_" in name:
                 self._by_prefix.setdefault(name[:name.index("_") + 1], []).append((name, value))
 
-    def of(self, prefix: str, count: str, index: int) -> list[tuple[str, np.ndarray]]:
+    def of(self, prefix: str, count: str, index: int) -> Named:
         n = getattr(self.model, count)
         if not 0 <= index < n:
             return []
         return [(name.removeprefix(prefix), value[index].ravel()) for name, value in self._by_prefix.get(prefix, ())
                 if value.shape[0] == n]
 
-    def spec_element(self, spec_list: str, index: int) -> list[tuple[str, np.ndarray]]:
-        if spec_list not in self._elements:
-            self._elements[spec_list] = {element.id: element for element in getattr(self.spec, spec_list)}
-        element = self._elements[spec_list].get(index)
-        return [] if element is None else _vectors(element)
+    def spec_element(self, spec_list: str, index: int) -> Callable[[], Named]:
+        @functools.cache
+        def read() -> Named:
+            if spec_list not in self._elements:
+                self._elements[spec_list] = {element.id: element for element in getattr(self.spec, spec_list)}
+            element = self._elements[spec_list].get(index)
+            return [] if element is None else _vectors(element)
+        return read
 
 
-def _vectors(owner: object) -> list[tuple[str, np.ndarray]]:
+def _vectors(owner: object) -> Named:
     """Each float field of a group (``model.opt``, ``model.vis.headlight``, ...) as a flat array."""
     return [(name, np.asarray(value).ravel()) for name, value in _fields(owner) if np.asarray(value).dtype.kind == "f"]
 
 
 
-def _tiers(named: list[tuple[str, np.ndarray]], from_spec: list[tuple[str, np.ndarray]] = ()) -> Tiers:
+def _tiers(named: Named, from_spec: Callable[[], Named] = list) -> Tiers:
     """The model's named vectors split around the spec's: (own fields, ``from_spec``, derived), the
     derived being names that end in 0 and :data:`_DERIVED` (names without the object's prefix)."""
     derived = [name.endswith("0") or name in _DERIVED for name, _ in named]
-    return ([nv for nv, d in zip(named, derived) if not d], list(from_spec), [nv for nv, d in zip(named, derived) if d])
+    return ([nv for nv, d in zip(named, derived) if not d], from_spec, [nv for nv, d in zip(named, derived) if d])
 
 
 def _exact_text(attribute: str, value: str, vectors: Tiers) -> str | None:
     """The ``attribute="value"`` with full precision from the one vector whose leading entries
     print as its numbers; None where it holds no numbers, or no vector or several distinct ones fit.
 
-    A field named as the attribute (``pos`` for ``pos``, ``damping`` for a joint's ``damping``) is
-    tried first, then the tiers in turn: the element's own fields before what the compiler derived
-    from them (``light_dir`` before ``light_dir0``, which can differ in the last bits).
+    A model field named as the attribute (``pos`` for ``pos``, ``damping`` for a joint's
+    ``damping``) is tried first, then the tiers in turn: the element's own fields before what the
+    compiler derived from them (``light_dir`` before ``light_dir0``, which can differ in the last bits).
     """
     tokens = value.split(" ")
     try:
         written = [float(t) for t in tokens]
     except ValueError:
         return None
-    named = [[(name, v) for tier in vectors for name, v in tier if name == attribute]]
+    named = [[(name, v) for tier in vectors if not callable(tier) for name, v in tier if name == attribute]]
     for tier in (*named, *vectors):
         fits: dict[bytes, np.ndarray] = {}
-        for _, vector in tier:
+        for _, vector in (tier() if callable(tier) else tier):
             if vector.size >= len(tokens):
                 head = vector[:len(tokens)]
                 if all(_prints_as(t, float(x), head) for t, x in zip(tokens, head)):
