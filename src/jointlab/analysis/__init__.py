@@ -5,7 +5,10 @@
 * :func:`stability`: whether a run was stable, from its error and speed envelope
   (:mod:`jointlab.analysis.stability`);
 * :func:`predict_boundary`, :func:`measure_boundary`: where one feature's value turns a row
-  unstable, on the linear model and on MuJoCo (:mod:`jointlab.analysis.boundaries`).
+  unstable, on the linear model and on MuJoCo (:mod:`jointlab.analysis.boundaries`);
+* ``jointlab boundaries``: a boundaries file's rows (:mod:`jointlab.analysis.files`), their
+  bisections advanced together in batches (:mod:`jointlab.analysis.study`), the outputs
+  (:mod:`jointlab.analysis.output`) and the page rendered from them (:mod:`jointlab.analysis.report`).
 
 See docs/boundaries.md.
 """
