@@ -31,10 +31,10 @@ It writes, in DIR: `boundaries.json`, a list of rows with `controller`, `arm`, `
 of the two bracketing experiment files: `jointlab run` on the first says stable in its summary, on
 the second unstable or not complete), `within_10pct`, `inside`, the trials and a `note` (a
 prediction outside its bracket, kept, marked and explained; "no boundary in range");
-`boundaries.md` (this page) and `boundaries.png` (the figure). A file naming an unknown feature,
-a feature that does not apply to its controller or plant, or a range whose ends disagree with
-nothing (both stable or both unstable) is a one-line error before any output, or a row marked
-"no boundary in range".
+`boundaries.md` (this page) and `boundaries.png` (the figure). A file naming an unknown feature, or a feature that does not apply to its controller or plant,
+is a one-line error (`jointlab: error: <file>: rows[i]...: <what> (<expected>)`, exit 2) before
+any output; a range whose ends agree (both stable or both unstable) gives a row marked "no
+boundary in range", with no bracketing files.
 
 ## A run says whether it was stable
 
