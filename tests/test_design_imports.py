@@ -1,6 +1,6 @@
-"""Pole-placement designs without python-control: jointlab's ctrb, acker, place and the ZOH
-discretization are python-control's results exactly (bit for bit: the same arithmetic), and a
-pole-placement controller is built without importing python-control (it costs seconds)."""
+"""Designs without python-control: jointlab's ctrb, acker, place, lqr, dlqr and the ZOH
+discretization are python-control's results exactly (bit for bit: the same arithmetic), and the
+pole-placement and LQR controllers are built without importing python-control (it costs seconds)."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from jointlab.arm.params import ArmParams
-from jointlab.control.design import acker, ctrb, linear_model, place, place_poles
+from jointlab.control.design import acker, ctrb, dlqr, linear_model, lqr, lqr_gains, place, place_poles
 
 control = pytest.importorskip("control")
 
@@ -53,6 +53,29 @@ def test_acker_refuses_an_unreachable_pair():
         acker(np.eye(2), np.array([[1.0], [1.0]]), [-1.0, -2.0])
 
 
+WEIGHTS = [(np.diag([1e4, 1e4, 1.0, 1.0]), np.eye(2) * 1e-4), (np.diag([3e6, 1e5, 10.0, 2.0]), np.diag([1e-3, 5e-2]))]
+
+
+@pytest.mark.parametrize("Q, R", WEIGHTS)
+def test_lqr_and_dlqr_are_python_controls(lin, Q, R):
+    K, S = lqr(lin.A, lin.B, Q, R)
+    K_ct, S_ct, _ = control.lqr(lin.A, lin.B, Q, R)
+    np.testing.assert_array_equal(K, K_ct)
+    np.testing.assert_array_equal(S, S_ct)
+    ad, bd = lin.discretize(DT)
+    K, S = dlqr(ad, bd, Q, R)
+    K_ct, S_ct, _ = control.dlqr(ad, bd, Q, R)
+    np.testing.assert_array_equal(K, K_ct)
+    np.testing.assert_array_equal(S, S_ct)
+    for discrete in (False, True):  # and the design still solves its Riccati equation
+        d = lqr_gains(lin, Q, R, discrete=discrete, dt=DT)
+        if discrete:
+            res = ad.T @ d.S @ ad - d.S - ad.T @ d.S @ bd @ d.K + Q
+        else:
+            res = lin.A.T @ d.S + d.S @ lin.A - d.S @ lin.B @ np.linalg.solve(R, lin.B.T @ d.S) + Q
+        assert np.abs(res).max() < 1e-8 * max(1.0, np.abs(Q).max())
+
+
 @pytest.mark.parametrize("dt", [1e-3, 5e-4, 0.02])
 def test_discretize_is_python_controls_zoh(lin, dt):
     ad, bd = lin.discretize(dt)
@@ -72,21 +95,22 @@ def test_place_design_places_the_poles(lin, per_joint, discrete):
     np.testing.assert_allclose(np.sort(np.linalg.eigvals(a - b @ d.K)), np.sort(want.astype(complex)), rtol=1e-6)
 
 
-def test_pole_placement_controllers_do_not_import_python_control():
+def test_pole_placement_and_lqr_controllers_do_not_import_python_control():
     code = textwrap.dedent("""
         import sys
         import numpy as np
         from jointlab.arm.params import ArmParams
         from jointlab.control import make_controller
-        from jointlab.control.design import linear_model, place_poles
+        from jointlab.control.design import linear_model, lqr_gains, place_poles
         from jointlab.experiments.runner import versions
         from jointlab.model.pinocchio_model import ControllerModel
         lin = linear_model(ArmParams())
         for discrete in (False, True):
             for per_joint in (False, True):
                 place_poles(lin, [-1300.0, -1500.0, -1100.0, -1800.0], discrete=discrete, per_joint=per_joint)
+            lqr_gains(lin, np.diag([1e4, 1e4, 1.0, 1.0]), 1e-4, discrete=discrete)
         model = ControllerModel.from_params(ArmParams())
-        for name in ("pp", "pp_dr", "pp_sm"):
+        for name in ("pp", "pp_dr", "pp_sm", "lqr"):
             make_controller(name, {}, model, dt=1e-3)
         assert versions()["control"]
         print("control" in sys.modules)

@@ -280,10 +280,10 @@ def _check_poles(lin: JointSpaceLinearModel, poles: Any) -> np.ndarray:
     return p
 
 
-# The pole-placement designs need three of python-control's functions; they are written here on
-# NumPy and SciPy (the same arithmetic: tests/test_design_imports.py holds them equal to
-# python-control's) because importing python-control costs seconds (statesp, nlsys, timeresp) and
-# every command that places poles paid it.
+# The designs need six of python-control's functions (ctrb, acker, place, lqr, dlqr, and c2d in
+# LinearModel.discretize); they are written here on NumPy and SciPy (the same arithmetic:
+# tests/test_design_imports.py holds them equal to python-control's) because importing
+# python-control costs seconds (statesp, nlsys, timeresp) and every command that designs paid it.
 def ctrb(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Controllability matrix [B, AB, ..., A^(ns−1) B], as ``control.ctrb``."""
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
@@ -514,10 +514,30 @@ def _weight(name: str, value: Any, size: int, *, definite: bool) -> np.ndarray:
     return w
 
 
+def lqr(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(K, S) of the continuous LQR: S the stabilizing solution of the algebraic Riccati equation
+    (``scipy.linalg.solve_continuous_are``), K = R⁻¹BᵀS; as ``control.lqr`` without slycot."""
+    from scipy.linalg import solve_continuous_are
+
+    a, b, q, r = (np.asarray(m, dtype=float) for m in (a, b, q, r))
+    x = solve_continuous_are(a, b, q, r)
+    return np.asarray(np.linalg.solve(r, b.T @ x), dtype=float), x
+
+
+def dlqr(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(K, S) of the discrete LQR: S from ``scipy.linalg.solve_discrete_are``, K = (BᵀSB + R)⁻¹BᵀSA;
+    as ``control.dlqr`` without slycot (R is checked positive definite by the caller)."""
+    from scipy.linalg import solve, solve_discrete_are
+
+    a, b, q, r = (np.asarray(m, dtype=float) for m in (a, b, q, r))
+    x = solve_discrete_are(a, b, q, r)
+    return np.asarray(solve(b.T @ x @ b + r, b.T @ x @ a), dtype=float), x
+
+
 def lqr_gains(
     lin: JointSpaceLinearModel, Q: Any, R: Any, *, discrete: bool = False, dt: float = DEFAULT_DT
 ) -> LqrDesign:
-    """LQR state feedback (``control.lqr``; ``discrete=True``: ZOH ``c2d`` then ``control.dlqr``).
+    """LQR state feedback (:func:`lqr`; ``discrete=True``: the ZOH discretization then :func:`dlqr`).
 
     Args:
         lin: the linear model.
@@ -539,17 +559,13 @@ def lqr_gains(
     n = lin.n
     Qm = _weight("Q", Q, 2 * n, definite=False)
     Rm = _weight("R", R, n, definite=True)
-    import control
-
     try:
         if discrete:
             ad, bd = lin.discretize(dt)
-            K, S, _ = control.dlqr(ad, bd, Qm, Rm)
-            K = np.asarray(K, dtype=float)
+            K, S = dlqr(ad, bd, Qm, Rm)
             poles = np.linalg.eigvals(ad - bd @ K)
         else:
-            K, S, _ = control.lqr(lin.A, lin.B, Qm, Rm)
-            K = np.asarray(K, dtype=float)
+            K, S = lqr(lin.A, lin.B, Qm, Rm)
             poles = np.linalg.eigvals(lin.A - lin.B @ K)
     except (ValueError, np.linalg.LinAlgError) as exc:
         raise ConfigError(
