@@ -301,16 +301,23 @@ def test_a_video_moves_every_cursor_and_a_click_seeks_every_video(folder, browse
     browser.js(RENDER)
     cursors = browser.js("""new Promise(done => {
         const v = document.querySelector('video[data-exp="regulation"]');
-        v.addEventListener('seeked', () => setTimeout(() => done(jointlab.cursors('regulation')), 300), {once: true});
+        v.addEventListener('seeked', () => setTimeout(() => done([jointlab.cursors('regulation'),
+                                                                   jointlab.cursorPixels('regulation')]), 300), {once: true});
         v.currentTime = 0.75; })""")
+    cursors, before = cursors
     assert len(cursors) == 4 and np.allclose(cursors, 0.75, atol=1e-9)
     times = browser.js("""new Promise(done => {
         const gd = document.querySelector('.tsplot[data-key="e"]');
         gd.emit('plotly_click', {points: [{x: 1.25}]});
         setTimeout(() => done({videos: Array.from(document.querySelectorAll('video[data-exp="regulation"]'))
-                                  .map(v => v.currentTime), cursors: jointlab.cursors('regulation')}), 300); })""")
+                                  .map(v => v.currentTime), cursors: jointlab.cursors('regulation'),
+                                pixels: jointlab.cursorPixels('regulation'),
+                                width: document.querySelector('.tsplot .nsewdrag').getBoundingClientRect().width}), 300); })""")
     assert len(times["videos"]) == 4 and np.allclose(times["videos"], 1.25, atol=1e-6)  # the grid and each run's
     assert np.allclose(times["cursors"], 1.25, atol=1e-9)
+    # the line itself moved right by 0.5 s of the 2 s axis (plotly pads the range by a few per cent)
+    moved = np.array(times["pixels"]) - np.array(before)
+    assert np.all(moved > 0.2 * times["width"]) and np.all(moved < 0.26 * times["width"]), (moved, times["width"])
 
 
 @needs_chromium

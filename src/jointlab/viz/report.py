@@ -64,7 +64,8 @@ table.findings td{max-width:28rem}.quote{color:#666;font-style:italic;font-size:
 .side{position:sticky;top:.5rem}
 .side video,.side img{width:100%;height:auto;background:#222}
 figure{margin:0;background:#fff;border:1px solid #ddd;padding:.4rem}
-figure.ts{margin-bottom:.8rem}.tsplot{min-height:200px}
+figure.ts{margin-bottom:.8rem}.tsplot{min-height:200px;position:relative}
+div.cursor{position:absolute;width:0;border-left:1.5px dashed #333;pointer-events:none;z-index:5;display:none}
 figcaption{font-size:.85rem;color:#333;margin:.1rem 0 .2rem}
 .plots,.videos{display:flex;flex-wrap:wrap;gap:.8rem;align-items:flex-start}
 .plots img{width:300px;height:auto;cursor:zoom-in}

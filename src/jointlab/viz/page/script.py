@@ -59,8 +59,6 @@ SCRIPT = r"""/* jointlab report page: interactive time series (plotly, bundled b
     var spec = KEYS[key], n = d.n, traces = [], layout = {
       height: Math.min(140 + 170 * n, 1400), margin: {l: 70, r: 20, t: 28, b: 40}, hovermode: "closest",
       legend: {orientation: "h", y: 1.0, yanchor: "bottom", x: 0, font: {size: 11}},
-      shapes: [{type: "line", xref: "x", yref: "paper", x0: cursor[exp] || d.t0, x1: cursor[exp] || d.t0, y0: 0, y1: 1,
-                line: {color: "#333", width: 1.5, dash: "dot"}}],
       font: {family: "system-ui, sans-serif", size: 12}, plot_bgcolor: "#fff", paper_bgcolor: "#fff"
     };
     var gap = n > 1 ? 0.06 : 0;
@@ -103,6 +101,11 @@ SCRIPT = r"""/* jointlab report page: interactive time series (plotly, bundled b
       .then(function () {
         div.dataset.rendered = "1";
         (figs[exp] = figs[exp] || []).push(div);
+        var line = document.createElement("div");
+        line.className = "cursor";
+        div.appendChild(line);
+        placeCursor(div, cursor[exp] === undefined ? d.t0 : cursor[exp]);
+        div.on("plotly_afterplot", function () { placeCursor(div, parseFloat(div.dataset.cursor)); });
         div.on("plotly_click", function (ev) { if (ev && ev.points && ev.points.length) seek(exp, ev.points[0].x); });
         div.on("plotly_relayout", function (ev) { syncRange(exp, div, ev); });
         div.on("plotly_legendclick", function (ev) { return toggleGroup(exp, ev.data[ev.curveNumber].legendgroup); });
@@ -138,6 +141,20 @@ SCRIPT = r"""/* jointlab report page: interactive time series (plotly, bundled b
     return false;
   }
 
+  // The cursor is a thin element over the plot, moved by CSS (no redraw of the figure): its left edge
+  // from the figure's x range and the plot area (plotly's drag layer, which spans the axes).
+  function placeCursor(gd, t) {
+    var line = gd.querySelector("div.cursor"), area = gd.querySelector(".nsewdrag");
+    gd.dataset.cursor = String(t);
+    if (!line || !area || !gd.layout.xaxis || !gd.layout.xaxis.range) return;
+    var r = gd.layout.xaxis.range, box = area.getBoundingClientRect(), host = gd.getBoundingClientRect();
+    var f = (t - r[0]) / (r[1] - r[0]);
+    line.style.display = f >= 0 && f <= 1 ? "block" : "none";
+    line.style.left = (box.left - host.left + f * box.width) + "px";
+    line.style.top = (box.top - host.top) + "px";
+    line.style.height = (gd.getBoundingClientRect().height - (box.top - host.top) - 40) + "px";
+  }
+
   var pendingFrame = {};
   function setCursor(exp, t) {
     cursor[exp] = t;
@@ -146,7 +163,7 @@ SCRIPT = r"""/* jointlab report page: interactive time series (plotly, bundled b
     var apply = function () {
       pendingFrame[exp] = false;
       (figs[exp] || []).forEach(function (gd) {
-        window.Plotly.relayout(gd, {"shapes[0].x0": cursor[exp], "shapes[0].x1": cursor[exp]});
+        placeCursor(gd, cursor[exp]);
       });
       document.querySelectorAll('.cursor-readout[data-exp="' + exp + '"]').forEach(function (el) {
         el.textContent = "t = " + cursor[exp].toFixed(3) + " s";
@@ -249,7 +266,10 @@ SCRIPT = r"""/* jointlab report page: interactive time series (plotly, bundled b
   window.jointlab = {
     renderAll: function () { return Promise.all(plots.map(build)); },
     setCursor: setCursor, seek: seek,
-    cursors: function (exp) { return (figs[exp] || []).map(function (gd) { return gd.layout.shapes[0].x0; }); },
+    cursors: function (exp) { return (figs[exp] || []).map(function (gd) { return parseFloat(gd.dataset.cursor); }); },
+    cursorPixels: function (exp) {
+      return (figs[exp] || []).map(function (gd) { return parseFloat(gd.querySelector("div.cursor").style.left); });
+    },
     figures: function (exp) { return (figs[exp] || []).slice(); }
   };
 })();
