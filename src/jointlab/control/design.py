@@ -101,20 +101,12 @@ class JointSpaceLinearModel:
         return int(self.gear_ratios.size)
 
     def discretize(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        """(A_d, B_d) of the zero-order-hold discretization at period ``dt`` [s].
-
-        exp(dt·[[A, B], [0, 0]]) = [[A_d, B_d], [0, I]] by ``scipy.linalg.expm``: the same
-        arithmetic as ``control.c2d(..., "zoh")`` (scipy's ``cont2discrete``), without importing
-        python-control (seconds) for one matrix exponential.
-        """
-        from scipy.linalg import expm
+        """(A_d, B_d) of the zero-order-hold discretization at period ``dt`` [s] (``control.c2d``)."""
+        import control  # python-control: imported on use (seconds to import)
 
         dt = _check_dt(dt)
-        a, b = np.asarray(self.A, dtype=float), np.asarray(self.B, dtype=float)
-        ns, m = a.shape[0], b.shape[1]
-        em = np.vstack((np.hstack((a, b)), np.zeros((m, ns + m))))
-        ms = expm(dt * em)[:ns, :]
-        return np.array(ms[:, :ns]), np.array(ms[:, ns:])
+        sysd = control.c2d(control.ss(self.A, self.B, np.eye(2 * self.n), 0), dt, "zoh")
+        return np.asarray(sysd.A, dtype=float), np.asarray(sysd.B, dtype=float)
 
 
 def mean_link_inertia_diagonal(params: ArmParams) -> np.ndarray:
@@ -280,48 +272,15 @@ def _check_poles(lin: JointSpaceLinearModel, poles: Any) -> np.ndarray:
     return p
 
 
-# The designs need six of python-control's functions (ctrb, acker, place, lqr, dlqr, and c2d in
-# LinearModel.discretize); they are written here on NumPy and SciPy (the same arithmetic:
-# tests/test_design_imports.py holds them equal to python-control's) because importing
-# python-control costs seconds (statesp, nlsys, timeresp) and every command that designs paid it.
-def ctrb(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Controllability matrix [B, AB, ..., A^(ns−1) B], as ``control.ctrb``."""
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    ns, m = a.shape[0], b.shape[1]
-    out = np.zeros((ns, ns * m))
-    out[:, :m] = b
-    for k in range(1, ns):
-        out[:, k * m : (k + 1) * m] = np.dot(a, out[:, (k - 1) * m : k * m])
-    return out
-
-
-def acker(a: np.ndarray, b: np.ndarray, poles: np.ndarray) -> np.ndarray:
-    """Single-input gain K (ns,) with eig(A − bK) = poles, by Ackermann's formula, as ``control.acker``."""
-    a = np.asarray(a, dtype=float)
-    c = ctrb(a, b)
-    if np.linalg.matrix_rank(c) != a.shape[0]:
-        raise ValueError("System not reachable; pole placement invalid")
-    coeffs = np.real(np.poly(poles))
-    size = np.size(coeffs)
-    pmat = coeffs[size - 1] * np.linalg.matrix_power(a, 0)
-    for i in np.arange(1, size):
-        pmat = pmat + coeffs[size - i - 1] * np.linalg.matrix_power(a, i)
-    return np.linalg.solve(c, pmat)[-1, :]
-
-
-def place(a: np.ndarray, b: np.ndarray, poles: np.ndarray) -> np.ndarray:
-    """Gain K with eig(A − BK) = poles by scipy's Tits–Yang method, as ``control.place``."""
-    from scipy.signal import place_poles
-
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    return place_poles(a, b, np.atleast_1d(np.squeeze(np.asarray(poles))), method="YT").gain_matrix
-
-
 def _controllable(a: np.ndarray, b: np.ndarray) -> bool:
-    return np.linalg.matrix_rank(ctrb(a, b)) == a.shape[0]
+    import control
+
+    return np.linalg.matrix_rank(control.ctrb(a, b)) == a.shape[0]
 
 
 def _place(a: np.ndarray, b: np.ndarray, p: np.ndarray) -> np.ndarray:
+    import control
+
     if not _controllable(a, b):
         raise ConfigError("lin: the pair (A, B) is not controllable; expected rank ctrb(A, B) = 2n")
     try:
@@ -329,13 +288,15 @@ def _place(a: np.ndarray, b: np.ndarray, p: np.ndarray) -> np.ndarray:
             # scipy's YT method warns when its *robustness* iteration stops early; the poles are
             # placed regardless, and place_poles compares eig(A − BK) with the request.
             warnings.filterwarnings("ignore", message="Convergence was not reached", category=UserWarning)
-            return np.asarray(place(a, b, p), dtype=float)
+            return np.asarray(control.place(a, b, p), dtype=float)
     except ValueError as exc:
         raise ConfigError(f"poles: {exc} (rank(B) = {np.linalg.matrix_rank(b)})") from None
 
 
 def _per_joint(a: np.ndarray, b: np.ndarray, p: np.ndarray, n: int) -> np.ndarray:
     """Block-decentralized K: joint i's (q_m,i, q̇_m,i) loop gets poles (p[2i], p[2i+1])."""
+    import control
+
     K = np.zeros((n, 2 * n))
     for i in range(n):
         pair = p[2 * i : 2 * i + 2]
@@ -358,7 +319,7 @@ def _per_joint(a: np.ndarray, b: np.ndarray, p: np.ndarray, n: int) -> np.ndarra
             np.delete(b[idx], i, axis=1)
         ):
             raise ConfigError("lin: per_joint=True needs a model whose joints are decoupled in A and B")
-        K[i, idx] = np.real(np.asarray(acker(a_i, b_i, pair), dtype=complex)).ravel()
+        K[i, idx] = np.real(np.asarray(control.acker(a_i, b_i, pair), dtype=complex)).ravel()
     return K
 
 
@@ -436,7 +397,7 @@ def place_poles(
     dt: float = DEFAULT_DT,
     per_joint: bool = False,
 ) -> PlaceDesign:
-    """State feedback K placing the closed-loop poles (:func:`place`: scipy's YT method, as ``control.place``).
+    """State feedback K placing the closed-loop poles (``control.place``, scipy's YT method).
 
     Args:
         lin: the linear model.
@@ -514,30 +475,10 @@ def _weight(name: str, value: Any, size: int, *, definite: bool) -> np.ndarray:
     return w
 
 
-def lqr(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(K, S) of the continuous LQR: S the stabilizing solution of the algebraic Riccati equation
-    (``scipy.linalg.solve_continuous_are``), K = R⁻¹BᵀS; as ``control.lqr`` without slycot."""
-    from scipy.linalg import solve_continuous_are
-
-    a, b, q, r = (np.asarray(m, dtype=float) for m in (a, b, q, r))
-    x = solve_continuous_are(a, b, q, r)
-    return np.asarray(np.linalg.solve(r, b.T @ x), dtype=float), x
-
-
-def dlqr(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(K, S) of the discrete LQR: S from ``scipy.linalg.solve_discrete_are``, K = (BᵀSB + R)⁻¹BᵀSA;
-    as ``control.dlqr`` without slycot (R is checked positive definite by the caller)."""
-    from scipy.linalg import solve, solve_discrete_are
-
-    a, b, q, r = (np.asarray(m, dtype=float) for m in (a, b, q, r))
-    x = solve_discrete_are(a, b, q, r)
-    return np.asarray(solve(b.T @ x @ b + r, b.T @ x @ a), dtype=float), x
-
-
 def lqr_gains(
     lin: JointSpaceLinearModel, Q: Any, R: Any, *, discrete: bool = False, dt: float = DEFAULT_DT
 ) -> LqrDesign:
-    """LQR state feedback (:func:`lqr`; ``discrete=True``: the ZOH discretization then :func:`dlqr`).
+    """LQR state feedback (``control.lqr``; ``discrete=True``: ZOH ``c2d`` then ``control.dlqr``).
 
     Args:
         lin: the linear model.
@@ -559,13 +500,17 @@ def lqr_gains(
     n = lin.n
     Qm = _weight("Q", Q, 2 * n, definite=False)
     Rm = _weight("R", R, n, definite=True)
+    import control
+
     try:
         if discrete:
             ad, bd = lin.discretize(dt)
-            K, S = dlqr(ad, bd, Qm, Rm)
+            K, S, _ = control.dlqr(ad, bd, Qm, Rm)
+            K = np.asarray(K, dtype=float)
             poles = np.linalg.eigvals(ad - bd @ K)
         else:
-            K, S = lqr(lin.A, lin.B, Qm, Rm)
+            K, S, _ = control.lqr(lin.A, lin.B, Qm, Rm)
+            K = np.asarray(K, dtype=float)
             poles = np.linalg.eigvals(lin.A - lin.B @ K)
     except (ValueError, np.linalg.LinAlgError) as exc:
         raise ConfigError(
