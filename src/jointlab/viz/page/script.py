@@ -97,7 +97,7 @@ SCRIPT = r"""/* jointlab report page: interactive time series (plotly, bundled b
         });
       }
     }
-    return window.Plotly.newPlot(div, traces, layout, {responsive: true, displaylogo: false, scrollZoom: false})
+    return window.Plotly.newPlot(div, traces, layout, {responsive: false, displaylogo: false, scrollZoom: false})
       .then(function () {
         div.dataset.rendered = "1";
         (figs[exp] = figs[exp] || []).push(div);
@@ -198,6 +198,16 @@ SCRIPT = r"""/* jointlab report page: interactive time series (plotly, bundled b
   });
   document.querySelectorAll("button[data-pause]").forEach(function (b) {
     b.addEventListener("click", function () { videos(b.dataset.pause).forEach(function (v) { v.pause(); }); });
+  });
+
+  // Plotly's own "responsive" mode redraws figures on unrelated events (a video seek cost a figure
+  // redraw): the figures are resized here, once the window has stopped changing size.
+  var resizing = null;
+  window.addEventListener("resize", function () {
+    window.clearTimeout(resizing);
+    resizing = window.setTimeout(function () {
+      Object.keys(figs).forEach(function (exp) { figs[exp].forEach(function (gd) { window.Plotly.Plots.resize(gd); }); });
+    }, 200);
   });
 
   // --- plots drawn when they come near the screen --------------------------------------------
