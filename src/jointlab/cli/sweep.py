@@ -19,8 +19,8 @@ def register(subparsers) -> None:
     p.add_argument("--workers", type=whole_number(1, 1024), default=os.cpu_count() or 1,
                    help="local worker processes (default: the cores)")
     p.add_argument("--chunk-size", type=whole_number(1, 100_000), default=None,
-                   help="runs per chunk (default: the runs shared among the workers, two chunks each when there are "
-                        "enough, at most 64; a resumed sweep keeps its own)")
+                   help="runs per chunk (default: the runs shared among the workers, one chunk each, at most 64; "
+                        "a resumed sweep keeps its own)")
     p.add_argument("--resume", action="store_true", help="run only the chunks missing from --out")
     p.add_argument("--yes", action="store_true", help="run a sweep larger than the safety bound (100,000 runs)")
     p.add_argument("--format", choices=PLOT_FORMATS, default="png", help="plot format")

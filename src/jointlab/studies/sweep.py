@@ -639,13 +639,12 @@ def manifest(sweep: Sweep, chunk_size: int) -> dict[str, Any]:
 
 
 def auto_chunk_size(total: int, workers: int, *, largest: int = DEFAULT_CHUNK_SIZE) -> int:
-    """Runs per chunk for ``total`` runs on ``workers`` workers: every worker gets a share (two
-    chunks each when there are runs enough, so that one slow chunk leaves no worker idle at the
-    end), and no chunk is longer than ``largest`` (the progress bar and ``--resume`` keep their
-    grain on large sweeps)."""
+    """Runs per chunk for ``total`` runs on ``workers`` workers: the runs shared among the workers
+    (one chunk each, so that no worker idles while another holds every run, and no more chunks
+    than that: each chunk pays its own plant build and runs a smaller batch), and no chunk longer
+    than ``largest`` (the progress bar and ``--resume`` keep their grain on large sweeps)."""
     workers = max(1, int(workers))
-    slots = workers * (2 if total >= 4 * workers else 1)
-    return max(1, min(largest, -(-total // slots)))
+    return max(1, min(largest, -(-total // workers)))
 
 
 def prepare_output(out: Path, sweep: Sweep, chunk_size: int | None, *, resume: bool, workers: int = 1) -> int:
