@@ -1,18 +1,26 @@
-"""A browsable report of a run folder: ``DIR/index.html``, one page, self-contained apart from the
-run's own files (no network, no script or style library: its CSS and its one small script are
-inline; every link is relative to ``DIR``).
+"""A browsable report of a run folder: ``DIR/index.html`` and the scripts it loads in
+``DIR/_page/`` (plotly.js copied from the ``plotly`` package, the page's own script, one data file
+per experiment: :mod:`jointlab.viz.page`). It opens from disk: every link is relative to ``DIR``
+and nothing is fetched from the network.
 
-The page shows, in order: the reproduction table (``DIR/reproduction.md``, if present, rendered as
-HTML), then for each experiment folder (``DIR`` itself when it holds a ``summary.csv``, else each
-sub-folder that does, or that holds run JSON files): its description, its summary table
-(``summary.csv``), its videos side by side (``videos/*.mp4``, ``*.gif``; the synchronised ``grid``
-video first), its plots (``plots/*.png``, ``*.svg``) and the metadata of its runs (controller type,
-gains, seed, the plant options that are set, reference, mismatch, versions) from the per-run JSON.
+The page shows, in order: the findings table (``DIR/claims.json``, the claim records of
+``jointlab reproduce``; else ``DIR/reproduction.md`` rendered as HTML), then for each experiment
+folder (``DIR`` itself when it holds a ``summary.csv``, else each sub-folder that does, or that
+holds run JSON files): its description; a comparison table of its controllers ranked by ‖rms e‖
+(or peak error, effort, peak torque) relative to a baseline picked on the page, with units in
+every header and flags where a run's peak motor torque or speed exceeds its drives; interactive
+time series of q, e, τ_m and the motor speed read from the runs' CSVs (zoom, hover with units,
+legend toggles per controller in every plot, linked time axes), with a time cursor shared with
+the videos (``videos/*.mp4``, ``*.gif``; the synchronised ``grid`` video beside the plots):
+playing a video moves the cursor, clicking a plot seeks every video; the static figures
+(``plots/*.png``, ``*.svg``) that open full size on click; and the metadata of its runs, the
+values common to every run said once.
 
 Every text from the folder is escaped with :func:`html.escape`; files reached through symbolic
-links, or lying outside ``DIR``, are not linked. The inline script marks each ``<img>`` and
-``<video>`` with ``data-loaded="1"`` once it has loaded (``"0"`` on an error), which is what the
-browser test reads back.
+links, or lying outside ``DIR``, are not linked or read. A missing or unreadable file is a marked
+gap on the page. The page's script marks each ``<img>`` and ``<video>`` with
+``data-loaded="1"`` once it has loaded (``"0"`` on an error), which is what the browser tests
+read back.
 """
 
 from __future__ import annotations
