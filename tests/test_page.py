@@ -435,3 +435,34 @@ def test_known_controllers_get_distinct_colours_from_the_safe_palettes():
     assert {c for c in colours if c != "#777777"} <= okabe_ito | tol_muted
     shipped_extra = ["pd_stiff", "pp_dr_ff", "pp_dr_meas"]  # labels of the shipped tracking experiment
     assert len({colour_for(n) for n in shipped_extra}) == 3
+
+
+# --- findings and metadata ------------------------------------------------------------------------------------
+def test_the_findings_table_comes_from_claims_json_and_a_corrupt_one_is_a_gap(folder, tmp_path):
+    copy = tmp_path / "copy"
+    shutil.copytree(folder, copy)
+    records = json.loads((Path(__file__).resolve().parents[1] / "docs" / "claims.json").read_text())
+    (copy / "claims.json").write_text(json.dumps(records))
+    page = report_html(copy)
+    table = page[page.index('<table class="findings">'):]
+    table = table[:table.index("</table>")]
+    assert table.count("<tr>") == len(records["claims"]) + 1  # the header and one row per claim
+    for verdict in records["counts"]:
+        assert f">{verdict}</td>" in table.replace("&#x27;", "'")
+    parser = _Links()
+    parser.feed(table)
+    assert parser.links and all((copy / unquote(link)).is_file() and link.startswith("regulation/") for link in parser.links)
+    (copy / "claims.json").write_text('{"claims": 3')
+    page = report_html(copy)
+    assert "claims.json is not a claims record" in page and '<table class="findings">' not in page
+
+
+def test_metadata_says_values_common_to_every_run_once(folder):
+    page = (folder / "index.html").read_text()
+    common = page[page.index('<table class="common">'):]
+    common = common[:common.index("</table>")]
+    meta = page[page.index('<table class="metadata">'):]
+    meta = meta[:meta.index("</thead>")]
+    for key in ("dt [s]", "duration [s]", "reference"):
+        assert f"<td>{key}</td>" in common and f"<th>{key}</th>" not in meta
+    assert "<th>gains</th>" in meta and "<th>controller</th>" in meta  # what differs stays a column
