@@ -466,3 +466,51 @@ def test_metadata_says_values_common_to_every_run_once(folder):
     for key in ("dt [s]", "duration [s]", "reference"):
         assert f"<td>{key}</td>" in common and f"<th>{key}</th>" not in meta
     assert "<th>gains</th>" in meta and "<th>controller</th>" in meta  # what differs stays a column
+
+
+# --- jointlab report --claims -------------------------------------------------------------------------------
+def _free_evolution(folder: Path, q1) -> None:
+    """A free_evolution/zero run written by hand: q1(t) given, q2 = 0, no torque, 10 s at 1 ms."""
+    exp = folder / "free_evolution"
+    exp.mkdir()
+    t = np.arange(0, 10.0005, 1e-3)
+    q = np.column_stack([q1(t), 0 * t])
+    dq = np.gradient(q, t, axis=0)
+    zero = np.zeros_like(q)
+    cols = np.column_stack([t, q, dq, zero, zero, -q, zero, zero])
+    head = "t,q1,q2,dq1,dq2,qd1,qd2,dqd1,dqd2,e1,e2,u1,u2,tau1,tau2"
+    np.savetxt(exp / "zero.csv", cols, delimiter=",", header=head, comments="", fmt="%.12g")
+    (exp / "zero.json").write_text(json.dumps({"experiment": "free_evolution", "controller": "zero", "type": "free",
+                                               "complete": True}))
+
+
+def test_report_claims_judges_what_the_folder_holds_and_lists_the_rest(folder, tmp_path, capsys):
+    from jointlab.cli.main import main
+    from jointlab.experiments.claims import CLAIMS
+
+    copy = tmp_path / "copy"
+    shutil.copytree(folder, copy)
+    swing = lambda t: -np.pi / 2 + 1.2 * np.cos(2.0 * t) * np.exp(-0.01 * t)  # noqa: E731  - about the hanging pose
+    _free_evolution(copy, swing)
+    capsys.readouterr()
+    assert main(["report", str(copy), "--claims"]) == 0
+    out = capsys.readouterr().out
+    data = json.loads((copy / "claims-light.json").read_text())
+    ids = [c["id"] for c in data["claims"]] + [m["id"] for m in data["not_computable"]]
+    assert sorted(ids) == sorted(spec.id for spec in CLAIMS)  # every claim, judged or listed
+    f6 = next(c for c in data["claims"] if c["id"] == "F6")
+    tail = swing(np.arange(0, 10.0005, 1e-3)[np.arange(0, 10.0005, 1e-3) >= 5.0])
+    assert f6["measured"]["q1_low"] == pytest.approx(tail.min(), abs=1e-9)
+    assert f6["measured"]["q1_high"] == pytest.approx(tail.max(), abs=1e-9)
+    assert f6["verdict"] == "reproduced"  # it swings across -pi/2, centred on it
+    why = {m["id"]: m["why"] for m in data["not_computable"]}
+    assert "no lqr_study/ experiment folder here" in why["C5a"] and "extra simulations" in why["C1"]
+    assert "1 computable here" in out and f"{len(why)} not computable here" in out
+    page = (copy / "index.html").read_text()
+    assert '<table class="findings">' in page and "Not computable here" in page
+
+    shutil.rmtree(copy / "free_evolution")
+    _free_evolution(copy, lambda t: 0.5 + 0 * t)  # resting far from the hanging pose: the claim fails on it
+    assert main(["report", str(copy), "--claims"]) == 0
+    data = json.loads((copy / "claims-light.json").read_text())
+    assert next(c for c in data["claims"] if c["id"] == "F6")["verdict"] == "not reproduced"

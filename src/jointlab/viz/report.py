@@ -41,6 +41,7 @@ from jointlab.io.outputs import atomic_write_text
 from jointlab.io.validate import MAX_JSON_BYTES, read_input_text
 from jointlab.viz.page.assets import ASSETS, PAGE_SCRIPT, PLOTLY, write_assets
 from jointlab.viz.page.experiment import REPLACED, interactive, summary_rows
+from jointlab.viz.page.claims import LIGHT
 from jointlab.viz.page.findings import findings_html
 from jointlab.viz.plots import colour_for
 
@@ -465,6 +466,8 @@ def _page(root: Path) -> tuple[str, dict[str, tuple[dict[str, Any], dict[str, An
     repro = root / "reproduction.md"
     repro_text = _read_text(repro, "reproduction") if repro.is_file() and _inside(repro, root) else None
     claims = root / CLAIMS
+    if not (claims.is_file() and _inside(claims, root)):
+        claims = root / LIGHT  # the light claims of jointlab report --claims
     claims_text = _read_text(claims, "claims") if claims.is_file() and _inside(claims, root) else None
     if not exps and repro_text is None and claims_text is None:
         raise ConfigError(f"{root}: no experiment folders (summary.csv or run JSON) and no reproduction.md; "

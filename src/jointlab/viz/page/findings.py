@@ -68,4 +68,11 @@ def findings_html(text: str, root: Path, *, compact: Callable[[Any], str], href:
     parts.append('<table class="findings"><thead><tr><th>id</th><th>claim (the report\'s words)</th><th>verdict</th>'
                  "<th>measured [SI]</th><th>threshold</th><th>why</th><th>figure</th></tr></thead><tbody>"
                  + "".join(rows) + "</tbody></table>")
+    missing = data.get("not_computable")
+    if isinstance(missing, list) and missing:
+        items = "".join(f"<li><strong>{_e(compact(m.get('id', '')))}</strong> {_e(compact(m.get('claim', '')))}: "
+                        f"{_e(compact(m.get('why', '')))}</li>" for m in missing if isinstance(m, Mapping))
+        parts.append(f'<h3>Not computable here ({len(missing)})</h3><p class="note">These claims need runs or '
+                     f"simulations this folder does not hold (<code>jointlab reproduce</code> computes them all).</p>"
+                     f'<ul class="not-computable">{items}</ul>')
     return "\n".join(parts)
