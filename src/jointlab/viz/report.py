@@ -68,7 +68,8 @@ code{background:#eef0f3;padding:0 .2rem;border-radius:3px}
 tr.baseline td{background:#f3f6ff}
 .controls{display:flex;gap:1.2rem;font-size:.9rem;margin:.4rem 0}
 .verdict.ok{color:#006b3c;font-weight:600}.verdict.partly{color:#8a5a00;font-weight:600}.verdict.no{color:#b00020;font-weight:600}.verdict.undecided{color:#555;font-weight:600}
-table.findings td{max-width:28rem}.quote{color:#666;font-style:italic;font-size:.8rem;margin-top:.2rem}
+table.findings td{max-width:24rem}table.findings td:nth-child(2){min-width:18rem}
+table.findings td:nth-child(4){max-width:17rem;overflow-wrap:anywhere;font-size:.8rem}table.findings td:nth-child(7){max-width:11rem;overflow-wrap:anywhere;font-size:.8rem}.quote{color:#666;font-style:italic;font-size:.8rem;margin-top:.2rem}
 .body{display:grid;grid-template-columns:minmax(0,1fr) 360px;gap:1rem;align-items:start}
 .side{position:sticky;top:.5rem}
 .side video,.side img{width:100%;height:auto;background:#222}

@@ -31,6 +31,13 @@ def _figure(root: Path, figure: str, inside: Callable[[Path, Path], bool]) -> Pa
     return None
 
 
+def _measured(value: Any, compact: Callable[[Any], str]) -> str:
+    """A claim's measured figures, one ``name = value`` a line (a mapping), else its compact text."""
+    if isinstance(value, Mapping) and value:
+        return "<br>".join(f"{_e(compact(k))} = {_e(compact(v))}" for k, v in list(value.items())[:24])
+    return _e(compact(value))
+
+
 def findings_html(text: str, root: Path, *, compact: Callable[[Any], str], href: Callable[[Path, Path], str],
                   inside: Callable[[Path, Path], bool]) -> str:
     """HTML of the findings section from the text of ``claims.json`` (a marked gap if it is not one)."""
@@ -63,7 +70,7 @@ def findings_html(text: str, root: Path, *, compact: Callable[[Any], str], href:
             f'<tr><td>{_e(compact(claim.get("id", "")))}</td>'
             f'<td>{_e(compact(claim.get("claim", "")))}' + (f'<div class="quote">“{_e(compact(quote))}”</div>' if quote else "") + "</td>"
             f'<td class="verdict {VERDICT_CLASS.get(verdict, "")}">{_e(verdict)}</td>'
-            f'<td>{_e(compact(claim.get("measured", "")))}</td><td>{_e(compact(claim.get("threshold", "")))}</td>'
+            f'<td>{_measured(claim.get("measured", ""), compact)}</td><td>{_e(compact(claim.get("threshold", "")))}</td>'
             f'<td>{_e(compact(claim.get("why", "")))}</td><td>{fig_cell}</td></tr>')
     parts.append('<table class="findings"><thead><tr><th>id</th><th>claim (the report\'s words)</th><th>verdict</th>'
                  "<th>measured [SI]</th><th>threshold</th><th>why</th><th>figure</th></tr></thead><tbody>"
