@@ -27,6 +27,8 @@ BUCKETS = 1000
 #: Largest CSV read for the page [bytes]; a larger one is a marked gap.
 MAX_CSV_BYTES = 512 * 1024 * 1024
 
+#: The column groups read from a run's CSV (the rest, e.g. tau and dqd, is not converted).
+READ = ("q", "qd", "e", "u", "dq")
 #: The series the page plots, by column prefix: key -> (label, unit).
 PLOTTED = {"q": ("q", "rad"), "e": ("e", "rad"), "u": ("τ_m", "N·m"), "dq": ("q̇", "rad/s")}
 
@@ -79,25 +81,26 @@ def read_series(path: Path) -> RunSeries:
         raise SeriesError(f"{path.name}: the header is not a CSV header") from None
     if not names or names[0] != "t":
         raise SeriesError(f"{path.name}: the first column is {names[0]!r}, expected 't'")
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            data = np.loadtxt(io.BytesIO(body), delimiter=",", ndmin=2, dtype=float)
-    except ValueError as exc:
-        raise SeriesError(f"{path.name}: not a table of numbers ({str(exc).splitlines()[0][:120]})") from None
-    if data.size == 0:
-        raise SeriesError(f"{path.name}: no rows")
-    if data.shape[1] != len(names):
-        raise SeriesError(f"{path.name}: {data.shape[1]} columns, the header names {len(names)}")
     groups: dict[str, list[tuple[int, int]]] = {}
     for k, name in enumerate(names[1:], start=1):
         m = _COLUMN.match(name)
-        if m:
+        if m and m.group(1) in READ:
             groups.setdefault(m.group(1), []).append((int(m.group(2)), k))
     if "q" not in groups:
         raise SeriesError(f"{path.name}: no joint position columns q1, q2, ...")
     n = len(groups["q"])
-    columns = {key: data[:, [k for _, k in sorted(cols)]] for key, cols in groups.items() if len(cols) == n}
+    groups = {key: sorted(cols) for key, cols in groups.items() if len(cols) == n}
+    used = [0] + sorted(k for cols in groups.values() for _, k in cols)  # only these are converted
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            data = np.loadtxt(io.BytesIO(body), delimiter=",", ndmin=2, dtype=float, usecols=used)
+    except ValueError as exc:
+        raise SeriesError(f"{path.name}: not a table of numbers ({str(exc).splitlines()[0][:120]})") from None
+    if data.size == 0:
+        raise SeriesError(f"{path.name}: no rows")
+    where = {k: i for i, k in enumerate(used)}
+    columns = {key: data[:, [where[k] for _, k in cols]] for key, cols in groups.items()}
     return RunSeries(t=data[:, 0], columns=columns, n=n)
 
 
