@@ -84,7 +84,8 @@ def reproduction_markdown(records: list[Record], *, plant: str = "1 ms control p
     near = [r.id for r in records if r.near_integration_error]
     if errors:
         lines += ["", f"Integration: the largest one-period integration error measured on these runs is {max(errors):.2g} rad "
-                  "(each run's JSON, `integration_error`: sampled periods re-integrated at 4× the substeps). "
+                  "(each run's JSON, `integration_error`: sampled periods re-integrated at 4× the substeps); each claim "
+                  "is held against the largest of its own experiment's runs. "
                   + (f"Verdicts decided by less than {MARGIN_FACTOR:g}× that: {', '.join(near)}." if near else
                      f"No verdict with a position margin is decided by less than {MARGIN_FACTOR:g}× that.")]
     with_authors = [r.id for r in records if r.authors is not None]

@@ -43,7 +43,6 @@ def authors_figure(spec: ClaimSpec, cache: dict) -> tuple[Any, str]:
 def evaluate(results: Results, *, claims: tuple[ClaimSpec, ...] = CLAIMS) -> list[Record]:
     """One :class:`Record` per claim, in order; a claim that raises is a "not decidable" record."""
     ctx, witness_runs = Context(results), {}
-    error = ctx.integration_error()
     out = []
     for spec in claims:
         figure, figure_why = authors_figure(spec, witness_runs)
@@ -52,6 +51,7 @@ def evaluate(results: Results, *, claims: tuple[ClaimSpec, ...] = CLAIMS) -> lis
         try:
             fields = spec.judge(ctx)
             margin = fields.get("margin")
+            error = ctx.integration_error(str(fields.get("figure", "")).split("/")[0] or None)
             near = margin is not None and error is not None and abs(margin) < MARGIN_FACTOR * error
             out.append(Record(**base, **fields, integration_error=error, near_integration_error=bool(near)))
         except Exception as exc:  # noqa: BLE001  - every claim gets its row, with the reason it has no figure

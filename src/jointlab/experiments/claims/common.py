@@ -68,8 +68,9 @@ class Record:
         authors_why: why ``authors`` is None, or what it is.
         margin: how far the deciding figure lies from its threshold [rad], where the figure is a
             joint position or error (None for times, ratios, counts and exact equalities).
-        integration_error: the largest one-period integration error measured on the runs of this
-            reproduction [rad] (jointlab.plant.accuracy), None when unmeasured.
+        integration_error: the largest one-period integration error measured on the runs of the
+            claim's experiment (the folder of its ``figure``; every run of the reproduction when it
+            names none) [rad] (jointlab.plant.accuracy), None when unmeasured.
         near_integration_error: the margin is below :data:`MARGIN_FACTOR` times that error: the
             verdict is decided by less than the physics step is known to.
     """
@@ -138,10 +139,11 @@ class Context:
     results: Results
     cache: dict[str, Any] = field(default_factory=dict)
 
-    def integration_error(self) -> float | None:
-        """The largest one-period integration error [rad] measured on the runs (None if none was)."""
-        worst = [r.integration.worst_q for res in self.results.values() for r in res.runs
-                 if getattr(r, "integration", None) is not None]
+    def integration_error(self, experiment: str | None = None) -> float | None:
+        """The largest one-period integration error [rad] measured on the runs of ``experiment``
+        (of every experiment when None or not among the results); None if none was measured."""
+        chosen = [self.results[experiment]] if experiment in self.results else self.results.values()
+        worst = [r.integration.worst_q for res in chosen for r in res.runs if getattr(r, "integration", None) is not None]
         return max(worst) if worst else None
 
     def once(self, key: str, make: Callable[[], Any]) -> Any:
