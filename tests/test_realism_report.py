@@ -103,6 +103,7 @@ def test_the_ladders_verdicts_from_a_fresh_sweep(ladder):
     fast = {v.controller for v in vs if v.arm == "2R" and v.plant == "elastic_joints_0.5ms" and v.verdict == "diverges"}
     assert slow and fast < slow
     # and theory predicts them: the linear sampled-data loop agrees with MuJoCo in >= 90 % of cases
-    preds = [p for p in elastic_predictions(sweep, cols) if p.measured_stable is not None]
+    preds = elastic_predictions(sweep)
     agree = sum((p.spectral_radius < 1.0) == p.measured_stable for p in preds)
-    assert preds and agree >= 0.9 * len(preds)
+    assert {p.plant for p in preds} == {"elastic_joints", "elastic_joints_0.5ms"}  # the linear model's plants
+    assert len(preds) == 64 and agree >= 0.9 * len(preds)

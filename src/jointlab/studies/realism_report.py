@@ -208,7 +208,7 @@ def write_realism(sweep: Any, results: Any, out: Any, *, command: str) -> Any:
         return None
     columns = read_results(results)
     text = realism_markdown(columns, tolerance=sweep.tolerance, plants=list(sweep.plants), command=command,
-                            commit=source_commit(), predictions=elastic_predictions(sweep, columns))
+                            commit=source_commit(), predictions=elastic_predictions(sweep))
     return atomic_write_text(Path(out) / "realism.md", text)
 
 
@@ -226,23 +226,25 @@ class Prediction:
     measured_stable: bool | None
 
 
-def elastic_predictions(sweep: Any, columns: Mapping[str, Sequence[Any]]) -> list[Prediction]:
+def elastic_predictions(sweep: Any) -> list[Prediction]:
     """The prediction of every (elastic plant, regulation task, controller) of ``sweep`` (a
-    :class:`~jointlab.studies.sweep.Sweep`), with the measured outcome from its results
-    (``measured_stable``: the run completed and its final |e| shrank below its initial |e|; None
-    when the table has no such row)."""
+    :class:`~jointlab.studies.sweep.Sweep`), beside the measured outcome: the same run on MuJoCo
+    (its plant, gains, start and duration) judged by the summary's ``stable`` column
+    (:func:`jointlab.analysis.stability.run_verdict`: a run that stays bounded but keeps
+    oscillating is not stable)."""
     import dataclasses
 
     from jointlab.analysis import linear_loop
+    from jointlab.analysis.stability import run_verdict
     from jointlab.experiments.runner import prepare
+    from jointlab.sim.loop import simulate
     from jointlab.sim.references import Constant
 
-    rows = {(str(r["plant"]), str(r["experiment"]), str(r["controller"])): r for r in _rows(columns)}
     out = []
     for pi, plant_name in enumerate(sweep.plants):
         for ei, exp in enumerate(sweep.experiments):
             opts = sweep.plant_options[ei][pi] if sweep.plant_options else None
-            if opts is None or not opts.elastic or not isinstance(exp.reference, Constant):
+            if opts is None or not opts.elastic or not isinstance(exp.reference, Constant) or not _linear(opts):
                 continue
             prepared = prepare(dataclasses.replace(exp, plant=opts))
             q_d = np.asarray(exp.reference.sample(np.zeros(1)).q[0])
@@ -252,12 +254,18 @@ def elastic_predictions(sweep: Any, columns: Mapping[str, Sequence[Any]]) -> lis
                 if ctrl is None:
                     continue
                 loop = linear_loop(ctrl, prepared.plant, q_d=q_d, margins=False)
-                row = rows.get((plant_name, exp.name, ctype))
-                measured = None if row is None else bool(row["complete"]) and row["final_error"] < float(
-                    np.abs(q_d - np.asarray(exp.q0)).max())
+                with np.errstate(all="ignore"):
+                    run = simulate(prepared.plant, ctrl, exp.reference, duration=sweep.duration or exp.duration,
+                                   q0=np.array(exp.q0), dq0=np.array(exp.dq0))
                 out.append(Prediction(plant_name, exp.name, ctype, opts.control_period, float(loop.spectral_radius),
-                                      measured))
+                                      bool(run_verdict(run)["stable"])))
     return out
+
+
+def _linear(opts: Any) -> bool:
+    """Whether the linear sampled-data model holds the plant: no torque limit, dry friction or
+    encoder steps (which it leaves out: they bound or quantize what the linear loop would do)."""
+    return opts.torque_limit is None and opts.coulomb is None and opts.encoder_counts is None
 
 
 def predictions_markdown(preds: Sequence[Prediction]) -> list[str]:
@@ -273,8 +281,10 @@ def predictions_markdown(preds: Sequence[Prediction]) -> list[str]:
              "spring (continuous-time feedback on the rotor is stable at every gain). The prediction below is the "
              "spectral radius ρ of the whole linear sampled-data loop (arm linearized at the law's rest point, the "
              "two-mass drives, zero-order hold, the law's own gains: `jointlab.analysis.linear_loop`, "
-             "docs/boundaries.md); ρ < 1 predicts stable. Measured: the run completed and ended closer to q_d "
-             "than it started (kind: prediction by analysis, measurement on MuJoCo).", "",
+             "docs/boundaries.md); ρ < 1 predicts stable. Elastic plants with torque limits, dry friction or "
+             "encoder steps are left out: the linear model does not hold them. Measured: the same run on MuJoCo judged by the summary's "
+             "`stable` column (its error and speed envelope decays; a bounded oscillation is not stable). Kind: "
+             "prediction by analysis, measurement on MuJoCo.", "",
              f"Prediction and run agree in {len(agree)} of {len(known)} cases.", "",
              "| plant | control period [ms] | task | controller | predicted ρ | predicted | measured | agree |",
              "|---|---:|---|---|---:|---|---|---|"]
