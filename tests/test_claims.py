@@ -488,7 +488,7 @@ def test_a_verdict_decided_within_ten_times_the_integration_error_is_marked():
     from jointlab.plant.accuracy import IntegrationError
 
     error = IntegrationError(periods=10, refine=4, worst_q=1e-9, median_q=1e-12, worst_dq=1e-7, median_dq=1e-10,
-                             worst_period=0, seconds=0.0)
+                             worst_period=0)
     run = SimpleNamespace(integration=error)
     results = {"regulation": SimpleNamespace(runs=[run], by_label=lambda: {})}
 

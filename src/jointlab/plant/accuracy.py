@@ -17,7 +17,6 @@ and the law play no part: the error measured is the physics step's, not the cont
 from __future__ import annotations
 
 import copy
-import time
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -42,7 +41,8 @@ class IntegrationError:
         worst_q, median_q: largest and median |Δq| over the sampled periods and joints [rad].
         worst_dq, median_dq: the same for q̇ [rad/s].
         worst_period: the period (row index k, from row k to k + 1) of the largest |Δq|.
-        seconds: what measuring it cost [s] (wall time).
+
+    No wall time is recorded: a run's files are the same bytes in every process.
     """
 
     periods: int
@@ -52,7 +52,6 @@ class IntegrationError:
     worst_dq: float
     median_dq: float
     worst_period: int
-    seconds: float
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -76,7 +75,6 @@ def integration_error(plant: Any, traj: Any, *, refine: int = REFINE, first: int
     """
     if isinstance(refine, bool) or not (isinstance(refine, int) and refine >= 1):
         raise ValueError(f"refine: expected an integer >= 1, got {refine!r}")
-    start = time.perf_counter()
     rows = traj.t.shape[0]
     ks = sampled_periods(rows, first=first, every=every)
     finite = np.isfinite(traj.q).all(axis=1) & np.isfinite(traj.dq).all(axis=1) & np.isfinite(traj.u).all(axis=1)
@@ -107,5 +105,4 @@ def integration_error(plant: Any, traj: Any, *, refine: int = REFINE, first: int
         worst_q=float(per_q.max()), median_q=float(np.median(q_err)),
         worst_dq=float(dq_err.max()), median_dq=float(np.median(dq_err)),
         worst_period=int(ks[int(np.argmax(per_q))]),
-        seconds=time.perf_counter() - start,
     )

@@ -111,8 +111,8 @@ def _spring_findings(plant, q: np.ndarray) -> list[str]:
     out = []
     wh = omega * h
     stable = STABLE_OMEGA_H[opts.integrator]
-    figure = (f"the fastest mode of the elastic drives (joint {j + 1}'s spring, k = {k[j]:.4g} N·m/rad, stretched "
-              f"most) swings at {omega / (2 * math.pi):.4g} Hz (ω = {omega:.4g} rad/s) against a physics step of "
+    figure = (f"joint {j + 1}'s spring (k = {k[j]:.4g} N·m/rad), stretched most by the arm's fastest coupled mode, "
+              f"swings at {omega / (2 * math.pi):.4g} Hz (ω = {omega:.4g} rad/s) against a physics step of "
               f"{h:.3g} s: ω·h = {wh:.3g}")
     periods = omega * opts.control_period / ACCURATE_OMEGA_H
     if not math.isfinite(periods) or periods > MAX_SUBSTEPS:  # no substep count resolves this spring
