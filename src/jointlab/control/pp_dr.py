@@ -18,10 +18,15 @@ fed to it, chosen by the gain ``acceleration``:
   â = 0 on the first period. The torque of a period cannot use that period's acceleration (an
   algebraic loop), so this form always lags by at least half a period. The estimate closes a loop
   through the arm: the joint torque carries (M̂(q) − M̄) â, so each period scales â by
-  1 − α(1 − λ), λ the eigenvalues of M(q)⁻¹(M̂(q) − M̄). It is stable while α(1 − λ) < 2, which
-  bounds the cutoff: on the report's 2R λ reaches −4.9 at q2 = 0 (exact model), −9.2 with its
-  n_r = 0.5 model, so f_c < 66 Hz, 35 Hz. The default, 10 Hz, keeps a factor 3.5 below the
-  latter and its pole (63 1/s) above the loop's poles.
+  1 − α(1 − λ), λ the eigenvalues of M(q)⁻¹(M̂(q) − M̄). That filter's loop alone is stable while
+  α(1 − λ) < 2; on the report's 2R λ reaches −4.9 at q2 = 0 (exact model), −9.2 with its n_r = 0.5
+  model, which would allow f_c up to 66 Hz and 35 Hz. The whole closed loop is tighter: rows 11 and
+  12 of ``experiments/boundaries.toml`` (pp_dr_meas at q = 0, exact and mismatched, see
+  docs/boundaries.md) put the cutoff's stability limit at 60.6 Hz and 19.6 Hz on the linear
+  sampled-data model, bracketed on MuJoCo at 60.4-61.3 Hz and 19.2-19.5 Hz (on the exact model pp's
+  velocity feedback adds to the filter's loop at the Nyquist frequency; on the mismatched one a slow
+  mode near z = 1 crosses first). The default, 10 Hz, is a factor 2 below the mismatched limit, and
+  its pole (63 1/s) lies above the loop's poles.
 
 d̂ is logged as ``d1..dn`` (motor side, N·m).
 """
