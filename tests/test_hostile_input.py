@@ -15,6 +15,7 @@ from jointlab.errors import ConfigError
 from jointlab.experiments.files import Experiment, parse_experiment
 
 from conftest import EXPERIMENTS
+from hostile_files import MINI_PD_PP, hostile_file, key_paths
 
 BASE = tomllib.loads((EXPERIMENTS / "tracking_mismatch.toml").read_text())
 
@@ -27,19 +28,7 @@ scalars = st.one_of(
 values = st.recursive(scalars, lambda inner: st.one_of(st.lists(inner, max_size=6), st.dictionaries(st.text(max_size=8), inner, max_size=4)), max_leaves=12)
 
 
-def _paths(doc, prefix=()):
-    """Every key path of the document (into tables and arrays of tables)."""
-    if isinstance(doc, dict):
-        for k, v in doc.items():
-            yield prefix + (k,)
-            yield from _paths(v, prefix + (k,))
-    elif isinstance(doc, list):
-        for i, v in enumerate(doc):
-            if isinstance(v, dict):
-                yield from _paths(v, prefix + (i,))
-
-
-PATHS = list(_paths(BASE))
+PATHS = list(key_paths(BASE))
 
 
 def _set(doc, path, value):
@@ -148,19 +137,7 @@ import pytest  # noqa: E402
 
 from conftest import REPO  # noqa: E402
 
-MINI = """name = "mini"
-duration = 0.02
-[reference]
-kind = "constant"
-q = [0.1, 0.1]
-[[controllers]]
-type = "pd"
-kp = 500.0
-kd = 100.0
-[[controllers]]
-type = "pp"
-poles = [-13.0, -15.0, -11.0, -18.0]
-"""
+MINI = MINI_PD_PP
 
 
 def _cli(args):
@@ -603,80 +580,25 @@ _HOSTILE_VALUES = [
 ]
 
 
-def _toml_value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        return "nan" if v != v else "inf" if v == math.inf else "-inf" if v == -math.inf else repr(v)
-    if isinstance(v, str):
-        return json.dumps(v)
-    if isinstance(v, list):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    return "{" + ", ".join(f"{json.dumps(k)} = {_toml_value(x)}" for k, x in v.items()) + "}"
-
-
-def _toml(doc: dict) -> str:
-    lines = [f"{json.dumps(k)} = {_toml_value(v)}" for k, v in doc.items()
-             if not isinstance(v, dict) and not (isinstance(v, list) and v and all(isinstance(x, dict) for x in v))]
-    for k, v in doc.items():
-        if isinstance(v, dict):
-            lines += [f"[{json.dumps(k)}]"] + [f"{json.dumps(a)} = {_toml_value(b)}" for a, b in v.items()]
-        elif isinstance(v, list) and v and all(isinstance(x, dict) for x in v):
-            for item in v:
-                lines += [f"[[{json.dumps(k)}]]"] + [f"{json.dumps(a)} = {_toml_value(b)}" for a, b in item.items()]
-    return "\n".join(lines) + "\n"
+def _level_paths(doc: dict) -> list[tuple]:
+    """The key paths of ``doc`` as it stands, level by level (top keys, then table keys, then keys
+    of array-of-tables items), and a few keys the base does not have."""
+    paths = [(k,) for k in doc] + [(k, a) for k, v in doc.items() if isinstance(v, dict) for a in v]
+    paths += [(k, i, a) for k, v in doc.items() if isinstance(v, list) for i, x in enumerate(v) if isinstance(x, dict)
+              for a in x]
+    return paths + [("controller_model",), ("robot",), ("plant",), ("controllers", 0, "name"), ("arm", "inertias")]
 
 
 def _hostile_file(seed: int) -> bytes:
     """A hostile experiment file: the base with 1-3 keys set to hostile values or removed, or its
-    text cut short, its bytes flipped, or garbage."""
+    text cut short, its bytes flipped, or garbage; three in ten plausible (every number of the arm,
+    reference and gains rescaled by 10**U(-2, 2))."""
     import random
 
     rng = random.Random(seed)
-    doc = copy.deepcopy(_HOSTILE_BASE)
-    if rng.random() < 0.3:  # plausible files too: every number of the arm, reference and gains rescaled
-
-        def scaled(v):
-            if isinstance(v, float):
-                return v * 10 ** rng.uniform(-2, 2)
-            if isinstance(v, list):
-                return [scaled(x) for x in v]
-            return {k: scaled(x) for k, x in v.items()} if isinstance(v, dict) else v
-
-        for key in ("arm", "reference", "controllers"):
-            doc[key] = scaled(doc[key])
-        return _toml(doc).encode()
-    for _ in range(rng.randint(1, 3)):
-        paths = [(k,) for k in doc] + [(k, a) for k, v in doc.items() if isinstance(v, dict) for a in v]
-        paths += [(k, i, a) for k, v in doc.items() if isinstance(v, list) for i, x in enumerate(v) if isinstance(x, dict)
-                  for a in x]
-        paths += [("controller_model",), ("robot",), ("plant",), ("controllers", 0, "name"), ("arm", "inertias")]
-        path = rng.choice(paths)
-        value = copy.deepcopy(rng.choice(_HOSTILE_VALUES))
-        target = doc
-        try:
-            for key in path[:-1]:
-                target = target[key]
-            if value is None:
-                del target[path[-1]]
-            else:
-                target[path[-1]] = value
-        except (TypeError, KeyError, IndexError):  # an earlier change replaced the table: keep going
-            continue
-    text = _toml(doc).encode("utf-8", "surrogatepass")
-    mode = rng.random()
-    if mode < 0.1:
-        text = text[: rng.randint(0, len(text))]
-    elif mode < 0.2:
-        data = bytearray(text)
-        for _ in range(rng.randint(1, 8)):
-            data[rng.randrange(len(data))] = rng.randrange(256)
-        text = bytes(data)
-    elif mode < 0.23:
-        text = bytes(rng.randrange(256) for _ in range(rng.randint(1, 400)))
-    return text
+    return hostile_file(rng, _HOSTILE_BASE, plausible=0.3, factor=lambda: 10 ** rng.uniform(-2, 2),
+                        rescale=("arm", "reference", "controllers"), paths=_level_paths, values=_HOSTILE_VALUES,
+                        cut=0.1, flip=0.2, flips=8, garbage=0.23)
 
 
 def _run_hostile(seed: int) -> tuple[int, int, str, list[str]]:

@@ -6,15 +6,14 @@ NumPy warning on the terminal, no file outside the output folder.
 Each case starts from a small valid file of its kind and changes one to three keys to a hostile
 value (wrong shapes and types, nested arrays, tables, 1e308, NaN, infinities, tiny and negative
 numbers, huge integers, long lists, paths, code-like strings, user modules that fail) or removes
-them, or cuts the text short, or flips bytes. The generator is seeded: the same cases every run.
+them, or cuts the text short, or flips bytes (tests/hostile_files.py's generator). The generator is seeded:
+the same cases every run.
 """
 
 from __future__ import annotations
 
 import contextlib
-import copy
 import io
-import json
 import math
 import random
 import shutil
@@ -26,6 +25,8 @@ from pathlib import Path
 import pytest
 
 from jointlab.cli import main as cli
+
+from hostile_files import hostile_file, key_paths, toml_text
 
 #: Cases per file kind (at least 300 in all).
 CASES = {"experiment": 130, "sweep": 70, "calibration": 55, "tune": 65}
@@ -73,54 +74,34 @@ TUNE = {
     "verify": {"duration": 0.7, "disturbance_rejection": True},
 }
 
+
+def _user_law(name: str, *, kp: str = "float", method: str = "", torque: str = "0.0") -> str:
+    """A user module whose ``Law`` (Controller ``name``, one gain ``kp: <kp> = 1.0``) fills its
+    torque with ``torque``; ``method`` is more of the class body (indented), before the law."""
+    return f"""
+from dataclasses import dataclass
+from jointlab.control import Controller, Gains
+@dataclass(frozen=True)
+class G(Gains):
+    kp: {kp} = 1.0
+class Law(Controller):
+    name = "{name}"
+    gains_type = G
+{method}    @staticmethod
+    def law(p, k, x, out):
+        out[:] = {torque}
+"""
+
+
 #: User modules a hostile experiment may name as ``user_mod:Law`` (each fails before any output).
 USER_MODULES = {
     "import_error": "raise RuntimeError('broken at import')\n",
     "exit_at_import": "import sys\nsys.exit(0)\n",
     "no_class": "x = 1\n",
-    "law_type_error": """
-from dataclasses import dataclass
-from jointlab.control import Controller, Gains
-@dataclass(frozen=True)
-class G(Gains):
-    kp: object = 1.0
-class Law(Controller):
-    name = "pool_law"
-    gains_type = G
-    @staticmethod
-    def law(p, k, x, out):
-        out[:] = x[:, :2] * "not a number"
-""",
-    "setup_key_error": """
-from dataclasses import dataclass
-from jointlab.control import Controller, Gains
-@dataclass(frozen=True)
-class G(Gains):
-    kp: float = 1.0
-class Law(Controller):
-    name = "pool_setup"
-    gains_type = G
-    def setup(self, ref):
-        return {}["missing"]
-    @staticmethod
-    def law(p, k, x, out):
-        out[:] = 0.0
-""",
-    "constructor_raises": """
-from dataclasses import dataclass
-from jointlab.control import Controller, Gains
-@dataclass(frozen=True)
-class G(Gains):
-    kp: float = 1.0
-class Law(Controller):
-    name = "pool_ctor"
-    gains_type = G
-    def __init__(self, gains, model, *, dt):
-        raise LookupError("no table")
-    @staticmethod
-    def law(p, k, x, out):
-        out[:] = 0.0
-""",
+    "law_type_error": _user_law("pool_law", kp="object", torque='x[:, :2] * "not a number"'),
+    "setup_key_error": _user_law("pool_setup", method='    def setup(self, ref):\n        return {}["missing"]\n'),
+    "constructor_raises": _user_law("pool_ctor", method='    def __init__(self, gains, model, *, dt):\n'
+                                                       '        raise LookupError("no table")\n'),
 }
 
 HOSTILE = [
@@ -145,88 +126,25 @@ EXTRA_PATHS = {
 }
 
 
-def _toml_value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        return "nan" if v != v else "inf" if v == math.inf else "-inf" if v == -math.inf else repr(v)
-    if isinstance(v, str):
-        return json.dumps(v)
-    if isinstance(v, list):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    return "{" + ", ".join(f"{json.dumps(k)} = {_toml_value(x)}" for k, x in v.items()) + "}"
-
-
-def _is_tables(v) -> bool:
-    return isinstance(v, list) and bool(v) and all(isinstance(x, dict) for x in v)
-
-
-def toml_text(doc: dict) -> str:
-    """``doc`` as TOML: scalars and arrays first, then tables, then arrays of tables."""
-    lines = [f"{json.dumps(k)} = {_toml_value(v)}" for k, v in doc.items() if not isinstance(v, dict) and not _is_tables(v)]
-    for k, v in doc.items():
-        if isinstance(v, dict):
-            lines += [f"[{json.dumps(k)}]"] + [f"{json.dumps(a)} = {_toml_value(b)}" for a, b in v.items()]
-        elif _is_tables(v):
-            for item in v:
-                lines += [f"[[{json.dumps(k)}]]"] + [f"{json.dumps(a)} = {_toml_value(b)}" for a, b in item.items()]
-    return "\n".join(lines) + "\n"
-
-
-def _key_paths(doc, prefix=()):
-    if isinstance(doc, dict):
-        for k, v in doc.items():
-            yield prefix + (k,)
-            yield from _key_paths(v, prefix + (k,))
-    elif _is_tables(doc):
-        for i, v in enumerate(doc):
-            yield from _key_paths(v, prefix + (i,))
+BASES = {"experiment": EXPERIMENT, "sweep": SWEEP, "calibration": CALIBRATION, "tune": TUNE}
 
 
 def hostile_case(kind: str, seed: int) -> tuple[bytes, dict[str, str]]:
-    """(file bytes, user modules to write beside it) of case ``seed`` of ``kind``."""
+    """(file bytes, user modules to write beside it) of case ``seed`` of ``kind``: one file in six
+    or seven plausible (every float halved, kept or doubled: exact in binary, so durations stay whole
+    periods, and most still run), the others with 1-3 keys of the base or of EXTRA_PATHS changed."""
     rng = random.Random(f"{kind}-{seed}")
-    doc = copy.deepcopy({"experiment": EXPERIMENT, "sweep": SWEEP, "calibration": CALIBRATION, "tune": TUNE}[kind])
     modules: dict[str, str] = {}
-    if rng.random() < 0.15:  # plausible files too: every float rescaled a little (most still run)
 
-        def scaled(v):
-            if isinstance(v, float):
-                return v * rng.choice((0.5, 1.0, 2.0))  # exact in binary: durations stay whole periods
-            if isinstance(v, list):
-                return [scaled(x) for x in v]
-            return {k: scaled(x) for k, x in v.items()} if isinstance(v, dict) else v
-
-        return toml_text(scaled(doc)).encode(), modules
-    paths = list(_key_paths(doc)) + EXTRA_PATHS[kind]
-    for _ in range(rng.randint(1, 3)):
-        path = rng.choice(paths)
-        value = copy.deepcopy(rng.choice(HOSTILE))
+    def chosen(value):
         if value == "user_mod:Law":
             modules["user_mod.py"] = rng.choice(list(USER_MODULES.values()))
         if value == "control:Law":
             modules["control.py"] = USER_MODULES["law_type_error"]
-        target = doc
-        try:
-            for key in path[:-1]:
-                target = target[key]
-            if value is None:
-                del target[path[-1]]
-            else:
-                target[path[-1]] = value
-        except (TypeError, KeyError, IndexError):  # an earlier change replaced the table: keep going
-            continue
-    text = toml_text(doc).encode("utf-8", "surrogatepass")
-    mode = rng.random()
-    if mode < 0.06:
-        text = text[: rng.randint(0, len(text))]
-    elif mode < 0.12:
-        data = bytearray(text)
-        for _ in range(rng.randint(1, 6)):
-            data[rng.randrange(len(data))] = rng.randrange(256)
-        text = bytes(data)
+
+    text = hostile_file(rng, BASES[kind], plausible=0.15, factor=lambda: rng.choice((0.5, 1.0, 2.0)),
+                        paths=list(key_paths(BASES[kind])) + EXTRA_PATHS[kind], values=HOSTILE, chosen=chosen,
+                        cut=0.06, flip=0.12, flips=6)
     return text, modules
 
 

@@ -23,19 +23,11 @@ from jointlab.schema.core import SEED_MAX, message, validate
 from jointlab.schema.sections import MAX_POSITION, MAX_ROWS, MAX_VELOCITY, Plant
 
 from conftest import EXPERIMENTS, REPO
+from hostile_files import MINI_PD
 
 BASE = tomllib.loads((EXPERIMENTS / "tracking_mismatch.toml").read_text())
 
-MINI = """name = "mini"
-duration = 0.02
-[reference]
-kind = "constant"
-q = [0.1, 0.1]
-[[controllers]]
-type = "pd"
-kp = 500.0
-kd = 100.0
-"""
+MINI = MINI_PD
 
 
 def _files() -> list[Path]:
