@@ -250,38 +250,71 @@ def test_rundata_validates_shapes() -> None:
 
 
 # --- drawing fast: thinned long lines, reused figures, worker processes ---------------------------
-def test_screen_points_keeps_every_peak_and_both_ends() -> None:
-    from jointlab.viz.plots import MAX_LINE_POINTS, screen_points
-
-    t = np.arange(200_001) * 1e-3
-    rng = np.random.default_rng(3)
-    y = np.sin(t) + 0.01 * rng.standard_normal(t.size)
-    y[12_345] = 7.0  # a one-sample spike
-    y[150_000] = -9.0
-    tt, yy = screen_points(t, y)
-    assert yy.size <= MAX_LINE_POINTS + 4
-    assert tt[0] == t[0] and tt[-1] == t[-1] and yy[0] == y[0] and yy[-1] == y[-1]
-    assert np.all(np.diff(tt) > 0)  # its own samples, in time order
-    assert yy.max() == 7.0 and yy.min() == -9.0
-    assert set(tt.tolist()) <= set(t.tolist())
-    # every bin's extremes are kept: the envelope over any stretch of 1000 rows is the data's
-    for start in range(0, t.size - 1000, 37_000):
-        inside = (tt >= t[start]) & (tt <= t[start + 999])
-        assert yy[inside].max() <= y[start:start + 1000].max()
-    short = np.arange(100.0)
-    assert screen_points(short, short)[1] is short  # short lines are drawn whole
-    bad = y.copy()
-    bad[5] = np.nan
-    assert screen_points(t, bad)[1] is bad  # a run that blew up is drawn whole
+def _pixel_columns(ax, t: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """The pixel column of each point as the figure is saved (drawn at the saving dpi)."""
+    return np.floor(ax.transData.transform(np.column_stack([t, y]))[:, 0]).astype(int)
 
 
-def test_long_runs_are_drawn_thinned(tmp_path: Path) -> None:
-    from jointlab.viz.plots import MAX_LINE_POINTS
+def _column_extremes(columns: np.ndarray, y: np.ndarray) -> dict[int, tuple[float, float]]:
+    out: dict[int, tuple[float, float]] = {}
+    for c in np.unique(columns):
+        v = y[columns == c]
+        out[int(c)] = (float(v.min()), float(v.max()))
+    return out
 
-    write_run(tmp_path / "e", "pp", duration=20.0)
-    figs = build_figures(load_experiment(tmp_path / "e"), title="x")
-    for line in figs["positions"].axes[0].get_lines():
-        assert 1000 < len(line.get_xdata()) <= MAX_LINE_POINTS + 4
+
+@pytest.mark.parametrize("rows", [20_501, 200_001])
+def test_long_lines_keep_the_min_and_max_of_every_pixel_column(tmp_path: Path, rows: int) -> None:
+    """A long run is drawn through its envelope per pixel column of the saved figure: in every
+    column the drawn points' min and max are the full data's (a one-sample spike survives), the
+    points are the data's own in time order, and there are at most two per column."""
+    from jointlab.viz.plots import _DPI
+
+    t = np.arange(rows) * 1e-3
+    rng = np.random.default_rng(rows)
+    q = np.column_stack([np.sin(t) + 0.01 * rng.standard_normal(rows), np.sign(np.sin(0.7 * t))])  # noise, steps
+    q[12_345, 0] = 7.0  # one-sample spikes
+    q[rows - 9, 1] = -9.0
+    z = np.zeros_like(q)
+    run = RunData("pp", t, q, z, z, z, z, z, z)
+    fig = build_figures({"pp": run}, title="x")["positions"]
+    fig.set_dpi(_DPI)
+    fig.canvas.draw()
+    for j, ax in enumerate(fig.axes[:2]):
+        (line,) = [ln for ln in ax.get_lines() if ln.get_gid() == "pp"]
+        tt, yy = np.asarray(line.get_xdata()), np.asarray(line.get_ydata())
+        width = int(round(ax.bbox.width))
+        assert yy.size <= 2 * (width + 1) + 2
+        assert np.all(np.diff(tt) > 0) and set(tt.tolist()) <= set(t.tolist())
+        assert tt[0] == t[0] and tt[-1] == t[-1]
+        np.testing.assert_array_equal(yy, q[np.searchsorted(t, tt), j])
+        full = _column_extremes(_pixel_columns(ax, t, q[:, j]), q[:, j])
+        drawn = _column_extremes(_pixel_columns(ax, tt, yy), yy)
+        assert drawn == full
+    assert fig.axes[0].get_lines()[0].get_ydata().max() == 7.0
+    assert fig.axes[1].get_lines()[0].get_ydata().min() == -9.0
+
+
+def test_envelope_rows_keeps_gaps_and_short_lines_whole() -> None:
+    from jointlab.viz.plots import envelope_rows
+
+    y = np.array([0.0, 3.0, -1.0, np.nan, 2.0, 2.0, 5.0, -4.0, 1.0])
+    col = np.array([0, 0, 0, 1, 1, 1, 2, 2, 2])
+    rows = envelope_rows(col, y)
+    # column 0: min row 2, max row 1; the NaN row (a gap); column 1: the first 2.0; column 2: 6, 7
+    assert rows.tolist() == [0, 1, 2, 3, 4, 6, 7, 8]
+    fig = build_figures({"pp": RunData("pp", np.arange(50) * 1e-3, *([np.ones((50, 1))] * 7))}, title="x")["positions"]
+    assert len(fig.axes[0].get_lines()[0].get_xdata()) == 50  # fewer points than columns: drawn whole
+
+
+def test_figure_points_stop_growing_with_the_run(tmp_path: Path) -> None:
+    """Past about two points per pixel column, a longer run draws no more points."""
+    sizes = []
+    for duration in (20.0, 60.0):
+        write_run(tmp_path / f"e{duration:g}", "pp", duration=duration)
+        figs = build_figures(load_experiment(tmp_path / f"e{duration:g}"), title="x")
+        sizes.append(sum(len(line.get_xdata()) for f in figs.values() for ax in f.axes for line in ax.get_lines()))
+    assert sizes[1] <= 1.05 * sizes[0]
 
 
 def test_saved_figures_have_the_pixels_of_new_ones(experiment: Path, tmp_path: Path) -> None:

@@ -142,51 +142,80 @@ def _joint_axes(fig: Figure, n: int, columns: int = 1) -> np.ndarray:
     return axes
 
 
-#: A line longer than this many points is drawn through :func:`screen_points` (min and max of
-#: each of half as many time bins): a 1 kHz run is drawn in full up to 4 s; beyond that, a bin
-#: is shorter than half a pixel column of the widest figure (14 in at 150 dpi: 2100 columns).
-MAX_LINE_POINTS = 8000
+def envelope_rows(column: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Rows of ``y`` that keep its envelope per screen column, in order.
 
-
-def screen_points(t: np.ndarray, y: np.ndarray, max_points: int = MAX_LINE_POINTS) -> tuple[np.ndarray, np.ndarray]:
-    """(t, y) thinned to at most about ``max_points`` of its own points, peaks kept.
-
-    The samples are cut into ``max_points // 2`` bins of consecutive rows; each bin keeps its
-    smallest and its largest value (in time order), the first and last rows are always kept, so
-    the drawn envelope (every peak and trough, the ends) is the data's. Short or non-finite
-    series are returned unchanged.
+    ``column`` (non-decreasing integers, one per row) is the pixel column each row falls in.
+    Each column keeps the first row of its smallest and the first of its largest finite value;
+    every non-finite row (a gap in the line) and the first and last rows are kept too. The kept
+    rows have, in every column, the same minimum and maximum as all rows: every peak, trough and
+    step edge is drawn, with at most two points per column.
     """
     n = len(y)
-    bins = max(1, max_points // 2)
-    if n <= max_points or not np.isfinite(y).all():
-        return t, y
-    size = -(-n // bins)
-    full = (n // size) * size
-    body = y[:full].reshape(-1, size)
-    offsets = np.arange(body.shape[0]) * size
-    keep = [np.array([0, n - 1]), offsets + body.argmin(axis=1), offsets + body.argmax(axis=1)]
-    if full < n:
-        tail = y[full:]
-        keep += [np.array([full + int(np.argmin(tail)), full + int(np.argmax(tail))])]
-    rows = np.unique(np.concatenate(keep))
+    finite = np.flatnonzero(np.isfinite(y))
+    keep = [np.array([0, n - 1]), np.flatnonzero(~np.isfinite(y))]
+    if finite.size:
+        yf, cf = y[finite], column[finite]
+        starts = np.flatnonzero(np.r_[True, cf[1:] != cf[:-1]])
+        owner = np.repeat(np.arange(starts.size), np.diff(np.r_[starts, cf.size]))
+        for reduce in (np.minimum, np.maximum):
+            hits = np.flatnonzero(yf == reduce.reduceat(yf, starts)[owner])
+            _, first = np.unique(owner[hits], return_index=True)
+            keep.append(finite[hits[first]])
+    return np.unique(np.concatenate(keep))
+
+
+def screen_points(ax, t: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(t, y) as drawn in ``ax``: a line of more points than twice the axes' width in pixels is
+    thinned to its envelope per pixel column (:func:`envelope_rows`), so a figure's cost stops
+    growing with the run's length while every pixel column shows the data's own minimum and
+    maximum (a one-sample spike included). Short lines are returned unchanged.
+
+    The axes' position and x limits must be final (:func:`_set_time_axis`): the columns are
+    those of the time axis as it will be saved (at :data:`_DPI`, whatever the figure's own dpi).
+    """
+    fig = ax.figure
+    dpi = fig.dpi
+    fig.dpi = _DPI  # the columns of the saved figure, through the transform its lines are drawn with
+    try:
+        if len(t) <= 2 * ax.bbox.width + 2:
+            return t, y
+        x = ax.transData.transform(np.column_stack([t, np.zeros_like(t)]))[:, 0]
+    finally:
+        fig.dpi = dpi
+    rows = envelope_rows(np.floor(x).astype(np.int64), y)
     return t[rows], y[rows]
+
+
+def _set_time_axis(axes: np.ndarray, runs: Sequence[RunData]) -> None:
+    """Time limits of the shared axis set once, from every run, as autoscaling would set them
+    (the data's span and matplotlib's x margin): the pixel columns are then known before any
+    line is thinned (:func:`screen_points`)."""
+    lo = min(float(r.t[0]) for r in runs)
+    hi = max(float(r.t[-1]) for r in runs)
+    ax = axes.flat[0]
+    if hi > lo:
+        margin = ax.margins()[0] * (hi - lo)
+        ax.set_xlim(lo - margin, hi + margin)
+    else:
+        ax.set_autoscalex_on(True)
 
 
 def _plot_series(ax, runs: Sequence[RunData], key: str, j: int) -> None:
     for run in runs:
         values = getattr(run, key) if key in ("q", "e", "u", "tau") else run.extras[key]
-        ax.plot(*screen_points(run.t, values[:, j]), color=colour_for(run.name), linewidth=1.2, label=_label(run),
+        ax.plot(*screen_points(ax, run.t, values[:, j]), color=colour_for(run.name), linewidth=1.2, label=_label(run),
                 gid=run.name)
 
 
 def _plot_targets(ax, runs: Sequence[RunData], j: int) -> None:
     """q_d of the first run, dashed black; a run whose q_d differs gets its own dashed line."""
     first = runs[0]
-    ax.plot(*screen_points(first.t, first.qd[:, j]), label="target $q_d$", gid="target", **TARGET_STYLE)
+    ax.plot(*screen_points(ax, first.t, first.qd[:, j]), label="target $q_d$", gid="target", **TARGET_STYLE)
     for run in runs[1:]:
         same = run.t.shape == first.t.shape and np.allclose(run.t, first.t) and np.allclose(run.qd[:, j], first.qd[:, j])
         if not same:
-            ax.plot(*screen_points(run.t, run.qd[:, j]), color=colour_for(run.name), linestyle="--", linewidth=0.8,
+            ax.plot(*screen_points(ax, run.t, run.qd[:, j]), color=colour_for(run.name), linestyle="--", linewidth=0.8,
                     label=f"target ({run.name})", gid="target")
 
 
@@ -259,6 +288,9 @@ def _fixed_layout(fig: Figure, *, left: float, wspace: float = 0.0) -> None:
 def _series_figure(runs: Sequence[RunData], key: str, title: str, *, targets: bool = False, reuse: bool = False) -> Figure:
     n = runs[0].n
     fig, axes = _canvas((8, 2.4 * n + 0.8), n, 1, reuse=reuse)
+    _suptitle(fig, title)
+    _fixed_layout(fig, left=0.85)
+    _set_time_axis(axes, runs)
     for j in range(n):
         ax = axes[j, 0]
         _plot_series(ax, runs, key, j)
@@ -267,8 +299,6 @@ def _series_figure(runs: Sequence[RunData], key: str, title: str, *, targets: bo
         ax.set_ylabel(_YLABELS[key].format(j=j + 1))
         _tame_spikes(ax, runs, key, j)
     axes[0, 0].legend(loc="best", fontsize="small", ncols=2 if len(runs) > 4 else 1)
-    _suptitle(fig, title)
-    _fixed_layout(fig, left=0.85)
     return fig
 
 
@@ -276,6 +306,10 @@ def _comparison_figure(runs: Sequence[RunData], title: str, *, reuse: bool = Fal
     """Positions (with target), errors and motor torques of a subset, side by side."""
     n = runs[0].n
     fig, axes = _canvas((14, 2.4 * n + 0.8), n, 3, reuse=reuse)
+    _suptitle(fig, title)
+    _fixed_layout(fig, left=0.85, wspace=0.28)
+    for c in range(3):
+        _set_time_axis(axes[:, c], runs)
     for j in range(n):
         for c, key in enumerate(("q", "e", "u")):
             _plot_series(axes[j, c], runs, key, j)
@@ -287,8 +321,6 @@ def _comparison_figure(runs: Sequence[RunData], title: str, *, reuse: bool = Fal
         # the automatic placement gives the same pixels at a quarter of the figure's draw time)
         axes[0, c].set_title(heading, fontsize="medium", y=1.0)
     axes[0, 0].legend(loc="best", fontsize="small")
-    _suptitle(fig, title)
-    _fixed_layout(fig, left=0.85, wspace=0.28)
     return fig
 
 
@@ -359,7 +391,8 @@ def build_figures(
     ``torques`` (motor torque u_i), one figure per comparison group whose controllers are present
     (missing names are skipped, a group with none present is left out), and ``sliding`` /
     ``disturbance`` when some run has ``s`` / ``d`` columns (only those runs are drawn). A line
-    of more than :data:`MAX_LINE_POINTS` points is drawn through :func:`screen_points`.
+    of more points than twice its axes' width in pixels is drawn through :func:`screen_points`
+    (its envelope per pixel column).
     """
     return {stem: draw() for stem, draw in figure_plan(runs, title=title, comparisons=comparisons).items()}
 
