@@ -18,6 +18,15 @@ REPO = Path(__file__).resolve().parents[1]
 EXPERIMENTS = REPO / "experiments"
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _design_cache(tmp_path_factory):
+    """Designs are cached in a folder of the test session (inherited by the commands tests start),
+    never in the user's cache folder; a JOINTLAB_CACHE_DIR already set is kept."""
+    if "JOINTLAB_CACHE_DIR" not in os.environ:
+        os.environ["JOINTLAB_CACHE_DIR"] = str(tmp_path_factory.mktemp("design-cache"))
+    yield
+
+
 @pytest.fixture
 def arm() -> ArmParams:
     return ArmParams()

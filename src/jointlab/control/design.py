@@ -15,8 +15,10 @@ gives +M_m⁻¹; and it writes M_m = K_r⁻¹ M̄ K_r⁻¹ without the rotor ine
 defines. M̄ is the constant diagonal of the *link* inertia (no armature): by default its exact
 average over the joint angles, :func:`mean_link_inertia_diagonal`.
 
-Gains come from python-control (``place``, ``lqr``, ``dlqr``, ``c2d``; imported inside the functions that
-use it, since it takes seconds to import), wrapped so that every bad
+Gains come from python-control (``place``, ``acker``, ``lqr``, ``dlqr``, ``c2d``), imported inside the
+functions that use it, since it takes seconds to import, and called through the design cache
+(:mod:`jointlab.control.cache`): a design made before with the same inputs and libraries is read
+back bit for bit without importing python-control. The calls are wrapped so that every bad
 input is a :class:`~jointlab.errors.ConfigError` saying what was expected, and every result is a
 named record (:class:`PlaceDesign`, :class:`LqrDesign`). Continuous designs are checked against the
 sample period they will run at (:class:`SamplingWarning`, :func:`sampled_closed_loop_poles`).
@@ -33,6 +35,7 @@ import numpy as np
 
 from jointlab.errors import ConfigError
 from jointlab.arm.params import ArmParams, DriveParams
+from jointlab.control.cache import cached
 
 #: A continuous-time closed-loop pole s is flagged when |s|·dt exceeds this [rad per sample].
 #: Sampling itself puts the Nyquist limit at |s|·dt = π, but a zero-order hold delays the input by
@@ -102,11 +105,16 @@ class JointSpaceLinearModel:
 
     def discretize(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """(A_d, B_d) of the zero-order-hold discretization at period ``dt`` [s] (``control.c2d``)."""
-        import control  # python-control: imported on use (seconds to import)
-
         dt = _check_dt(dt)
-        sysd = control.c2d(control.ss(self.A, self.B, np.eye(2 * self.n), 0), dt, "zoh")
-        return np.asarray(sysd.A, dtype=float), np.asarray(sysd.B, dtype=float)
+
+        def c2d() -> dict[str, np.ndarray]:
+            import control  # python-control: imported on use (seconds to import), on a cache miss
+
+            sysd = control.c2d(control.ss(self.A, self.B, np.eye(2 * self.n), 0), dt, "zoh")
+            return {"A_d": np.asarray(sysd.A, dtype=float), "B_d": np.asarray(sysd.B, dtype=float)}
+
+        out = cached("c2d_zoh", {"A": self.A, "B": self.B, "dt": np.float64(dt)}, c2d, outputs=("A_d", "B_d"))
+        return out["A_d"], out["B_d"]
 
 
 def mean_link_inertia_diagonal(params: ArmParams) -> np.ndarray:
@@ -279,6 +287,11 @@ def _controllable(a: np.ndarray, b: np.ndarray) -> bool:
 
 
 def _place(a: np.ndarray, b: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """``control.place`` (through the design cache)."""
+    return cached("place", {"A": a, "B": b, "poles": p}, lambda: {"K": _place_now(a, b, p)}, outputs=("K",))["K"]
+
+
+def _place_now(a: np.ndarray, b: np.ndarray, p: np.ndarray) -> np.ndarray:
     import control
 
     if not _controllable(a, b):
@@ -294,7 +307,13 @@ def _place(a: np.ndarray, b: np.ndarray, p: np.ndarray) -> np.ndarray:
 
 
 def _per_joint(a: np.ndarray, b: np.ndarray, p: np.ndarray, n: int) -> np.ndarray:
-    """Block-decentralized K: joint i's (q_m,i, q̇_m,i) loop gets poles (p[2i], p[2i+1])."""
+    """Block-decentralized K: joint i's (q_m,i, q̇_m,i) loop gets poles (p[2i], p[2i+1]) (``control.acker``
+    on each joint's subsystem, through the design cache)."""
+    return cached("acker_per_joint", {"A": a, "B": b, "poles": p}, lambda: {"K": _per_joint_now(a, b, p, n)},
+                  outputs=("K",))["K"]
+
+
+def _per_joint_now(a: np.ndarray, b: np.ndarray, p: np.ndarray, n: int) -> np.ndarray:
     import control
 
     K = np.zeros((n, 2 * n))
@@ -500,18 +519,18 @@ def lqr_gains(
     n = lin.n
     Qm = _weight("Q", Q, 2 * n, definite=False)
     Rm = _weight("R", R, n, definite=True)
-    import control
+    a, b = lin.discretize(dt) if discrete else (lin.A, lin.B)
+
+    def riccati() -> dict[str, np.ndarray]:
+        import control  # on a cache miss only
+
+        K, S, _ = (control.dlqr if discrete else control.lqr)(a, b, Qm, Rm)
+        return {"K": np.asarray(K, dtype=float), "S": np.asarray(S, dtype=float)}
 
     try:
-        if discrete:
-            ad, bd = lin.discretize(dt)
-            K, S, _ = control.dlqr(ad, bd, Qm, Rm)
-            K = np.asarray(K, dtype=float)
-            poles = np.linalg.eigvals(ad - bd @ K)
-        else:
-            K, S, _ = control.lqr(lin.A, lin.B, Qm, Rm)
-            K = np.asarray(K, dtype=float)
-            poles = np.linalg.eigvals(lin.A - lin.B @ K)
+        out = cached("dlqr" if discrete else "lqr", {"A": a, "B": b, "Q": Qm, "R": Rm}, riccati, outputs=("K", "S"))
+        K, S = out["K"], out["S"]
+        poles = np.linalg.eigvals(a - b @ K)
     except (ValueError, np.linalg.LinAlgError) as exc:
         raise ConfigError(
             f"Q: the Riccati equation has no stabilizing solution for these weights ({exc}); "
