@@ -40,7 +40,7 @@ def test_the_shipped_logs_are_the_expected_ones():
 
 
 def test_the_licence_and_attribution_ship_with_the_logs():
-    data = witness_logs._data_dir()
+    data = witness.logs_folder()
     notice = (data / "NOTICE").read_text()
     assert "RickyMexx/ttc-decentralized" in notice and "Apache License" in notice
     assert "Apache License" in (data / "LICENSE-ttc-decentralized").read_text()
@@ -400,16 +400,12 @@ def test_a_missing_log_is_a_config_error(tmp_path):
 
 def test_a_damaged_identification_log_is_a_config_error_for_mismatch_runs(tmp_path, monkeypatch):
     data = tmp_path / "data"
-    shutil.copytree(witness_logs._data_dir(), data)
+    shutil.copytree(witness.logs_folder(), data)
     (data / "exp_track_real_fbl.csv.gz").write_bytes(b"\x1f\x8bnot gzip")
-    monkeypatch.setattr(witness_logs, "_data_dir", lambda: data)
-    witness_logs._identified.cache_clear()
-    try:
-        with pytest.raises(ConfigError, match="exp_track_real_fbl: damaged gzip data"):
-            witness.run("fbl", mismatch=True, steps=10)
-        assert witness.run("pd", mismatch=True, steps=10).q.shape == (10, 2)  # pd needs no a_r
-    finally:
-        witness_logs._identified.cache_clear()
+    monkeypatch.setattr(witness_logs, "logs_folder", lambda: data)
+    with pytest.raises(ConfigError, match="exp_track_real_fbl: damaged gzip data"):
+        witness.run("fbl", mismatch=True, steps=10)
+    assert witness.run("pd", mismatch=True, steps=10).q.shape == (10, 2)  # pd needs no a_r
 
 
 @pytest.mark.parametrize("call, match", [

@@ -26,7 +26,7 @@ from jointlab.witness import loop as _loop
 from jointlab.witness.loop import AuthorsGains, AuthorsTable
 from jointlab.witness.model import AuthorsArm, Corrections
 
-__all__ = ["LogSpec", "Replay", "shipped_logs", "log_spec", "load_log", "replay", "mismatch_coefficients"]
+__all__ = ["LogSpec", "Replay", "logs_folder", "shipped_logs", "log_spec", "load_log", "replay", "mismatch_coefficients"]
 
 #: The authors' CSV header (MATLAB writetable of exp_main.m lines 147–161).
 HEADER = ",".join(AuthorsTable.COLUMNS)
@@ -77,13 +77,15 @@ class Replay:
     rows: int
 
 
-def _data_dir():
+def logs_folder():
+    """The folder the shipped logs are read from (``data/`` beside this module): every reader of a
+    shipped name, the identification of a_r included, goes through this one function."""
     return resources.files("jointlab.witness") / "data"
 
 
 def shipped_logs() -> tuple[str, ...]:
     """Names of the authors' logs shipped with jointlab."""
-    return tuple(sorted(p.name[: -len(".csv.gz")] for p in _data_dir().iterdir() if p.name.endswith(".csv.gz")))
+    return tuple(sorted(p.name[: -len(".csv.gz")] for p in logs_folder().iterdir() if p.name.endswith(".csv.gz")))
 
 
 def _stem(source) -> str:
@@ -121,7 +123,7 @@ def _read_text(source) -> tuple[str, str]:
         raw = path.read_bytes()
     else:
         label = str(source)
-        entry = _data_dir() / f"{label}.csv.gz"
+        entry = logs_folder() / f"{label}.csv.gz"
         if not entry.is_file():
             raise ConfigError(f"{label}: no such shipped log; shipped: {', '.join(shipped_logs())}")
         raw = entry.read_bytes()
@@ -194,8 +196,13 @@ def _fbl_regressor(table: AuthorsTable, gains: AuthorsGains) -> tuple[np.ndarray
     return Phi, rhs
 
 
-@functools.lru_cache(maxsize=1)
 def _identified() -> tuple[tuple[float, ...], float]:
+    return _identified_in(str(logs_folder()))
+
+
+@functools.lru_cache(maxsize=4)
+def _identified_in(folder: str) -> tuple[tuple[float, ...], float]:
+    """The fit on the logs of ``folder`` (cached per folder: another folder is read afresh)."""
     blocks = [_fbl_regressor(load_log(name), log_spec(name).gains) for name in IDENTIFICATION_LOGS]
     Phi = np.vstack([b[0] for b in blocks])
     rhs = np.concatenate([b[1] for b in blocks])

@@ -328,23 +328,26 @@ def _law(s: _Setup, q, dq, ddq, qd, dqd, err, err_prec) -> np.ndarray:
         y = g.kp_fbl * err + g.kd_fbl * (err - err_prec)
         a = s.a_ctrl
         return model.mass_matrix(a, q) @ y + model.coriolis_matrix(a, q, dq) @ dq + s.D @ dq + model.gravity(a, q)
+    # N = K_r is diagonal: N x, N⁻¹ x and N⁻¹ A N⁻¹ as products with its diagonal n and 1/n, the
+    # same bits as the matrix products and solves (a product with a zero adds nothing)
+    n = np.diag(N)
     if s.corrections.kr_consistent_pp:
-        x = np.concatenate([N @ (q - qd), N @ (dq - dqd)])
+        x = np.concatenate([n * (q - qd), n * (dq - dqd)])
     else:
-        x = np.concatenate([np.linalg.solve(N, q - qd), np.linalg.solve(N, dq - dqd)])
+        x = np.concatenate([(q - qd) / n, (dq - dqd) / n])
     um = -s.K @ x
     if c == "pp_er":
         a = s.a_ctrl
-        Ni = np.linalg.inv(N)
-        dqm, ddqm = (N @ dq, N @ ddq) if s.corrections.full_coupling else (dq, ddq)
-        d = (Ni @ model.delta_mass_matrix(a, q) @ Ni @ ddqm + Ni @ model.coriolis_matrix(a, q, dq) @ Ni @ dqm
-             + Ni @ model.gravity(a, q))
+        ni = 1.0 / n
+        dqm, ddqm = (n * dq, n * ddq) if s.corrections.full_coupling else (dq, ddq)
+        d = (((ni[:, None] * model.delta_mass_matrix(a, q)) * ni) @ ddqm
+             + ((ni[:, None] * model.coriolis_matrix(a, q, dq)) * ni) @ dqm + ni * model.gravity(a, q))
         um = um + d
     elif c == "pp_sm":
         S = np.array(g.gamma_sm) * err + (err - err_prec)
         sat = np.array([_sat(S[0], g.phi_sm[0]), _sat(S[1], g.phi_sm[1])])
-        um = um + np.diag(g.ks_sm) @ sat
-    return N @ um
+        um = um + np.array(g.ks_sm) * sat
+    return n * um
 
 
 def _reference_rate(i: int) -> np.ndarray:

@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg
+import scipy.linalg.lapack
 
 from jointlab.errors import ConfigError
 
@@ -174,8 +175,23 @@ def gravity(a: np.ndarray, q: np.ndarray) -> np.ndarray:
 
 
 def solve_spd(M: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``M \\ b`` as MATLAB computes it for a symmetric M with a positive diagonal (Cholesky)."""
-    return scipy.linalg.cho_solve(scipy.linalg.cho_factor(M), b)
+    """``M \\ b`` as MATLAB computes it for a symmetric M with a positive diagonal (Cholesky).
+
+    LAPACK's potrf and potrs, the routines of SciPy's ``cho_factor``/``cho_solve``, called directly
+    (the wrappers' checks cost more than the 2×2 solve): the same bits. A non-finite M or b is a
+    ValueError and a matrix that is not positive definite a LinAlgError, as through the wrappers."""
+    if not (np.isfinite(M).all() and np.isfinite(b).all()):
+        raise ValueError("array must not contain infs or NaNs")
+    c, info = _POTRF(M, lower=0, clean=0)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"{info}-th leading minor not positive definite")
+    x, info = _POTRS(c, b, lower=0)
+    if info != 0:
+        raise ValueError(f"illegal value in {-info}-th argument of internal potrs")
+    return x
+
+
+_POTRF, _POTRS = scipy.linalg.lapack.get_lapack_funcs(("potrf", "potrs"), (np.zeros((2, 2)),))
 
 
 def step(q: np.ndarray, dq: np.ndarray, u: np.ndarray, a: np.ndarray, D: np.ndarray, *,
