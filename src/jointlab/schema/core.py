@@ -179,6 +179,20 @@ def Choice(options: tuple[str, ...], *, sep: str = ": ") -> Any:
     return Annotated[str, BeforeValidator(check), Doc("one of", "", ", ".join(options))]
 
 
+def at(key: str, check: typing.Callable[[Any], Any], value: Any) -> Any:
+    """``check(value)``, its error named at ``key`` below the current location (``"[2]"``, a
+    table's key, ``"name[0]"``)."""
+    try:
+        return check(value)
+    except PydanticCustomError as exc:
+        fail(exc.context["message"], key=key)
+
+
+def each(items: typing.Iterable[Any], check: typing.Callable[[Any], Any], *, where: str = "") -> tuple[Any, ...]:
+    """``check`` of each of ``items``, in order; an error named at ``<where>[i]``."""
+    return tuple(at(f"{where}[{i}]", check, item) for i, item in enumerate(items))
+
+
 def _items(value: Any, what: str) -> list[Any]:
     if isinstance(value, (str, bytes, Mapping)) or not isinstance(value, (list, tuple, np.ndarray)):
         fail(f"expected {what}, got {shown(value)}")
@@ -201,13 +215,7 @@ def check_vector(value: Any, info: ValidationInfo | None, *, gt=None, ge=None, l
         fail(f"expected {n} numbers{' (one per joint)' if length is None else ''}, got {len(items)}")
     if not items:
         fail("expected at least one number, got an empty list")
-    out = []
-    for i, item in enumerate(items):
-        try:
-            out.append(check_number(item, gt=gt, ge=ge, le=le, expected=expected))
-        except PydanticCustomError as exc:
-            fail(f"{exc.context['message']}", key=f"[{i}]")
-    return tuple(out)
+    return each(items, lambda item: check_number(item, gt=gt, ge=ge, le=le, expected=expected))
 
 
 def Vector(*, gt=None, ge=None, le=None, unit: str = "", length: int | None = None, scalar: bool = False,
@@ -222,14 +230,7 @@ def Numbers(*, gt=None, ge=None, le=None, unit: str = "", finite: bool = True) -
     """A list of numbers of any length (not per joint): checked for type only beyond the bounds."""
 
     def check(value: Any) -> tuple[float, ...]:
-        items = _items(value, "a list of numbers")
-        out = []
-        for i, item in enumerate(items):
-            try:
-                out.append(check_number(item, gt=gt, ge=ge, le=le, finite=finite))
-            except PydanticCustomError as exc:
-                fail(exc.context["message"], key=f"[{i}]")
-        return tuple(out)
+        return each(_items(value, "a list of numbers"), lambda item: check_number(item, gt=gt, ge=ge, le=le, finite=finite))
 
     return Annotated[tuple[float, ...], BeforeValidator(check), Doc("list of numbers", unit, _bounds(gt, ge, le))]
 
@@ -285,7 +286,7 @@ class Section(BaseModel):
     (a controller's gains, which its own Gains dataclass checks).
     """
 
-    # extra keys are refused by _table below (naming the known ones), or kept for OPEN sections
+    # extra keys are refused by _table and _keys below (naming the known ones), or kept for OPEN sections
     model_config = ConfigDict(frozen=True, extra="allow", arbitrary_types_allowed=True, defer_build=True)
     #: What a value that is not a table should be called in the error.
     TABLE: typing.ClassVar[str] = "a table"
@@ -299,6 +300,12 @@ class Section(BaseModel):
             return data
         if not isinstance(data, Mapping):
             fail(f"expected {cls.TABLE}, got {shown(data)}")
+        return cls._keys(data)
+
+    @classmethod
+    def _keys(cls, data: Mapping) -> Any:
+        """The table ``data`` with its keys checked: string keys only, none beyond the fields
+        unless ``OPEN``. A section that reads its keys its own way overrides this."""
         if not cls.OPEN:
             allowed = tuple(cls.model_fields)
             for key in data:

@@ -14,11 +14,11 @@ from __future__ import annotations
 import re
 from typing import Annotated, Any, ClassVar, Mapping, Optional, Union
 
-from pydantic import BaseModel, BeforeValidator, Discriminator, Field, Tag, ValidationInfo, model_validator
+from pydantic import BeforeValidator, Discriminator, Field, Tag, ValidationInfo, model_validator
 
 from jointlab.schema.core import (Choice, Doc, FilePath, Flag, Name, Number, Section, Seed, Strings, Text, Vector,
-                                  Whole, check_name, check_number, check_seed, check_whole, fail, is_number, is_whole,
-                                  resolve_path, shown)
+                                  Whole, at, check_name, check_number, check_seed, check_whole, each, fail, is_number,
+                                  is_whole, resolve_path, shown)
 from jointlab.schema.boundaries import BoundariesFile
 from jointlab.schema.sections import (MAX_DURATION, Arm, Controller, Controllers, Initial, Mismatch, PlantEntry,
                                       PlantTable, PlantValue, Reference, Robot, horizon_problem)
@@ -30,10 +30,7 @@ def _comparisons(value: Any) -> Any:
     if not isinstance(value, dict):
         fail(f"expected a table, got {shown(value)}")
     for key, members in value.items():
-        try:
-            check_name(key)
-        except Exception as exc:  # noqa: BLE001 - a PydanticCustomError, named at its key
-            fail(exc.context["message"], key=key)
+        at(key, check_name, key)
         if not isinstance(members, list) or not all(isinstance(m, str) for m in members):
             fail(f"expected a list of controller names, got {shown(members)}", key=key)
     return value
@@ -93,12 +90,7 @@ def Axis(check, what: str) -> Any:
             fail(f"expected a non-empty list, got {shown(value)}")
         if len(value) > MAX_AXIS:
             fail(f"expected at most {MAX_AXIS} values, got {len(value)}")
-        out = []
-        for i, item in enumerate(value):
-            try:
-                out.append(check(item))
-            except Exception as exc:  # noqa: BLE001 - a PydanticCustomError, named at its index
-                fail(exc.context["message"], key=f"[{i}]")
+        out = each(value, check)
         if len(set(out)) != len(out):
             dup = next(v for v in out if out.count(v) > 1)
             fail(f"{dup!r} is given twice; each value once")
@@ -179,10 +171,7 @@ def gain_axis(key: str, value: Any) -> tuple[Any, ...]:
         fail(f"expected at most {MAX_AXIS} values, got {len(value)}", key=where)
     out, seen = [], []
     for i, item in enumerate(value):
-        try:
-            out.append(_gain_value(item))
-        except Exception as exc:  # noqa: BLE001 - a PydanticCustomError, named at its index
-            fail(exc.context["message"], key=f"{where}[{i}]")
+        out.append(at(f"{where}[{i}]", _gain_value, item))
         text = repr(_frozen(item))
         if text in seen:
             fail(f"{item!r} is given twice; each value once", key=f"{where}[{i}]")
@@ -211,13 +200,8 @@ class Grid(Section):
                 "field of its Gains, each value checked by the controller (one number, one per joint, ...); "
                 "crossed with the other axes for that controller's runs")
 
-    @model_validator(mode="before")
     @classmethod
-    def _table(cls, data: Any) -> Any:
-        if isinstance(data, BaseModel):
-            return data
-        if not isinstance(data, Mapping):
-            fail(f"expected a table, got {shown(data)}")
+    def _keys(cls, data: Mapping) -> Any:
         out: dict[str, Any] = {}
         for key, value in data.items():
             if not isinstance(key, str):
@@ -371,13 +355,7 @@ class NoiseStudy(Section):
 def _list(value: Any, check, what: str) -> tuple:
     if not isinstance(value, (list, tuple)):
         fail(f"expected {what}, got {shown(value)}")
-    out = []
-    for i, item in enumerate(value):
-        try:
-            out.append(check(item))
-        except Exception as exc:  # noqa: BLE001 - a PydanticCustomError, named at its index
-            fail(exc.context["message"], key=f"[{i}]")
-    return tuple(out)
+    return each(value, check)
 
 
 class Payoff(Section):
@@ -390,17 +368,10 @@ class Payoff(Section):
     @model_validator(mode="after")
     def _triples(self, info: ValidationInfo) -> "Payoff":
         for key, value in (self.model_extra or {}).items():
-            try:
-                check_name(key)
-            except Exception as exc:  # noqa: BLE001
-                fail(exc.context["message"], key=key)
+            at(key, check_name, key)
             if not isinstance(value, list) or len(value) != 3:
                 fail(f"expected [nominal, mismatched, calibrated] experiment files, got {shown(value)}", key=key)
-            for i, item in enumerate(value):
-                try:
-                    resolve_path(item, info, must_exist=True, what="a path")
-                except Exception as exc:  # noqa: BLE001
-                    fail(exc.context["message"], key=f"{key}[{i}]")
+            each(value, lambda item: resolve_path(item, info, must_exist=True, what="a path"), where=key)
         return self
 
     def triples(self, base) -> tuple:
