@@ -1,7 +1,8 @@
 """Batched simulation: each simulation of a batch is the single run of the same case.
 
-The single run (``simulate``) and the batch run the same loop and the same law, on a batch of one
-and of many: every simulation of a batch must equal its single run bit for bit.
+One entry point (``simulate``) runs one controller (a batch of one, on ``mj_step``) and many (on
+``mujoco.batch``): the same loop and the same law, so every member of a batch must equal its single
+run bit for bit.
 """
 
 from __future__ import annotations
@@ -9,7 +10,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from jointlab.sim.batch import simulate_batch, simulate_batch_summary
 from jointlab.control import REGISTRY, Controller, make_controller
 from jointlab.errors import ConfigError
 from jointlab.sim.metrics import run_metrics
@@ -17,7 +17,7 @@ from jointlab.model.pinocchio_model import ControllerModel
 from jointlab.arm.params import ArmParams, perturb
 from jointlab.plant.mujoco_plant import Plant
 from jointlab.sim.references import Constant, report_eq27
-from jointlab.sim.loop import simulate
+from jointlab.sim import simulate
 
 DT = 1e-3
 DURATION = 0.3
@@ -75,11 +75,11 @@ def test_mixed_batch_equals_single_runs_for_every_controller_and_mismatch(arm, r
     specs = cases(arm)
     models = [ControllerModel.from_params(a) for _, _, a in specs]
     batch_ctrls = [make_controller(n, g, m, dt=DT) for (n, g, _), m in zip(specs, models)]
-    res = simulate_batch(Plant.from_params(arm), batch_ctrls, reference, duration=DURATION, q0=np.zeros(2))
-    assert res.nsim == len(specs) and res.complete.all()
+    res = simulate(Plant.from_params(arm), batch_ctrls, reference, duration=DURATION, q0=np.zeros(2))
+    assert res.nsim == len(res) == len(specs) and res.complete.all()
     for i, ((name, gains, _), m) in enumerate(zip(specs, models)):
         single = simulate(Plant.from_params(arm), make_controller(name, gains, m, dt=DT), reference,
-                          duration=DURATION, q0=np.zeros(2))
+                          duration=DURATION, q0=np.zeros(2))[0]
         assert_same(single, res.trajectory(i))
 
 
@@ -92,12 +92,12 @@ def test_per_simulation_gear_ratios_equal_plants_built_with_them(arm, name):
         "actuator_gear": np.stack([np.column_stack([a.gear_ratios, np.zeros((2, 5))]) for a in arms]),
         "dof_armature": np.stack([a.armature for a in arms]),
     }
-    res = simulate_batch(Plant.from_params(arm), ctrls, report_eq27(), duration=DURATION, q0=np.zeros(2),
+    res = simulate(Plant.from_params(arm), ctrls, report_eq27(), duration=DURATION, q0=np.zeros(2),
                          plant_fields=fields)
     np.testing.assert_array_equal(res.gear, np.array([[g, g] for g in gears]))
     for i, a in enumerate(arms):
         single = simulate(Plant.from_params(a), make_controller(name, GAINS[name], ControllerModel.from_params(a), dt=DT),
-                          report_eq27(), duration=DURATION, q0=np.zeros(2))
+                          report_eq27(), duration=DURATION, q0=np.zeros(2))[0]
         assert_same(single, res.trajectory(i))
 
 
@@ -105,10 +105,10 @@ def test_per_simulation_initial_states_and_references(arm, model):
     q0 = np.array([[0.0, 0.0], [0.3, -0.2], [-1.0, 0.5]])
     refs = [Constant((0.5, 0.5)), report_eq27(), Constant((-0.5, 1.0))]
     ctrls = [make_controller("pp_sm", GAINS["pp_sm"], model, dt=DT) for _ in refs]
-    res = simulate_batch(Plant.from_params(arm), ctrls, refs, duration=DURATION, q0=q0, dq0=np.ones(2))
+    res = simulate(Plant.from_params(arm), ctrls, refs, duration=DURATION, q0=q0, dq0=np.ones(2))
     for i in range(3):
         single = simulate(Plant.from_params(arm), make_controller("pp_sm", GAINS["pp_sm"], model, dt=DT), refs[i],
-                          duration=DURATION, q0=q0[i], dq0=np.ones(2))
+                          duration=DURATION, q0=q0[i], dq0=np.ones(2))[0]
         assert_same(single, res.trajectory(i))
 
 
@@ -122,15 +122,15 @@ def test_a_diverging_simulation_is_frozen_and_the_others_continue(arm, model):
     good = [make_controller(n, GAINS[n], model, dt=DT) for n in ("pp", "fbl", "pd")]
     ctrls = [good[0], unstable_pd(model), good[1], good[2]]
     ref = Constant((0.1, 0.1))
-    res = simulate_batch(Plant.from_params(arm), ctrls, ref, duration=1.0, q0=np.zeros(2))
+    res = simulate(Plant.from_params(arm), ctrls, ref, duration=1.0, q0=np.zeros(2))
     assert res.complete.tolist() == [True, False, True, True]
-    lone = simulate(Plant.from_params(arm), unstable_pd(model), ref, duration=1.0, q0=np.zeros(2))
+    lone = simulate(Plant.from_params(arm), unstable_pd(model), ref, duration=1.0, q0=np.zeros(2))[0]
     assert not lone.complete
     assert_same(lone, res.trajectory(1))  # same stop, same step, same rows
     assert res.failure_kinds[1] == "diverged" and "step" in res.failures[1]
     for i, c in zip((0, 2, 3), good):
         single = simulate(Plant.from_params(arm), make_controller(c.name, GAINS[c.name], model, dt=DT), ref,
-                          duration=1.0, q0=np.zeros(2))
+                          duration=1.0, q0=np.zeros(2))[0]
         assert_same(single, res.trajectory(i))
 
 
@@ -150,7 +150,7 @@ def test_non_finite_torque_and_raising_controller_end_only_their_run(arm, model)
 
     boom = Raises(Raises.gains_type(), model, dt=DT)
     ok = make_controller("pp", GAINS["pp"], model, dt=DT)
-    res = simulate_batch(Plant.from_params(arm), [nan_pd, boom, ok], Constant((0.1, 0.1)), duration=0.2, q0=np.zeros(2))
+    res = simulate(Plant.from_params(arm), [nan_pd, boom, ok], Constant((0.1, 0.1)), duration=0.2, q0=np.zeros(2))
     assert res.failure_kinds == ["nonfinite_torque", "controller_error", None]
     assert "non-finite torque at step 0" in res.failures[0] and "LinAlgError" in res.failures[1]
     assert res.kept.tolist() == [0, 51, 201]
@@ -159,8 +159,8 @@ def test_non_finite_torque_and_raising_controller_end_only_their_run(arm, model)
 def test_summary_equals_metrics_of_the_full_trajectories(arm, model):
     ctrls = [make_controller(n, GAINS[n], model, dt=DT) for n in ("fbl", "pd", "pp_dr")] + [unstable_pd(model)]
     plant = Plant.from_params(arm)
-    full = simulate_batch(plant, ctrls, report_eq27(), duration=0.5, q0=np.zeros(2))
-    stream = simulate_batch_summary(plant, ctrls, report_eq27(), duration=0.5, q0=np.zeros(2))
+    full = simulate(plant, ctrls, report_eq27(), duration=0.5, q0=np.zeros(2))
+    stream = simulate(plant, ctrls, report_eq27(), duration=0.5, q0=np.zeros(2), keep="summaries").summaries()
     for i, s in enumerate(stream):
         traj = full.trajectory(i)
         m = run_metrics(traj)
@@ -183,8 +183,8 @@ def test_summary_of_a_limited_plant_and_a_settled_run_is_the_metrics_of_the_full
     ctrls = [make_controller("fbl", {"kp": 400.0, "kd": 40.0}, model, dt=DT), make_controller("pid", None, model, dt=DT),
              make_controller("pd", {"kp": 50.0, "kd": 5.0}, model, dt=DT)]
     ref, args = Constant((np.pi / 4, -np.pi / 4)), dict(duration=1.5, q0=np.zeros(2))
-    full = simulate_batch(plant, ctrls, ref, **args)
-    stream = simulate_batch_summary(plant, ctrls, ref, **args)
+    full = simulate(plant, ctrls, ref, **args)
+    stream = simulate(plant, ctrls, ref, keep="summaries", **args).summaries()
     settle = [s.metrics.settling_time for s in stream]
     assert np.isfinite(settle[0]) and 0.0 < settle[0] < 1.5 and np.isnan(settle[2])
     assert max(stream[1].metrics.saturated) > 0.0
@@ -202,19 +202,19 @@ def test_bad_inputs_raise_config_errors(arm, model):
     plant = Plant.from_params(arm)
     ctrl = make_controller("pd", None, model, dt=DT)
     with pytest.raises(ConfigError, match="controllers: expected 1 to"):
-        simulate_batch(plant, [], Constant((0.0, 0.0)), duration=0.1, q0=np.zeros(2))
+        simulate(plant, [], Constant((0.0, 0.0)), duration=0.1, q0=np.zeros(2))
     with pytest.raises(ConfigError, match="q0: expected shape"):
-        simulate_batch(plant, [ctrl], Constant((0.0, 0.0)), duration=0.1, q0=np.zeros(3))
+        simulate(plant, [ctrl], Constant((0.0, 0.0)), duration=0.1, q0=np.zeros(3))
     with pytest.raises(ConfigError, match="duration"):
-        simulate_batch(plant, [ctrl], Constant((0.0, 0.0)), duration=-1.0, q0=np.zeros(2))
+        simulate(plant, [ctrl], Constant((0.0, 0.0)), duration=-1.0, q0=np.zeros(2))
     with pytest.raises(ConfigError, match="reference: expected one reference or 2"):
-        simulate_batch(plant, [ctrl, ctrl], [Constant((0.0, 0.0))] * 3, duration=0.1, q0=np.zeros(2))
+        simulate(plant, [ctrl, ctrl], [Constant((0.0, 0.0))] * 3, duration=0.1, q0=np.zeros(2))
     with pytest.raises(ConfigError, match="plant_fields.dof_armature: expected shape"):
-        simulate_batch(plant, [ctrl], Constant((0.0, 0.0)), duration=0.1, q0=np.zeros(2),
+        simulate(plant, [ctrl], Constant((0.0, 0.0)), duration=0.1, q0=np.zeros(2),
                        plant_fields={"dof_armature": np.zeros(5)})
     three = ControllerModel.from_params(ArmParams.planar(3))
     with pytest.raises(ConfigError, match="joint counts differ"):
-        simulate_batch(plant, [make_controller("pd", None, three, dt=DT)], Constant((0.0, 0.0)), duration=0.1, q0=np.zeros(2))
+        simulate(plant, [make_controller("pd", None, three, dt=DT)], Constant((0.0, 0.0)), duration=0.1, q0=np.zeros(2))
 
 
 def test_a_batch_keeps_mujocos_warnings_in_its_runs_not_on_stderr(capfd):
@@ -226,7 +226,53 @@ def test_a_batch_keeps_mujocos_warnings_in_its_runs_not_on_stderr(capfd):
     model = ControllerModel.from_params(arm)
     huge = make_controller("pd", {"kp": 1e13, "kd": 0.0}, model, dt=DT)
     fine = make_controller("pd", {"kp": 500.0, "kd": 100.0}, model, dt=DT)
-    res = simulate_batch(Plant.from_params(arm), [huge, fine], Constant((1.0, -1.0)), duration=0.05, q0=np.zeros(2))
+    res = simulate(Plant.from_params(arm), [huge, fine], Constant((1.0, -1.0)), duration=0.05, q0=np.zeros(2))
     assert not res.trajectory(0).complete and "MuJoCo" in res.trajectory(0).failure
     assert res.trajectory(1).complete
     assert "WARNING" not in capfd.readouterr().err
+
+
+def test_one_controller_is_a_batch_of_one(arm, model):
+    """``simulate(plant, ctrl, ...)`` and ``simulate(plant, [ctrl], ...)`` give the same runs: one
+    member, the same rows and the same stop, kept whole or as summaries."""
+    ctrl = make_controller("pp_dr", GAINS["pp_dr"], model, dt=DT)
+    args = dict(duration=DURATION, q0=np.zeros(2))
+    one, listed = simulate(Plant.from_params(arm), ctrl, report_eq27(), **args), simulate(Plant.from_params(arm), [ctrl], report_eq27(), **args)
+    assert len(one) == len(listed) == 1 and one.complete.tolist() == listed.complete.tolist() == [True]
+    assert_same(one[0], listed[0])
+    assert_same(one[-1], listed.trajectory(0))
+    assert [t.t.size for t in one] == [round(DURATION / DT) + 1]
+    np.testing.assert_array_equal(one.gear, listed.gear)
+    a = simulate(Plant.from_params(arm), ctrl, report_eq27(), keep="summaries", **args).summaries()
+    b = simulate(Plant.from_params(arm), [ctrl], report_eq27(), keep="summaries", **args).summaries()
+    assert repr(a) == repr(b) and len(a) == 1
+    with pytest.raises(IndexError, match=r"runs\[1\]: expected a member index in \[0, 1\)"):
+        one[1]
+
+
+def test_a_run_that_kept_summaries_refuses_its_rows_in_one_line(arm, model):
+    ctrls = [make_controller(n, GAINS[n], model, dt=DT) for n in ("pd", "pp")]
+    runs = simulate(Plant.from_params(arm), ctrls, Constant((0.1, 0.1)), duration=0.05, q0=np.zeros(2), keep="summaries")
+    assert len(runs) == 2 and runs.complete.tolist() == [True, True] and runs.q is None
+    assert [s.metrics.complete for s in runs.summaries()] == [True, True]
+    for get in (lambda: runs[1], lambda: runs.trajectory(1), lambda: list(runs)):
+        with pytest.raises(ConfigError, match=r"^runs\[\d\]: these runs kept summaries only \(keep='summaries'\): "
+                                              r"simulate with keep='trajectories' for a member's rows$") as err:
+            get()
+        assert "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"keep": "rows"}, r"^keep: expected one of 'trajectories', 'summaries', got 'rows'$"),
+    ({"nthread": -1}, r"^nthread: expected a whole number >= 0 \(0: all cores\), got -1$"),
+    ({"band": 0.0}, r"^band: expected a number > 0, got 0.0$"),
+    ({"max_speed": float("nan")}, r"^max_speed: expected a number > 0, got nan$"),
+    ({"q0": "up"}, r"^q0: expected numbers, shape \(2,\) or \(1, 2\), got 'up'$"),
+])
+def test_bad_options_of_the_entry_point_are_one_line(arm, model, kwargs, message):
+    ctrl = make_controller("pd", None, model, dt=DT)
+    args = {"duration": 0.01, "q0": np.zeros(2), **kwargs}
+    with pytest.raises(ConfigError, match=message):
+        simulate(Plant.from_params(arm), ctrl, Constant((0.0, 0.0)), **args)
+    with pytest.raises(ConfigError, match=r"^controllers: expected a Controller or a sequence of them, got str$"):
+        simulate(Plant.from_params(arm), "pd", Constant((0.0, 0.0)), duration=0.01, q0=np.zeros(2))

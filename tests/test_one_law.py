@@ -1,9 +1,9 @@
 """One law per controller: a batch member is its single run, bit for bit, on the 2R and the 7R.
 
 Every controller of the shipped tracking experiments (and every other registered one) runs the
-whole experiment once alone (``simulate``, one ``MjData`` stepped by ``mj_step``) and once inside a
-batch of 8 (``simulate_batch`` on ``mujoco.batch``) whose members have different mismatch draws, so
-different controller models and gains. Rows, torques, internals and stops must be identical.
+whole experiment once alone (``simulate`` of one controller, one ``MjData`` stepped by ``mj_step``)
+and once inside a batch of 8 (``simulate`` of eight, on ``mujoco.batch``) whose members have
+different mismatch draws, so different controller models and gains. Rows, torques, internals and stops must be identical.
 """
 
 from __future__ import annotations
@@ -17,8 +17,7 @@ import pytest
 from jointlab.control import REGISTRY, make_controller
 from jointlab.experiments import models
 from jointlab.experiments.files import ControllerSpec, load_experiment
-from jointlab.sim.batch import simulate_batch
-from jointlab.sim.loop import simulate
+from jointlab.sim import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 BATCH = 8
@@ -64,9 +63,9 @@ def test_every_controller_in_a_batch_of_mismatch_draws_is_its_single_run(arm):
     dt = plant.control_period
     for spec in specs(exp):
         ctrls = [make_controller(spec.type, spec.gains, m, dt=dt) for m in ctrl_models]
-        batch = simulate_batch(plant, ctrls, exp.reference, duration=exp.duration, q0=np.array(exp.q0), dq0=np.array(exp.dq0))
+        batch = simulate(plant, ctrls, exp.reference, duration=exp.duration, q0=np.array(exp.q0), dq0=np.array(exp.dq0))
         for i in range(BATCH):
             single = simulate(models.plant(exp), ctrls[i], exp.reference, duration=exp.duration,
-                              q0=np.array(exp.q0), dq0=np.array(exp.dq0))
+                              q0=np.array(exp.q0), dq0=np.array(exp.dq0))[0]
             assert single.t.size > 1
-            assert_identical(single, batch.trajectory(i), f"{arm} {spec.label} draw {i}")
+            assert_identical(single, batch[i], f"{arm} {spec.label} draw {i}")

@@ -15,11 +15,11 @@ from jointlab.model.pinocchio_model import ControllerModel
 from jointlab.arm.params import ArmParams
 from jointlab.plant.mujoco_plant import Plant
 from jointlab.sim.references import Constant, report_eq27
-from jointlab.sim.loop import simulate
+from jointlab.sim import simulate
 
 
 def test_rows_cover_zero_to_duration_and_joint_torque_is_gear_times_motor(plant, model):
-    tr = simulate(plant, make_controller("pd", None, model, dt=1e-3), report_eq27(), duration=0.25, q0=np.zeros(2))
+    tr = simulate(plant, make_controller("pd", None, model, dt=1e-3), report_eq27(), duration=0.25, q0=np.zeros(2))[0]
     assert tr.t.shape == (251,) and tr.complete
     np.testing.assert_allclose(np.diff(tr.t), 1e-3, rtol=1e-12)
     np.testing.assert_allclose(tr.tau, tr.u * 4.0, rtol=0, atol=0)
@@ -31,7 +31,7 @@ def test_rows_cover_zero_to_duration_and_joint_torque_is_gear_times_motor(plant,
 
 def test_logged_torque_is_what_the_plant_received(plant, model):
     """Replaying the logged tau_m open loop on a fresh plant gives the same trajectory, bit for bit."""
-    tr = simulate(plant, make_controller("pp_sm", None, model, dt=1e-3), report_eq27(), duration=0.2, q0=np.zeros(2))
+    tr = simulate(plant, make_controller("pp_sm", None, model, dt=1e-3), report_eq27(), duration=0.2, q0=np.zeros(2))[0]
     fresh = Plant.from_params(ArmParams())
     fresh.reset(np.zeros(2))
     for k in range(tr.t.size - 1):
@@ -43,7 +43,7 @@ def test_divergent_run_stops_with_step_and_time_and_keeps_rows(plant, model):
     # A pole placement with positive feedback: the gains are valid in form but flipped in sign.
     ctrl = make_controller("pd", {"kp": 1e6, "kd": 0.0}, model, dt=1e-3)
     ctrl.kp = -ctrl.kp  # an unstable law, as a user might build by hand
-    tr = simulate(plant, ctrl, Constant((0.1, 0.1)), duration=5.0, q0=np.zeros(2))
+    tr = simulate(plant, ctrl, Constant((0.1, 0.1)), duration=5.0, q0=np.zeros(2))[0]
     assert not tr.complete
     assert "step" in tr.failure and "t =" in tr.failure and tr.failure_kind == "diverged"
     assert 0 < tr.t.size < 5001
@@ -54,7 +54,7 @@ def test_divergent_run_stops_with_step_and_time_and_keeps_rows(plant, model):
 def test_nan_torque_is_a_classified_stop(plant, model):
     ctrl = make_controller("pd", None, model, dt=1e-3)
     ctrl.kp = np.array([np.nan, 1.0])
-    tr = simulate(plant, ctrl, Constant((0.1, 0.1)), duration=1.0, q0=np.zeros(2))
+    tr = simulate(plant, ctrl, Constant((0.1, 0.1)), duration=1.0, q0=np.zeros(2))[0]
     assert not tr.complete and "non-finite torque at step 0" in tr.failure
     assert tr.failure_kind == "nonfinite_torque" and run_metrics(tr).failure == "nonfinite_torque"
 
@@ -73,7 +73,7 @@ def test_a_controller_that_raises_a_numerical_error_ends_only_its_run(plant, mod
                 raise np.linalg.LinAlgError("singular mass matrix")
             out[:] = 0.0
 
-    tr = simulate(plant, Singular(NoGains(), model, dt=1e-3), Constant((0.1, 0.1)), duration=1.0, q0=np.zeros(2))
+    tr = simulate(plant, Singular(NoGains(), model, dt=1e-3), Constant((0.1, 0.1)), duration=1.0, q0=np.zeros(2))[0]
     assert not tr.complete and tr.failure_kind == "controller_error"
     assert "LinAlgError: singular mass matrix at step 100, t = 0.100 s" in tr.failure
     assert tr.t.size == 100
@@ -125,7 +125,6 @@ def test_every_function_of_the_loop_is_short():
 def test_a_controller_failing_on_a_blocks_last_row_does_not_hold_back_the_others(plant, model):
     """A batch member whose law raises on the last row of a check block stops there; its neighbour
     goes on stepping every period, exactly as its own single run (no period skipped)."""
-    from jointlab.sim.batch import simulate_batch
     from jointlab.sim.loop import CHECK_EVERY
 
     class Raises(type(make_controller("pd", None, model, dt=1e-3))):
@@ -139,7 +138,7 @@ def test_a_controller_failing_on_a_blocks_last_row_does_not_hold_back_the_others
 
     pd = make_controller("pd", None, model, dt=1e-3)
     bad = Raises(pd.gains, model, dt=1e-3)
-    batch = simulate_batch(plant, [pd, bad], report_eq27(), duration=0.2, q0=np.zeros(2))
+    batch = simulate(plant, [pd, bad], report_eq27(), duration=0.2, q0=np.zeros(2))
     assert batch.failure_kinds[1] == "controller_error" and batch.kept[1] == CHECK_EVERY - 1
-    alone = simulate(Plant.from_params(ArmParams()), pd, report_eq27(), duration=0.2, q0=np.zeros(2))
+    alone = simulate(Plant.from_params(ArmParams()), pd, report_eq27(), duration=0.2, q0=np.zeros(2))[0]
     np.testing.assert_array_equal(batch.trajectory(0).q, alone.q)

@@ -1,150 +1,27 @@
-"""Many closed-loop runs at once: ``mujoco.batch.Batch`` steps every plant, one law per controller class.
+"""The plant side of many runs at once: ``mujoco.batch.Batch`` steps every simulation of one MJCF
+model, each with its own plant fields if asked; and the streaming recorder that keeps running sums
+instead of rows.
 
-:func:`simulate_batch` is :func:`jointlab.sim.loop.simulate` for ``nsim`` simulations of one MJCF
-model, each with its own controller (of any class, mixed freely) and, optionally, its own plant
-fields (``plant_fields={"actuator_gear": ..., "dof_armature": ...}``). Both run the same loop
-(:func:`jointlab.sim.loop.run_closed_loop`) and the same laws on (B, n) arrays; only the driver
-differs (:class:`BatchDriver` here, ``mj_step`` there). The batch steps each simulation as one
-MjData stepped alone, so simulation i of a batch is bit-identical to the single run of its case.
-
-Divergence is per simulation: one whose state stops being finite or exceeds ``max_speed``, or
-whose controller returns a non-finite torque or raises, is frozen (zero control, no more steps) and
-marked with the step and time, while the others go on.
-
-:func:`simulate_batch_summary` is the streaming form: it keeps running sums instead of the
-trajectories, so memory does not grow with the horizon, and returns one :class:`BatchRunSummary`
-per simulation (the :class:`~jointlab.sim.metrics.RunMetrics` plus peak motor speed and failure).
+:func:`jointlab.sim.simulate` drives it (:class:`BatchDriver`, the batch built by :func:`make_batch`)
+through the one loop (:func:`jointlab.sim.loop.run_closed_loop`). The batch steps each simulation
+as one MjData stepped alone, so member i of a batch is bit-identical to the single run of its case.
+:class:`SummaryRecorder` folds each block of rows into per-simulation sums, the pieces
+:func:`~jointlab.sim.metrics.metrics_from_sums` turns into the metrics (``keep="summaries"``), so
+memory does not grow with the horizon.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Any, Mapping, Sequence
+from typing import Any, Mapping
 
 import mujoco
 import numpy as np
 
-from jointlab.control.base import Controller
 from jointlab.errors import ConfigError
-from jointlab.plant.chain import Chain, Layout
-from jointlab.sim.loop import (mujoco_warnings_to_the_run, CHECK_EVERY, MAX_JOINT_SPEED, FullRecorder, Trajectory, check_duration, check_noise_keys,
-                               make_groups, plant_chain, run_closed_loop)
-from jointlab.sim.metrics import SETTLING_BAND, RunMetrics, metrics_from_sums, outside_band, row_error, run_metrics
+from jointlab.plant.chain import Layout
 from jointlab.plant.mujoco_plant import Plant
-from jointlab.sim.references import Reference
-
-#: Most simulations one batch takes (memory of the full-trajectory form grows with it).
-MAX_NSIM = 100_000
-
-
-# --- results ----------------------------------------------------------------------------------
-@dataclass
-class BatchTrajectories:
-    """Logged runs of a batch, stored time-major: arrays are (rows, nsim, n) [SI units].
-
-    Use :meth:`trajectory` for simulation i as a :class:`~jointlab.sim.loop.Trajectory`, cut at
-    its stop when it diverged.
-
-    Attributes:
-        t: time [s], (rows,).
-        q, dq: joint positions [rad] and velocities [rad/s], (rows, nsim, n).
-        qd, dqd: reference positions and velocities, (rows, nsim, n) or (rows, 1, n) when shared.
-        u: motor torque tau_m [N·m], (rows, nsim, n).
-        gear: the plant's gear ratio per simulation and actuator, (nsim, n).
-        extras: controller internals by name, (rows, nsim, n); NaN for simulations without it.
-        internal_names: per simulation, the internals its controller logs.
-        kept: rows kept per simulation (all rows when complete), (nsim,).
-        failures: per simulation, why it stopped early (with step and time), or None.
-        failure_kinds: per simulation, the class of the stop (as ``Trajectory.failure_kind``).
-        logs, layout: the loop's full rows and their columns (what a realistic plant adds).
-    """
-
-    t: np.ndarray
-    q: np.ndarray
-    dq: np.ndarray
-    qd: np.ndarray
-    dqd: np.ndarray
-    u: np.ndarray
-    gear: np.ndarray
-    extras: dict[str, np.ndarray]
-    internal_names: list[tuple[str, ...]]
-    kept: np.ndarray
-    failures: list[str | None]
-    failure_kinds: list[str | None]
-    logs: Any = None
-    layout: Any = None
-
-    @property
-    def nsim(self) -> int:
-        return int(self.q.shape[1])
-
-    @property
-    def complete(self) -> np.ndarray:
-        """(nsim,) bool: which simulations reached the end."""
-        return np.array([f is None for f in self.failures])
-
-    def trajectory(self, i: int) -> Trajectory:
-        """Simulation ``i`` as a Trajectory, rows up to its stop."""
-        k = int(self.kept[i])
-        j = i if self.qd.shape[1] > 1 else 0
-        u = self.u[:k, i].copy()
-        return Trajectory(
-            t=self.t[:k].copy(),
-            q=self.q[:k, i].copy(),
-            dq=self.dq[:k, i].copy(),
-            qd=self.qd[:k, j].copy(),
-            dqd=self.dqd[:k, j].copy(),
-            u=u,
-            tau=u * self.gear[i],
-            extras={name: self.extras[name][:k, i].copy() for name in self.internal_names[i]},
-            complete=self.failures[i] is None,
-            failure=self.failures[i],
-            failure_kind=self.failure_kinds[i],
-            **self._realism(i, k),
-        )
-
-    def _realism(self, i: int, k: int) -> dict[str, Any]:
-        if self.logs is None or self.layout is None or self.layout.ideal:  # limits imply a command column
-            return {}
-        cols = self.logs.columns(self.layout, slice(0, k), i)
-        return {name: cols.get(name) for name in ("q_meas", "dq_meas", "u_cmd", "q_motor", "dq_motor", "saturated")}
-
-    def summaries(self) -> list["BatchRunSummary"]:
-        """Per-simulation metrics, from the full trajectories (:func:`~jointlab.sim.metrics.run_metrics`)."""
-        out = []
-        for i in range(self.nsim):
-            traj = self.trajectory(i)
-            speed = float(np.max(np.abs(traj.dq) * self.gear[i])) if traj.t.size else float("nan")
-            out.append(_summary(run_metrics(traj), speed, self.failures[i], traj.t.size, self.t))
-        return out
-
-
-@dataclass(frozen=True)
-class BatchRunSummary:
-    """One simulation's summary.
-
-    Attributes:
-        metrics: as :func:`jointlab.sim.metrics.run_metrics` of its trajectory.
-        peak_motor_speed: max over time and joints of K_r|q̇| (plant gear) [rad/s, motor side].
-        failure: why it stopped early, or None.
-        fail_step: the row it stopped at (-1 when complete). fail_time: its time [s] (NaN).
-    """
-
-    metrics: RunMetrics
-    peak_motor_speed: float
-    failure: str | None
-    fail_step: int
-    fail_time: float
-
-    @property
-    def complete(self) -> bool:
-        return self.failure is None
-
-
-def _summary(metrics: RunMetrics, speed: float, failure: str | None, kept: int, t: np.ndarray) -> BatchRunSummary:
-    if failure is None:
-        return BatchRunSummary(metrics, speed, None, -1, float("nan"))
-    return BatchRunSummary(metrics, speed, failure, int(kept), float(t[kept]))
+from jointlab.sim.loop import CHECK_EVERY
+from jointlab.sim.metrics import RunMetrics, metrics_from_sums, outside_band, row_error
 
 
 # --- the plant side -----------------------------------------------------------------------------
@@ -234,74 +111,17 @@ class SummaryRecorder:
             saturated_rows=None if self.saturated_rows is None else self.saturated_rows[i])
 
 
-# --- the loop ---------------------------------------------------------------------------------
-@dataclass
-class _Setup:
-    mj_model: mujoco.MjModel
-    batch: Any
-    nsim: int
-    n: int
-    rows: int
-    steps: int
-    t: np.ndarray
-    samples: list
-    qd: np.ndarray
-    dqd: np.ndarray
-    gear: np.ndarray
-    controllers: list
-    names: list[tuple[str, ...]] = field(default_factory=list)
-    dt: float = 1e-3
-    substeps: int = 1
-    chain: Chain | None = None
-
-
-def _per_sim_vector(name: str, value: Any, nsim: int, n: int) -> np.ndarray:
-    arr = np.asarray(value, dtype=float)
-    if arr.shape == (n,):
-        arr = np.broadcast_to(arr, (nsim, n))
-    if arr.shape != (nsim, n):
-        raise ConfigError(f"{name}: expected shape ({n},) or ({nsim}, {n}), got {arr.shape}")
-    return arr
-
-
-def _setup(model, controllers, reference, *, duration, q0, dq0, plant_fields, nthread, noise_keys) -> _Setup:
+# --- building the batch ---------------------------------------------------------------------------
+def make_batch(model: Plant | mujoco.MjModel, nsim: int, nthread: int, plant_fields: Mapping[str, Any] | None,
+               q0: np.ndarray, dq0: np.ndarray) -> tuple[Any, np.ndarray]:
+    """``nsim`` simulations of ``model`` from (q0[i], dq0[i]) [rad, rad/s] ((nsim, n) each), with the
+    per-simulation MjModel fields ``plant_fields`` (name -> (nsim, ...) or one value for all;
+    derived constants recomputed by ``set_const``). Returns the batch and the gear ratio of each
+    simulation and actuator, (nsim, n). ConfigError naming ``plant_fields.<name>`` for a field
+    MjModel lacks or a value of the wrong shape."""
     from mujoco.batch import Batch
 
     mj_model = model.model if isinstance(model, Plant) else model
-    if not isinstance(mj_model, mujoco.MjModel):
-        raise ConfigError(f"model: expected a Plant or an MjModel, got {type(model).__name__}")
-    controllers = list(controllers)
-    nsim = len(controllers)
-    if not 1 <= nsim <= MAX_NSIM:
-        raise ConfigError(f"controllers: expected 1 to {MAX_NSIM} controllers (one per simulation), got {nsim}")
-    n = model.n if isinstance(model, Plant) else int(mj_model.nv)
-    if mj_model.nu != n:
-        raise ConfigError(f"model: expected one actuator per joint, got {mj_model.nu} actuators for {n} joints")
-    refs = list(reference) if isinstance(reference, (list, tuple)) else [reference]
-    if len(refs) not in (1, nsim):
-        raise ConfigError(f"reference: expected one reference or {nsim} (one per simulation), got {len(refs)}")
-    for i, c in enumerate(controllers):
-        if not isinstance(c, Controller):
-            raise ConfigError(f"controllers[{i}]: expected a Controller, got {type(c).__name__}")
-        if c.n != n:
-            raise ConfigError(f"controllers[{i}]: joint counts differ: plant {n}, controller model {c.n}")
-    for i, r in enumerate(refs):
-        if r.n != n:
-            raise ConfigError(f"reference[{i}]: joint counts differ: plant {n}, reference {r.n}")
-    substeps = model.substeps if isinstance(model, Plant) else 1
-    dt = model.control_period if isinstance(model, Plant) else float(mj_model.opt.timestep)
-    check_duration(duration)
-    if not (isinstance(nthread, int) and not isinstance(nthread, bool) and nthread >= 0):
-        raise ConfigError(f"nthread: expected a whole number >= 0 (0: all cores), got {nthread!r}")
-    steps = int(round(duration / dt))
-    rows = steps + 1
-    t = np.arange(rows) * dt
-    samples = [r.sample(t) for r in refs]
-    qd = np.stack([s.q for s in samples], axis=1)  # (rows, nref, n)
-    dqd = np.stack([s.dq for s in samples], axis=1)
-    q0 = _per_sim_vector("q0", q0, nsim, n)
-    dq0 = _per_sim_vector("dq0", np.zeros(n) if dq0 is None else dq0, nsim, n)
-
     batch = Batch(mj_model, nsim, nthread)
     fields_set = False
     for name, value in (plant_fields or {}).items():
@@ -318,6 +138,7 @@ def _setup(model, controllers, reference, *, duration, q0, dq0, plant_fields, nt
     if fields_set:
         batch.set_const()
     gear_field = batch.expanded("actuator_gear")
+    n = q0.shape[1]
     gear = np.array(gear_field[:, :, 0] if gear_field is not None else np.broadcast_to(mj_model.actuator_gear[:, 0], (nsim, n)))
 
     # as Plant.reset: defaults, then the state, then mj_forward
@@ -330,103 +151,16 @@ def _setup(model, controllers, reference, *, duration, q0, dq0, plant_fields, nt
         batch.bind("qpos")[:] = q0
         batch.bind("qvel")[:] = dq0
     batch.forward()
-    keys = check_noise_keys(noise_keys, nsim)
-    chain = plant_chain(model, nsim, keys) if isinstance(model, Plant) else Chain.ideal(mj_model.actuator_gear[:, 0], dt, nsim)
-    return _Setup(mj_model, batch, nsim, n, rows, steps, t, samples, qd, dqd, gear, controllers,
-                  [tuple(c.internal_names) for c in controllers], dt, substeps, chain)
+    return batch, gear
 
 
-def _run(setup: _Setup, *, max_speed: float, record: bool, band: float):
-    """The closed loop (:func:`~jointlab.sim.loop.run_closed_loop`) on the batch driver."""
-    s = setup
-    nsim, n, rows, t = s.nsim, s.n, s.rows, s.t
-    layout = s.chain.layout
-    groups, xu, columns = make_groups(s.controllers, s.samples, rows, layout)
-    dt = s.dt
-    if record:
-        recorder = FullRecorder(rows, nsim, xu.shape[1], n, columns)
-    else:
-        recorder = SummaryRecorder(rows, nsim, layout, xu.shape[1], s.qd, s.gear, band)
-    with mujoco_warnings_to_the_run():  # MuJoCo's warnings end the runs they concern, named in their failure
-        res = run_closed_loop(BatchDriver(s.batch, s.substeps), groups, xu, recorder, size=nsim, n=n, rows=rows, dt=dt,
-                              max_speed=max_speed, chain=s.chain)
-    kept, failures, kinds = res.kept, res.failures, res.failure_kinds
-    if record:
-        XU = recorder.XU
-        return BatchTrajectories(
-            t=t, q=XU[:, :, :n], dq=XU[:, :, n:2 * n], qd=s.qd, dqd=s.dqd, u=XU[:, :, layout.segment("u")], gear=s.gear,
-            extras=recorder.extras, internal_names=s.names, kept=kept, failures=failures, failure_kinds=kinds,
-            logs=recorder, layout=layout,
-        )
-    out = []
-    for i in range(nsim):
-        k = int(kept[i])
-        speed = float(recorder.peak_speed[i]) if k else float("nan")
-        out.append(_summary(recorder.metrics(i, t, k, failures[i] is None, kinds[i]), speed, failures[i], k, t))
-    return out
+def simulate_batch(model, controllers, reference, **options):  # transitional: callers move to jointlab.sim.simulate
+    from jointlab.sim.entry import simulate
+
+    return simulate(model, list(controllers), reference, **options)
 
 
-def simulate_batch(
-    model: Plant | mujoco.MjModel,
-    controllers: Sequence[Controller],
-    reference: Reference | Sequence[Reference],
-    *,
-    duration: float,
-    q0: Any,
-    dq0: Any = None,
-    plant_fields: Mapping[str, Any] | None = None,
-    nthread: int = 2,
-    max_speed: float = MAX_JOINT_SPEED,
-    noise_keys: Sequence[int | None] | None = None,
-) -> BatchTrajectories:
-    """Run ``controllers[i]`` on simulation i of ``model`` for ``duration`` [s], all at once.
+def simulate_batch_summary(model, controllers, reference, **options):  # transitional
+    from jointlab.sim.entry import simulate
 
-    Args:
-        model: the plant (a :class:`~jointlab.plant.mujoco_plant.Plant`, whose options set the control period
-            and substeps, or a bare MjModel: one step of its timestep a period); every simulation starts
-            from its defaults. One actuator per joint, ``ctrl`` = tau_m [N·m].
-        controllers: one per simulation, any classes, mixed.
-        reference: one for all simulations, or one per simulation.
-        q0, dq0: initial state [rad], [rad/s]: (n,) for all, or (nsim, n).
-        plant_fields: MjModel fields with per-simulation values, name -> (nsim, ...) array (or one
-            value for all), e.g. ``actuator_gear`` (nsim, nu, 6) and ``dof_armature`` (nsim, nv);
-            derived constants are recomputed (``set_const``).
-        nthread: threads of the batch (0: all cores).
-        max_speed: a simulation whose joint speed exceeds it [rad/s] is stopped as diverged.
-        noise_keys: per simulation, the key of its sensor noise beside the plant's seed (e.g. its
-            mismatch draw's seed; None: the seed alone): Monte Carlo draws then read different
-            noise, and member i reads what :func:`~jointlab.sim.loop.simulate` with ``noise_key``
-            = ``noise_keys[i]`` reads.
-
-    Returns:
-        The logged runs; ``trajectory(i)`` equals :func:`jointlab.sim.loop.simulate` of case i
-        bit for bit (the same loop and the same law).
-    """
-    setup = _setup(model, controllers, reference, duration=duration, q0=q0, dq0=dq0, plant_fields=plant_fields, nthread=nthread,
-                   noise_keys=noise_keys)
-    return _run(setup, max_speed=max_speed, record=True, band=SETTLING_BAND)
-
-
-def simulate_batch_summary(
-    model: Plant | mujoco.MjModel,
-    controllers: Sequence[Controller],
-    reference: Reference | Sequence[Reference],
-    *,
-    duration: float,
-    q0: Any,
-    dq0: Any = None,
-    plant_fields: Mapping[str, Any] | None = None,
-    nthread: int = 2,
-    max_speed: float = MAX_JOINT_SPEED,
-    band: float = SETTLING_BAND,
-    noise_keys: Sequence[int | None] | None = None,
-) -> list[BatchRunSummary]:
-    """As :func:`simulate_batch`, but keeps running sums only: one summary per simulation.
-
-    Memory is O(nsim·n) whatever the horizon. The metrics equal those of
-    :func:`jointlab.sim.metrics.run_metrics` on the full trajectory up to summation order (~1e-15
-    relative); ``band`` is the settling band [rad]; ``noise_keys`` as :func:`simulate_batch`'s.
-    """
-    setup = _setup(model, controllers, reference, duration=duration, q0=q0, dq0=dq0, plant_fields=plant_fields, nthread=nthread,
-                   noise_keys=noise_keys)
-    return _run(setup, max_speed=max_speed, record=False, band=band)
+    return simulate(model, list(controllers), reference, keep="summaries", **options).summaries()

@@ -9,9 +9,12 @@ One control period, the same code for one run and for a batch (:func:`run_closed
 
     plant state ──► measure ──► law of each controller class (B, n) ──► actuate ──► log ──► plant step
 
-A *driver* holds the plant side: :class:`SingleDriver` steps one ``MjData`` with ``mj_step``,
-:class:`jointlab.sim.batch.BatchDriver` many with ``mujoco.batch``; both expose (B, ·) views of
-``qpos``, ``qvel`` and ``ctrl``. The *chain* (:class:`~jointlab.plant.chain.Chain`) is the one way
+The one entry point, :func:`jointlab.sim.simulate`, builds it and returns
+:class:`~jointlab.sim.runs.Runs`; a :class:`Trajectory` is one member of those runs.
+
+A *driver* holds the plant side: :class:`SingleDriver` steps one ``MjData`` with ``mj_step`` (the
+driver of a run of one), :class:`jointlab.sim.batch.BatchDriver` many with ``mujoco.batch``; both
+expose (B, ·) views of ``qpos``, ``qvel`` and ``ctrl``. The *chain* (:class:`~jointlab.plant.chain.Chain`) is the one way
 the loop reads the state and writes the torque: sensors and drives of a realistic plant, the exact
 state and the torque as commanded on the ideal one. A *recorder* keeps the rows:
 :class:`FullRecorder` every row, the batch's summary recorder running sums only. Divergence is
@@ -34,7 +37,6 @@ from jointlab.control.base import CONTROLLER_ERRORS, Controller, LawParams, stac
 from jointlab.errors import ConfigError
 from jointlab.plant.chain import Chain, Layout
 from jointlab.plant.mujoco_plant import Plant
-from jointlab.sim.references import Reference
 
 #: A run is declared diverged when a joint speed exceeds this bound [rad/s] (about 160 turns per
 #: second: no controller of this lab moves an arm that fast on purpose), or when the state or the
@@ -65,7 +67,8 @@ def diverged_reason(max_speed: float) -> str:
 
 @dataclass
 class Trajectory:
-    """The logged run. Arrays have one row per control step [SI units].
+    """One logged run, a member of :class:`~jointlab.sim.runs.Runs` (``runs[i]``). Arrays have one
+    row per control step [SI units].
 
     Attributes:
         t: time [s], shape (N,).
@@ -482,70 +485,11 @@ def _check_block(loop: _Loop, logged: np.ndarray, start: int, n: int, max_speed:
     return bool(events) or bool(alarms)
 
 
-# --- the single run ---------------------------------------------------------------------------
+# --- what the entry point checks and builds ----------------------------------------------------------
 def check_duration(duration: Any) -> None:
+    """A run's horizon [s]: a finite number > 0; ConfigError naming ``duration`` otherwise."""
     if not (isinstance(duration, (int, float)) and not isinstance(duration, bool) and math.isfinite(duration) and duration > 0):
         raise ConfigError(f"duration: expected a time > 0 s, got {duration!r}")
-
-
-def simulate(
-    plant: Plant,
-    controller: Controller,
-    reference: Reference,
-    *,
-    duration: float,
-    q0: np.ndarray,
-    dq0: np.ndarray | None = None,
-    max_speed: float = MAX_JOINT_SPEED,
-    noise_key: int | None = None,
-) -> Trajectory:
-    """Run ``controller`` on ``plant`` for ``duration`` [s] from (q0, dq0), tracking ``reference``.
-
-    Never raises on divergence: a run whose state or torque stops being finite, or whose speed
-    exceeds ``max_speed`` [rad/s], returns the rows up to that step with ``complete=False`` and the
-    step and time in ``failure``. ``noise_key`` is the key of the sensor noise beside the plant's
-    seed (None: the seed alone; see :func:`check_noise_keys`). This is
-    :func:`jointlab.sim.batch.simulate_batch` with one simulation and ``mj_step`` as the driver:
-    the same loop and the same law.
-    """
-    n = plant.n
-    if not isinstance(controller, Controller):
-        raise ConfigError(f"controller: expected a Controller, got {type(controller).__name__}")
-    if controller.n != n or reference.n != n:
-        raise ConfigError(
-            f"joint counts differ: plant {n}, controller model {controller.n}, reference {reference.n}"
-        )
-    dt = plant.control_period
-    check_duration(duration)
-    steps = int(round(duration / dt))
-    rows = steps + 1
-    t = np.arange(rows) * dt
-    ref = reference.sample(t)
-    chain = plant_chain(plant, 1, [check_noise_key(noise_key)])
-    groups, xu, columns = make_groups([controller], [ref], rows, chain.layout)
-    driver = SingleDriver(plant, q0, dq0)
-    recorder = FullRecorder(rows, 1, xu.shape[1], n, columns)
-    with mujoco_warnings_to_the_run():
-        res = run_closed_loop(driver, groups, xu, recorder, size=1, n=n, rows=rows, dt=dt, max_speed=max_speed, chain=chain)
-    last = int(res.kept[0])
-    gear = np.asarray(plant.model.actuator_gear[:, 0], dtype=float)
-    sl = slice(0, last)
-    logs = recorder.columns(chain.layout, sl, 0)
-    U = logs["u"]
-    return Trajectory(
-        t=t[sl].copy(),
-        q=logs["q"],
-        dq=logs["dq"],
-        qd=ref.q[sl].copy(),
-        dqd=ref.dq[sl].copy(),
-        u=U,
-        tau=U * gear,
-        extras={k: v[sl, 0].copy() for k, v in recorder.extras.items()},
-        complete=res.failures[0] is None,
-        failure=res.failures[0],
-        failure_kind=res.failure_kinds[0],
-        **{k: logs.get(k) for k in ("q_meas", "dq_meas", "u_cmd", "q_motor", "dq_motor", "saturated")},
-    )
 
 
 @contextlib.contextmanager
@@ -592,3 +536,9 @@ def check_noise_key(key: Any, where: str = "noise_key") -> int | None:
     if key is not None and (isinstance(key, bool) or not isinstance(key, (int, np.integer)) or key < 0):
         raise ConfigError(f"{where}: expected a whole number >= 0 or None, got {key!r}")
     return None if key is None else int(key)
+
+
+def simulate(plant, controller, reference, *, noise_key=None, **options):  # transitional: callers move to jointlab.sim.simulate
+    from jointlab.sim.entry import simulate as entry
+
+    return entry(plant, controller, reference, noise_keys=None if noise_key is None else [noise_key], **options)[0]
