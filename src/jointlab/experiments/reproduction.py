@@ -17,7 +17,7 @@ from pathlib import Path
 from jointlab.experiments.claims import CLAIMS, LABELS, Record, evaluate
 from jointlab.experiments.claims.common import MARGIN_FACTOR, PP_DR_MEASURED, Results
 from jointlab.io.outputs import atomic_write_text
-from jointlab.sim.loop import simulate  # the seam the benchmarks time (claims.common.simulate_extra calls it)
+from jointlab.sim import simulate  # the seam the benchmarks time (claims.common.simulate_extra calls it)
 
 __all__ = ["CLAIMS", "LABELS", "PP_DR_MEASURED", "Record", "claims_json", "evaluate", "reproduction_markdown",
            "simulate", "write_reproduction"]
@@ -68,8 +68,12 @@ def reproduction_markdown(records: list[Record], *, plant: str = "1 ms control p
         "",
         "Verdicts: " + ", ".join(f"{label} {counts.get(label, 0)}" for label in LABELS) + f" (of {len(records)}).",
         "",
-        "| | the report | tested | verdict | why | threshold | gains | figure |",
-        "|---|---|---|---|---|---|---|---|",
+        "Moved by: the rungs of the claim's difference ladder (below) whose change moves the verdict its figure "
+        "gives, from the authors' own loop to the continuous plant; \"none\" when no change does, empty where the "
+        "authors' loop has no figure for the claim.",
+        "",
+        "| | the report | tested | verdict | moved by | why | threshold | gains | figure |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in records:
         verdict = r.verdict if r.verdict == "reproduced" else f"**{r.verdict}**"
@@ -77,7 +81,7 @@ def reproduction_markdown(records: list[Record], *, plant: str = "1 ms control p
         if r.near_integration_error:
             why = (f"**decided by a margin of {r.margin:.2g} rad, below {MARGIN_FACTOR:g}× the runs' integration error "
                    f"({r.integration_error:.2g} rad)**: {why}")
-        cells = [r.id, f"“{r.quote}”", r.claim, verdict, why, f"{r.threshold} ({r.threshold_why})", r.gains,
+        cells = [r.id, f"“{r.quote}”", r.claim, verdict, _moved(r), why, f"{r.threshold} ({r.threshold_why})", r.gains,
                  f"`{r.figure}`" if r.figure else ""]
         lines.append("| " + " | ".join(_cell(c) for c in cells) + " |")
     errors = [r.integration_error for r in records if r.integration_error is not None]
@@ -94,7 +98,61 @@ def reproduction_markdown(records: list[Record], *, plant: str = "1 ms control p
               f"the {len(records)} claims ({', '.join(with_authors) or 'none'})"
               + (f", computed on {next(r.authors_why for r in records if r.authors is not None)}" if with_authors else "")
               + "; the others say why not: " + "; ".join(reasons) + "."]
+    lines += _ladder_sections(records)
     return "\n".join(lines) + "\n"
+
+
+def _moved(r: Record) -> str:
+    """The table's "moved by" cell: the rungs that move the verdict, "none", or "" without a ladder."""
+    if not r.ladder:
+        return ""
+    moved = ", ".join(r.ladder["moved_by"]) or "none"
+    return moved + (" (rungs not computed)" if any(e["verdict"] == "not decidable" for e in r.ladder["rungs"]) else "")
+
+
+def _figure_text(figure) -> str:
+    """A rung's figure in one line: name = value, numbers to 3 significant digits."""
+    if figure is None:
+        return ""
+
+    def show(v):
+        if isinstance(v, dict):
+            return "{" + ", ".join(f"{k}: {show(x)}" for k, x in v.items()) + "}"
+        if isinstance(v, list):
+            return "[" + ", ".join(show(x) for x in v) + "]"
+        if isinstance(v, bool) or v is None or isinstance(v, str):
+            return str(v)
+        return f"{v:.3g}"
+
+    return "; ".join(f"{k} = {show(v)}" for k, v in figure.items())
+
+
+def _ladder_sections(records: list[Record]) -> list[str]:
+    """The per-claim ladders: one collapsible detail per claim that has one."""
+    with_ladder = [r for r in records if r.ladder]
+    if not with_ladder:
+        return []
+    lines = ["", "## The difference ladders", "",
+             "For each claim the authors' loop computes (`authors` in claims.json), the same figure on their loop "
+             "(`jointlab.witness`) changed one step at a time toward correct physics (each change added to the ones "
+             "before: SI gravity, SI friction, the corrected gravity coefficient, no clamps, the K_r-consistent pp "
+             "scaling, full coupling compensation in pp_er), then on the continuous plant: the converged MuJoCo runs "
+             "the claim is judged on, at the gains its row names. Each rung's verdict is what its figure gives against "
+             "the claim's threshold; a rung marked not decidable could not be computed, and says why. A change that "
+             "does not touch the figure's controllers repeats the previous rung's runs (applies: no). `ladder` in "
+             "claims.json holds every figure.", ""]
+    for r in with_ladder:
+        lad = r.ladder
+        moved = ", ".join(lad["moved_by"]) or "no rung"
+        lines += ["<details>", f"<summary>{r.id}: {_cell(r.claim)} — moved by {moved}</summary>", "",
+                  f"Threshold on the figure: {_cell(lad['threshold'])}."
+                  + (f" {_cell(lad['moved_by_why'])}." if lad["moved_by_why"] else ""), "",
+                  "| rung | applies | verdict | figure | why |", "|---|---|---|---|---|"]
+        for e in lad["rungs"]:
+            lines.append("| " + " | ".join(_cell(c) for c in (e["rung"], "yes" if e["applies"] else "no", e["verdict"],
+                                                              _figure_text(e["figure"]), e["why"])) + " |")
+        lines += ["", "</details>", ""]
+    return lines
 
 
 def write_reproduction(results: Results, out_dir: Path) -> Path:

@@ -31,7 +31,8 @@ from jointlab.model.pinocchio_model import ControllerModel
 from jointlab.io.outputs import atomic_write_text, table_csv, table_markdown, write_csv, write_json
 from jointlab.plant.accuracy import IntegrationError, integration_error
 from jointlab.plant.mujoco_plant import Plant
-from jointlab.sim.loop import Trajectory, simulate
+from jointlab.sim import simulate
+from jointlab.sim.loop import Trajectory
 
 
 #: The file that marks an experiment folder whose runs stopped at a user's code failure (no summary).
@@ -255,7 +256,7 @@ def run_experiment(
             # MuJoCo's bound): NumPy's RuntimeWarnings on the way say nothing more to the user
             with np.errstate(over="ignore", invalid="ignore", divide="ignore", under="ignore"):
                 traj = simulate(plant, ctrl, exp.reference, duration=exp.duration, q0=np.array(exp.q0), dq0=np.array(exp.dq0),
-                                noise_key=exp.mismatch.seed if exp.mismatch is not None else None)  # as its sweep member's
+                                noise_keys=[exp.mismatch.seed if exp.mismatch is not None else None])[0]  # as its sweep member's
         except USER_ERRORS as exc:
             cls = type(ctrl)
             if not is_user_class(cls):

@@ -73,6 +73,10 @@ class Record:
             names none) [rad] (jointlab.plant.accuracy), None when unmeasured.
         near_integration_error: the margin is below :data:`MARGIN_FACTOR` times that error: the
             verdict is decided by less than the physics step is known to.
+        ladder: the difference ladder (:mod:`jointlab.experiments.claims.ladder`): the figure and
+            the verdict it gives on each rung from the authors' map to the continuous plant, and
+            ``moved_by``, the rungs whose change moves the verdict; None where the authors' loop
+            has no figure for the claim.
     """
 
     id: str
@@ -91,6 +95,7 @@ class Record:
     margin: float | None = None
     integration_error: float | None = None
     near_integration_error: bool = False
+    ladder: Mapping[str, Any] | None = None
 
     def __post_init__(self) -> None:
         if self.verdict not in LABELS:
@@ -224,7 +229,7 @@ def simulate_extra(exp: Experiment, ctrl_type: str, gains: Any, model: Controlle
         warnings.simplefilter("ignore", SamplingWarning)
         ctrl = make_controller(ctrl_type, gains, model, dt=plant.control_period)
     tr = reproduction.simulate(plant, ctrl, exp.reference, duration=exp.duration if duration is None else duration,
-                               q0=np.array(exp.q0), dq0=np.array(exp.dq0))
+                               q0=np.array(exp.q0), dq0=np.array(exp.dq0))[0]
     return ctrl, tr
 
 
