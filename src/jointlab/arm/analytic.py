@@ -118,6 +118,35 @@ def _mat(m11, m12, m21, m22) -> np.ndarray:
     return np.stack([np.stack([m11, m12], -1), np.stack([m21, m22], -1)], -2)
 
 
+# --- the appendix's forms in a1..a5 (right as printed: both models below use them) ----------------
+def _inertial(p: ArmParams, i1: float, i2: float) -> dict[str, float]:
+    """a1, a2, a3 of ``p`` with link inertias ``i1``, ``i2`` about their centres [kg·m²]."""
+    m1, m2 = p.masses
+    l1, _ = p.lengths
+    d1, d2 = p.com_offsets
+    return {"a1": i1 + i2 + m1 * d1**2 + m2 * d2**2 + m2 * l1**2, "a2": m2 * l1 * d2, "a3": i2 + m2 * d2**2}
+
+
+def _link_inertia(c: Coefficients2R, q) -> np.ndarray:
+    """[[a1 + 2a2 c2, a3 + a2 c2], [a3 + a2 c2, a3]] [kg·m²]."""
+    c2 = np.cos(_vec(q, "q")[..., 1])
+    return _mat(c.a1 + 2 * c.a2 * c2, c.a3 + c.a2 * c2, c.a3 + c.a2 * c2, c.a3 + 0 * c2)
+
+
+def _christoffel(c: Coefficients2R, q, dq) -> np.ndarray:
+    """a2 s2 [[-q̇2, -(q̇1 + q̇2)], [q̇1, 0]] [kg·m²/s]."""
+    q, dq = _vec(q, "q"), _vec(dq, "dq")
+    h = c.a2 * np.sin(q[..., 1])
+    return _mat(-h * dq[..., 1], -h * (dq[..., 0] + dq[..., 1]), h * dq[..., 0], 0 * h)
+
+
+def _gravity(c: Coefficients2R, q) -> np.ndarray:
+    """(a4 c1 + a5 c12, a5 c12) [N·m]."""
+    q = _vec(q, "q")
+    c12 = np.cos(q[..., 0] + q[..., 1])
+    return np.stack([c.a4 * np.cos(q[..., 0]) + c.a5 * c12, c.a5 * c12], -1)
+
+
 # --- corrected model ------------------------------------------------------------------------------
 def coefficients(params: ArmParams) -> Coefficients2R:
     """The coefficients a1..a5 of ``params`` (corrected forms; see the module docstring)."""
@@ -125,22 +154,13 @@ def coefficients(params: ArmParams) -> Coefficients2R:
     m1, m2 = p.masses
     l1, _ = p.lengths
     d1, d2 = p.com_offsets
-    i1, i2 = p.inertias
     g = p.gravity
-    return Coefficients2R(
-        a1=i1 + i2 + m1 * d1**2 + m2 * d2**2 + m2 * l1**2,
-        a2=m2 * l1 * d2,
-        a3=i2 + m2 * d2**2,
-        a4=g * (m1 * d1 + m2 * l1),
-        a5=g * m2 * d2,
-    )
+    return Coefficients2R(**_inertial(p, *p.inertias), a4=g * (m1 * d1 + m2 * l1), a5=g * m2 * d2)
 
 
 def link_mass_matrix(params: ArmParams, q) -> np.ndarray:
     """The links' inertia matrix M(q) without rotors, as in the report's appendix [kg·m²]."""
-    c = coefficients(params)
-    c2 = np.cos(_vec(q, "q")[..., 1])
-    return _mat(c.a1 + 2 * c.a2 * c2, c.a3 + c.a2 * c2, c.a3 + c.a2 * c2, c.a3 + 0 * c2)
+    return _link_inertia(coefficients(params), q)
 
 
 def mass_matrix(params: ArmParams, q) -> np.ndarray:
@@ -169,10 +189,7 @@ def mass_matrix_dot(params: ArmParams, q, dq) -> np.ndarray:
 
 def coriolis_matrix(params: ArmParams, q, dq) -> np.ndarray:
     """C(q, q̇) in Christoffel form [kg·m²/s]: a2 s2 [[-q̇2, -(q̇1 + q̇2)], [q̇1, 0]]; Ṁ − 2C is skew."""
-    c = coefficients(params)
-    q, dq = _vec(q, "q"), _vec(dq, "dq")
-    h = c.a2 * np.sin(q[..., 1])
-    return _mat(-h * dq[..., 1], -h * (dq[..., 0] + dq[..., 1]), h * dq[..., 0], 0 * h)
+    return _christoffel(coefficients(params), q, dq)
 
 
 def coriolis(params: ArmParams, q, dq) -> np.ndarray:
@@ -183,10 +200,7 @@ def coriolis(params: ArmParams, q, dq) -> np.ndarray:
 
 def gravity(params: ArmParams, q) -> np.ndarray:
     """g(q) = (a4 cos q1 + a5 cos(q1 + q2), a5 cos(q1 + q2)) [N·m] (q up from the horizontal)."""
-    c = coefficients(params)
-    q = _vec(q, "q")
-    c12 = np.cos(q[..., 0] + q[..., 1])
-    return np.stack([c.a4 * np.cos(q[..., 0]) + c.a5 * c12, c.a5 * c12], -1)
+    return _gravity(coefficients(params), q)
 
 
 def friction(params: ArmParams, dq) -> np.ndarray:
@@ -275,25 +289,18 @@ def coefficients_printed(params: ArmParams, *, printed_inertia: bool = True) -> 
     p = _check(params)
     m1, m2 = p.masses
     l1, l2 = p.lengths
-    d1, d2 = p.com_offsets
+    d1, _ = p.com_offsets
     if printed_inertia:
         i1, i2 = (float(rod_inertia_printed(m, l)) for m, l in zip(p.masses, p.lengths))
     else:
         i1, i2 = p.inertias
     g = p.gravity
-    return Coefficients2R(
-        a1=i1 + i2 + m1 * d1**2 + m2 * d2**2 + m2 * l1**2,
-        a2=m2 * l1 * d2,
-        a3=i2 + m2 * d2**2,
-        a4=g * (m1 * l1 + m2 * d1),
-        a5=g * m2 * l2,
-    )
+    return Coefficients2R(**_inertial(p, i1, i2), a4=g * (m1 * l1 + m2 * d1), a5=g * m2 * l2)
 
 
 def mass_matrix_printed(c: Coefficients2R, q) -> np.ndarray:
     """Appendix M(q) = [[a1 + 2a2 c2, a3 + a2 c2], [a3 + a2 c2, a3]] (links only) [kg·m²]."""
-    c2 = np.cos(_vec(q, "q")[..., 1])
-    return _mat(c.a1 + 2 * c.a2 * c2, c.a3 + c.a2 * c2, c.a3 + c.a2 * c2, c.a3 + 0 * c2)
+    return _link_inertia(c, q)
 
 
 def mass_matrix_bar_printed(c: Coefficients2R) -> np.ndarray:
@@ -308,17 +315,14 @@ def delta_mass_matrix_printed(c: Coefficients2R, q) -> np.ndarray:
 
 
 def coriolis_printed(c: Coefficients2R, q, dq) -> np.ndarray:
-    """Appendix "C(q, q̇) q̇" as printed: a 2×2 matrix [[-a2 s2 q̇2, -a2 s2 (q̇1+q̇2)], [a2 s2 q̇1, 0]]."""
-    q, dq = _vec(q, "q"), _vec(dq, "dq")
-    h = c.a2 * np.sin(q[..., 1])
-    return _mat(-h * dq[..., 1], -h * (dq[..., 0] + dq[..., 1]), h * dq[..., 0], 0 * h)
+    """Appendix "C(q, q̇) q̇" as printed: a 2×2 matrix [[-a2 s2 q̇2, -a2 s2 (q̇1+q̇2)], [a2 s2 q̇1, 0]]
+    (the Christoffel C(q, q̇) itself, not the vector C(q, q̇)q̇)."""
+    return _christoffel(c, q, dq)
 
 
 def gravity_printed(c: Coefficients2R, q) -> np.ndarray:
     """Appendix g(q) = (a4 c1 + a5 c12, a5 c12) [N·m] (the form is right; feed it printed a4, a5)."""
-    q = _vec(q, "q")
-    c12 = np.cos(q[..., 0] + q[..., 1])
-    return np.stack([c.a4 * np.cos(q[..., 0]) + c.a5 * c12, c.a5 * c12], -1)
+    return _gravity(c, q)
 
 
 def motor_side_lhs_printed(params: ArmParams, q, dq, ddq) -> np.ndarray:
