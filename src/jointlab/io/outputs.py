@@ -13,7 +13,8 @@ from typing import Any, Iterator, Mapping
 
 import numpy as np
 
-#: Significant digits of floats in CSV files: enough for 1e-12 relative round trips.
+#: Significant digits of floats in table CSV files (summaries: :func:`table_csv`); run columns are
+#: written exactly (:func:`csv_bytes`).
 CSV_DIGITS = 15
 
 
@@ -160,30 +161,40 @@ def _jsonable(value: Any) -> Any:
     raise TypeError(f"not JSON serializable: {type(value).__name__}")
 
 
-#: Rows formatted by one ``%`` operation in :func:`csv_text` (bounds the temporary list of floats).
-_CSV_CHUNK_ROWS = 1024
+def csv_bytes(columns: Mapping[str, np.ndarray]) -> bytes:
+    """CSV of equal-length columns, with a header line: each float in its shortest decimal form
+    that reads back as the same double (``nan``, ``inf``, ``-inf``, ``-0`` for those values).
+
+    Written by pyarrow's CSV writer (C++, column at a time; about a quarter of the time of
+    formatting ``%.15g`` text from Python, measured on a 20 s run's columns). Every value reads
+    back bit for bit (``np.loadtxt``, pandas, pyarrow, ``float()``), where ``%.15g`` text, written
+    before, was up to about 1e-15 relative off. The bytes are the same for the same columns.
+    """
+    import pyarrow as pa  # noqa: PLC0415
+    import pyarrow.csv as pacsv  # noqa: PLC0415
+
+    names = list(columns)
+    header = (",".join(names) + "\n").encode("utf-8")
+    arrays = [np.ascontiguousarray(columns[k], dtype=float) for k in names]
+    lengths = {a.shape for a in arrays}
+    if len(lengths) > 1 or any(a.ndim != 1 for a in arrays):
+        raise ValueError(f"columns: expected 1-D arrays of one length, got shapes {[a.shape for a in arrays]}")
+    if not arrays or arrays[0].size == 0:
+        return header
+    table = pa.Table.from_arrays([pa.array(a) for a in arrays], names=[f"c{i}" for i in range(len(arrays))])
+    sink = pa.BufferOutputStream()
+    pacsv.write_csv(table, sink, pacsv.WriteOptions(include_header=False, quoting_style="none"))
+    return header + sink.getvalue().to_pybytes()
 
 
 def csv_text(columns: Mapping[str, np.ndarray]) -> str:
-    """CSV text of equal-length columns, with a header line; floats in ``%.{CSV_DIGITS}g``.
-
-    The text is what ``np.savetxt(fmt="%.15g", delimiter=",")`` writes, byte for byte, formatted a
-    block of rows per ``%`` operation on Python floats instead of one row at a time.
-    """
-    names = list(columns)
-    data = np.column_stack([np.asarray(columns[k], dtype=float) for k in names]) if names else np.empty((0, 0))
-    parts = [",".join(names) + "\n"]
-    if data.size:
-        rows, ncol = data.shape
-        line = ",".join([f"%.{CSV_DIGITS}g"] * ncol) + "\n"
-        for start in range(0, rows, _CSV_CHUNK_ROWS):
-            block = data[start:start + _CSV_CHUNK_ROWS]
-            parts.append((line * block.shape[0]) % tuple(block.ravel().tolist()))
-    return "".join(parts)
+    """:func:`csv_bytes` as text."""
+    return csv_bytes(columns).decode("ascii")
 
 
 def write_csv(path: str | Path, columns: Mapping[str, np.ndarray]) -> Path:
-    return atomic_write_text(path, csv_text(columns))
+    """Write :func:`csv_bytes` of ``columns`` to ``path`` atomically."""
+    return atomic_write_bytes(path, csv_bytes(columns))
 
 
 def table_csv(rows: list[Mapping[str, Any]]) -> str:

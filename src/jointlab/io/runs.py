@@ -17,7 +17,7 @@ import re
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -165,6 +165,39 @@ def _read_metadata(csv_path: Path) -> dict[str, Any]:
     return data
 
 
+def parse_rows(body: bytes, columns: int, *, usecols: Sequence[int] | None = None) -> np.ndarray:
+    """The rows of a run CSV after its header, as a (rows, columns) float array (only the columns
+    ``usecols``, in that order, when given); (0, k) for no rows.
+
+    pyarrow's CSV reader parses them (correctly rounded, as NumPy's parser; several times faster
+    than ``np.loadtxt``). Text it does not take as ``columns`` numbers a row (an empty field, a
+    word, a row of another length, a comment line) is parsed again by ``np.loadtxt``, so a
+    malformed file raises NumPy's ValueError, which the callers give as their one-line messages.
+    """
+    import pyarrow as pa  # noqa: PLC0415
+    import pyarrow.csv as pacsv  # noqa: PLC0415
+
+    names = [f"c{i}" for i in range(columns)]
+    wanted = list(range(columns)) if usecols is None else list(usecols)
+    try:
+        table = pacsv.read_csv(
+            pa.py_buffer(body),
+            read_options=pacsv.ReadOptions(column_names=names),
+            parse_options=pacsv.ParseOptions(quote_char=False),
+            convert_options=pacsv.ConvertOptions(column_types={names[k]: pa.float64() for k in wanted},
+                                                 include_columns=[names[k] for k in wanted], null_values=[],
+                                                 strings_can_be_null=False, quoted_strings_can_be_null=False))
+    except (pa.ArrowInvalid, pa.ArrowTypeError, pa.ArrowNotImplementedError):
+        table = None
+    if table is not None and table.num_rows and all(c.null_count == 0 for c in table.columns):
+        return np.column_stack([c.to_numpy() for c in table.columns]).astype(float, copy=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # "input contained no data": the callers check
+        data = np.loadtxt(io.BytesIO(body), delimiter=",", ndmin=2, dtype=float,
+                          usecols=None if usecols is None else wanted)
+    return data
+
+
 def load_run(csv_path: str | Path) -> RunData:
     """Read one run CSV (and its sibling JSON metadata, if present) into a :class:`RunData`.
 
@@ -183,9 +216,7 @@ def load_run(csv_path: str | Path) -> RunData:
         raise ConfigError(f"{path}: header: {exc}") from None
     n, groups = _parse_header(path, header)
     try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", UserWarning)  # "input contained no data": checked below
-            table = np.loadtxt(io.StringIO(body), delimiter=",", ndmin=2, dtype=float)
+        table = parse_rows(body.encode("utf-8"), len(header))
     except ValueError as exc:
         raise ConfigError(f"{path}: malformed data: {' '.join(str(exc).split())}") from None
     if table.shape[0] == 0:

@@ -11,7 +11,6 @@ float32 (7 significant digits, the plots' resolution is far coarser).
 from __future__ import annotations
 
 import base64
-import io
 import re
 import warnings
 from dataclasses import dataclass
@@ -19,6 +18,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from jointlab.io.runs import parse_rows
 
 #: Runs up to this many rows are drawn whole.
 FULL_ROWS = 4000
@@ -94,7 +95,7 @@ def read_series(path: Path) -> RunSeries:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            data = np.loadtxt(io.BytesIO(body), delimiter=",", ndmin=2, dtype=float, usecols=used)
+            data = parse_rows(body, len(names), usecols=used)
     except ValueError as exc:
         raise SeriesError(f"{path.name}: not a table of numbers ({str(exc).splitlines()[0][:120]})") from None
     if data.size == 0:
