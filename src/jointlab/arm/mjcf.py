@@ -239,30 +239,27 @@ def _fields(owner: object) -> Iterator[tuple[str, object]]:
 # those very digits. Where exactly one value fits, its shortest exact text replaces the digits; where
 # none or several distinct values fit, the digits stay and mjcf_text's check decides.
 
-#: Element tag → (MuJoCo object type, model field prefix, count attribute, spec list) in <worldbody>.
-_BODY_ELEMENTS = {
-    "body": (mujoco.mjtObj.mjOBJ_BODY, "body_", "nbody", "bodies"),
-    "joint": (mujoco.mjtObj.mjOBJ_JOINT, "jnt_", "njnt", "joints"),  # and its first dof's rows (dof_damping, ...)
-    "geom": (mujoco.mjtObj.mjOBJ_GEOM, "geom_", "ngeom", "geoms"),
-    "site": (mujoco.mjtObj.mjOBJ_SITE, "site_", "nsite", "sites"),
-    "camera": (mujoco.mjtObj.mjOBJ_CAMERA, "cam_", "ncam", "cameras"),
-    "light": (mujoco.mjtObj.mjOBJ_LIGHT, "light_", "nlight", "lights"),
-}
+
+def _kinds(*rows: str) -> dict[str, tuple[int, str, str, str]]:
+    """Element tag → (MuJoCo object type, model field prefix, count attribute, spec list), from rows
+    ``"tag OBJ prefix list"`` (``mjOBJ_<OBJ>``); the count is ``n`` + the prefix's stem, ``nu`` for
+    actuators."""
+    out = {}
+    for row in rows:
+        tag, obj, prefix, specs = row.split()
+        out[tag] = (getattr(mujoco.mjtObj, f"mjOBJ_{obj}"), prefix, "nu" if prefix == "actuator_" else f"n{prefix[:-1]}", specs)
+    return out
+
+
+#: The elements of <worldbody> (a joint's first dof's rows, dof_damping ..., go with it).
+_BODY_ELEMENTS = _kinds("body BODY body_ bodies", "joint JOINT jnt_ joints", "geom GEOM geom_ geoms",
+                        "site SITE site_ sites", "camera CAMERA cam_ cameras", "light LIGHT light_ lights")
 #: Section → the same for each of its child elements, whatever their tag.
-_SECTIONS = {
-    "actuator": (mujoco.mjtObj.mjOBJ_ACTUATOR, "actuator_", "nu", "actuators"),
-    "tendon": (mujoco.mjtObj.mjOBJ_TENDON, "tendon_", "ntendon", "tendons"),
-    "sensor": (mujoco.mjtObj.mjOBJ_SENSOR, "sensor_", "nsensor", "sensors"),
-    "equality": (mujoco.mjtObj.mjOBJ_EQUALITY, "eq_", "neq", "equalities"),
-    "keyframe": (mujoco.mjtObj.mjOBJ_KEY, "key_", "nkey", "keys"),
-}
+_SECTIONS = _kinds("actuator ACTUATOR actuator_ actuators", "tendon TENDON tendon_ tendons",
+                   "sensor SENSOR sensor_ sensors", "equality EQUALITY eq_ equalities", "keyframe KEY key_ keys")
 #: Asset tag → the same.
-_ASSETS = {
-    "material": (mujoco.mjtObj.mjOBJ_MATERIAL, "mat_", "nmat", "materials"),
-    "texture": (mujoco.mjtObj.mjOBJ_TEXTURE, "tex_", "ntex", "textures"),
-    "mesh": (mujoco.mjtObj.mjOBJ_MESH, "mesh_", "nmesh", "meshes"),
-    "hfield": (mujoco.mjtObj.mjOBJ_HFIELD, "hfield_", "nhfield", "hfields"),
-}
+_ASSETS = _kinds("material MATERIAL mat_ materials", "texture TEXTURE tex_ textures", "mesh MESH mesh_ meshes",
+                 "hfield HFIELD hfield_ hfields")
 _DOF = ("dof_", "nv")
 _WRAP = ("wrap_", "nwrap")
 #: Attributes that hold names, never numbers, whatever they look like.
