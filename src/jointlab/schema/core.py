@@ -31,6 +31,7 @@ import numpy as np
 from pydantic import BaseModel, BeforeValidator, ConfigDict, ValidationError, ValidationInfo, model_validator
 from pydantic_core import PydanticCustomError
 
+from jointlab.checks import is_number, is_whole, shown  # noqa: F401 - the one definition, re-exported
 from jointlab.errors import ConfigError
 
 #: Names that are safe as file and folder names (no separator, no '..', no leading dot).
@@ -59,27 +60,10 @@ def fail(message: str, **extra: Any) -> typing.NoReturn:
     raise PydanticCustomError("jointlab", "{message}", {"message": message, **extra})
 
 
-def shown(value: Any) -> str:
-    """``value`` as messages show it (its repr; NumPy scalars as plain numbers)."""
-    if isinstance(value, np.generic):
-        value = value.item()
-    return repr(value)
-
-
 def _context(info: ValidationInfo | Mapping[str, Any] | None) -> Mapping[str, Any]:
     if isinstance(info, Mapping):
         return info
     return (info.context if info is not None else None) or {}
-
-
-def is_number(value: Any) -> bool:
-    """A real number of Python or NumPy, not a bool."""
-    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
-
-
-def is_whole(value: Any) -> bool:
-    """A whole number of Python or NumPy (not a bool, not a float such as 2.0)."""
-    return isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
 
 
 def check_number(value: Any, *, gt: float | None = None, ge: float | None = None, le: float | None = None,
