@@ -42,7 +42,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Callable, Mapping
 
 from jointlab.plant.options import PlantOptions
 from jointlab.sim import references as refs
@@ -303,11 +303,17 @@ def robot_spec(section: sections.Robot) -> RobotSpec:
     return RobotSpec(mjcf=mjcf, urdf=urdf, n=int(nv_plant), gravity=section.gravity)
 
 
-def load_experiment(path: str | Path) -> Experiment:
-    """Read and validate an experiment file."""
+def load_file(path: str | Path, kind: str, parse: Callable[..., Any]) -> Any:
+    """The file ``path`` of ``kind`` (read as :func:`~jointlab.io.validate.read_toml` reads it),
+    validated by ``parse(data, source=path)``; an error as one ConfigError led by the file's name."""
     path = Path(path)
-    data, _ = read_toml(path, "experiment")
+    data, _ = read_toml(path, kind)
     try:
-        return parse_experiment(data, source=path)
+        return parse(data, source=path)
     except (ConfigError, ModelError) as exc:
         raise ConfigError(f"{path.name}: {exc}") from None
+
+
+def load_experiment(path: str | Path) -> Experiment:
+    """Read and validate an experiment file."""
+    return load_file(path, "experiment", parse_experiment)

@@ -107,34 +107,14 @@ def controller_side(exp: Experiment) -> ControllerSide:
 
 
 def controller_model(exp: Experiment) -> ControllerModel:
-    """The controller's model of ``exp`` (:func:`controller_side` without the mismatch record).
-
-    Parameters
-    ----------
-    exp : Experiment
-        A validated experiment.
-
-    Returns
-    -------
-    ControllerModel
-        The Pinocchio model the controllers are designed on and run with.
-    """
+    """The controller's model of the validated experiment ``exp``: the Pinocchio model its
+    controllers are designed on and run with (:func:`controller_side` without the mismatch record)."""
     return controller_side(exp).model
 
 
 def plant(exp: Experiment) -> Plant:
-    """The MuJoCo plant of ``exp``: built from ``arm``, or loaded from ``robot.mjcf``.
-
-    Parameters
-    ----------
-    exp : Experiment
-        A validated experiment.
-
-    Returns
-    -------
-    Plant
-        A fresh plant (its own ``MjModel`` and ``MjData``), integrated as ``exp.plant`` says.
-    """
+    """The MuJoCo plant of the validated experiment ``exp``, built from ``arm`` or loaded from
+    ``robot.mjcf``: a fresh plant (its own ``MjModel`` and ``MjData``), integrated as ``exp.plant`` says."""
     if exp.robot is not None:
         return Plant.from_file(exp.robot.mjcf, expected_joints=exp.robot.n, options=exp.plant)
     return Plant.from_params(exp.arm, options=exp.plant)

@@ -28,8 +28,6 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from jointlab.arm.params import ArmParams
-from jointlab.errors import ConfigError, ModelError
-from jointlab.io.validate import read_toml
 from jointlab.schema.core import validate
 from jointlab.schema.kinds import CalibrationFile, Excitation
 
@@ -127,9 +125,6 @@ def parse_calibration(data: Mapping[str, Any], *, source: Path | None = None) ->
 
 def load_calibration(path: str | Path) -> CalibrationConfig:
     """Read and validate a calibration file (ConfigError with the file name and key path)."""
-    path = Path(path)
-    data, _ = read_toml(path, "calibration")
-    try:
-        return parse_calibration(data, source=path)
-    except (ConfigError, ModelError) as exc:
-        raise ConfigError(f"{path.name}: {exc}") from None
+    from jointlab.experiments.files import load_file
+
+    return load_file(path, "calibration", parse_calibration)
