@@ -236,10 +236,10 @@ def run_setting(exp: Experiment, controllers: Sequence, setting: Setting, *, nth
     """Every controller of ``exp`` on its plant integrated as ``setting``, in one batch (each
     simulation bit-identical to its single run)."""
     from jointlab.experiments import models
-    from jointlab.sim.batch import simulate_batch
+    from jointlab.sim import simulate
 
     plant = models.plant(with_setting(exp, setting))
-    out = simulate_batch(plant, list(controllers), exp.reference, duration=exp.duration, q0=np.array(exp.q0),
+    out = simulate(plant, list(controllers), exp.reference, duration=exp.duration, q0=np.array(exp.q0),
                          dq0=np.array(exp.dq0), nthread=nthread)
     return Runs(np.array(out.q), np.array(out.kept), list(out.failures))
 

@@ -237,7 +237,7 @@ def elastic_predictions(sweep: Any) -> list[Prediction]:
     from jointlab.analysis import linear_loop
     from jointlab.analysis.stability import run_verdict
     from jointlab.experiments.runner import prepare
-    from jointlab.sim.loop import simulate
+    from jointlab.sim import simulate
     from jointlab.sim.references import Constant
 
     out = []
@@ -256,7 +256,7 @@ def elastic_predictions(sweep: Any) -> list[Prediction]:
                 loop = linear_loop(ctrl, prepared.plant, q_d=q_d, margins=False)
                 with np.errstate(all="ignore"):
                     run = simulate(prepared.plant, ctrl, exp.reference, duration=sweep.duration or exp.duration,
-                                   q0=np.array(exp.q0), dq0=np.array(exp.dq0))
+                                   q0=np.array(exp.q0), dq0=np.array(exp.dq0))[0]
                 out.append(Prediction(plant_name, exp.name, ctype, opts.control_period, float(loop.spectral_radius),
                                       bool(run_verdict(run)["stable"])))
     return out

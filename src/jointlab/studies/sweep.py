@@ -505,14 +505,16 @@ def _say_user_failure(exc: BaseException, label: str, cls: type, runs: list[int]
 
 
 def _batch_guarded(simulate, plant, ctrls, coords, labels, reference, *, plant_fields=None, noise_keys=None, **options) -> list:
-    """``simulate(plant, ctrls, reference, ...)`` (one summary per run); if a user's controller code
-    raises, each controller class's runs are simulated again on their own, and the runs of a class
-    whose code fails get None (the row says ``user_code_error``) while the others go on."""
+    """``simulate(plant, ctrls, reference, ..., keep="summaries").summaries()``, one summary per run;
+    if a user's controller code raises, each controller class's runs are simulated again on their
+    own, and the runs of a class whose code fails get None (the row says ``user_code_error``) while
+    the others go on."""
     from jointlab.usercode import USER_ERRORS, is_user_class
 
     try:
         with np.errstate(over="ignore", invalid="ignore", divide="ignore", under="ignore"):  # overflow: a classified stop
-            return simulate(plant, ctrls, reference, plant_fields=plant_fields, noise_keys=noise_keys, **options)
+            return simulate(plant, ctrls, reference, plant_fields=plant_fields, noise_keys=noise_keys, keep="summaries",
+                            **options).summaries()
     except USER_ERRORS:
         if not any(is_user_class(type(c)) for c in ctrls):
             raise
@@ -523,7 +525,8 @@ def _batch_guarded(simulate, plant, ctrls, coords, labels, reference, *, plant_f
         keys = None if noise_keys is None else [noise_keys[i] for i in idx]
         try:
             with np.errstate(over="ignore", invalid="ignore", divide="ignore", under="ignore"):
-                got = simulate(plant, [ctrls[i] for i in idx], reference, plant_fields=fields, noise_keys=keys, **options)
+                got = simulate(plant, [ctrls[i] for i in idx], reference, plant_fields=fields, noise_keys=keys, keep="summaries",
+                               **options).summaries()
         except USER_ERRORS as exc:
             if not is_user_class(cls):
                 raise
@@ -540,7 +543,7 @@ def run_chunk(task: ChunkTask) -> list[dict[str, Any]]:
     A controller that cannot be built at a grid point (a design that fails for that K_r or model)
     gives a row with ``failure = "build_error"`` and NaN metrics; the other runs go on.
     """
-    from jointlab.sim.batch import simulate_batch_summary
+    from jointlab.sim import simulate
     from jointlab.control import controller_class, make_controller
     from jointlab.usercode import USER_ERRORS, is_user_class
     from jointlab.model.pinocchio_model import ControllerModel
@@ -592,7 +595,7 @@ def run_chunk(task: ChunkTask) -> list[dict[str, Any]]:
                 gear[:, :, 0] = [a.gear_ratios for a in gears]
                 fields = {"actuator_gear": gear, "dof_armature": np.stack([a.armature for a in gears])}
             summaries = _batch_guarded(
-                simulate_batch_summary, plant, ctrls, coords, [specs[c["controller"]].label for c in coords],
+                simulate, plant, ctrls, coords, [specs[c["controller"]].label for c in coords],
                 exp.reference, duration=sweep.duration or exp.duration, q0=np.array(exp.q0),
                 dq0=np.array(exp.dq0), plant_fields=fields, nthread=task.nthread, noise_keys=noise,
             )

@@ -395,7 +395,7 @@ def verify_on_plant(arm: ArmParams, result: TuneResult, spec: TuneSpec, *, durat
     from jointlab.model.pinocchio_model import ControllerModel
     from jointlab.plant.mujoco_plant import Plant
     from jointlab.sim.references import Constant
-    from jointlab.sim.loop import simulate
+    from jointlab.sim import simulate
 
     plant = Plant.from_params(arm)
     with warnings.catch_warnings():
@@ -403,7 +403,7 @@ def verify_on_plant(arm: ArmParams, result: TuneResult, spec: TuneSpec, *, durat
         ctrl = make_controller("lqr", lqr_gains_table(result, disturbance_rejection=disturbance_rejection),
                                ControllerModel.from_params(arm), dt=plant.control_period)
     goal = np.asarray(spec.q_start) + np.asarray(spec.step)
-    traj = simulate(plant, ctrl, Constant(tuple(goal)), duration=duration, q0=np.asarray(spec.q_start), dq0=np.zeros(arm.n))
+    traj = simulate(plant, ctrl, Constant(tuple(goal)), duration=duration, q0=np.asarray(spec.q_start), dq0=np.zeros(arm.n))[0]
     feedback = traj.u - traj.extras["d"] if disturbance_rejection else traj.u
     m = response_metrics(traj.t, traj.q, goal, np.asarray(spec.step), spec.band, feedback)
     if not traj.complete:

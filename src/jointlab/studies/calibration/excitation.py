@@ -43,7 +43,7 @@ def run_excitation(cfg: CalibrationConfig, model=None, basis=None) -> Excitation
     from jointlab.control import make_controller
     from jointlab.model.pinocchio_model import ControllerModel
     from jointlab.plant.mujoco_plant import Plant
-    from jointlab.sim.loop import simulate
+    from jointlab.sim import simulate
 
     ref = excitation_reference(cfg)
     if model is None:
@@ -65,7 +65,7 @@ def run_excitation(cfg: CalibrationConfig, model=None, basis=None) -> Excitation
         controller_model = prior_model(prior)
     ctrl = make_controller(cfg.controller_type, cfg.controller_gains, controller_model, dt=plant.control_period, where="controller")
     s0 = ref.sample([0.0])
-    traj = simulate(plant, ctrl, ref, duration=duration, q0=s0.q[0], dq0=s0.dq[0])
+    traj = simulate(plant, ctrl, ref, duration=duration, q0=s0.q[0], dq0=s0.dq[0])[0]
     if not traj.complete:
         raise ConfigError(f"controller: the excitation run diverged ({traj.failure}); expected a stabilizing controller")
     peak = np.abs(traj.u).max(axis=0)
