@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -21,19 +20,13 @@ from jointlab.studies.consistent import consistent_parameters, pseudo_inertia, s
 from jointlab.errors import ConfigError, ModelError
 from jointlab.plant.mujoco_plant import Plant
 
-REPO = Path(__file__).resolve().parents[1]
+from calibration_fixtures import calibration_fixtures
+from conftest import REPO
+
 CAL = REPO / "experiments" / "calibrate_iiwa14.toml"
 URDF = REPO / "models" / "iiwa14.urdf"
 
-
-@pytest.fixture(scope="module")
-def cfg():
-    return dataclasses.replace(load_calibration(CAL), urdf=None)
-
-
-@pytest.fixture(scope="module")
-def result(cfg):
-    return calibrate(cfg)
+cfg, result = calibration_fixtures(CAL)
 
 
 def test_pseudo_inertia_is_positive_definite_exactly_for_physical_bodies():

@@ -4,7 +4,6 @@ parameters, physical realization, degenerate excitation, noise, the 7R arm, the 
 from __future__ import annotations
 
 import dataclasses
-from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -20,18 +19,12 @@ from jointlab.arm.params import ArmParams
 from jointlab.plant.mujoco_plant import Plant
 from jointlab.arm.urdf import params_from_urdf
 
-REPO = Path(__file__).resolve().parents[1]
+from calibration_fixtures import calibration_fixtures
+from conftest import REPO
+
 CAL = REPO / "experiments" / "calibrate_2r.toml"
 
-
-@pytest.fixture(scope="module")
-def cfg():
-    return dataclasses.replace(load_calibration(CAL), urdf=None)
-
-
-@pytest.fixture(scope="module")
-def result(cfg):
-    return calibrate(cfg)
+cfg, result = calibration_fixtures(CAL)
 
 
 def test_base_parameter_count_of_planar_chains():
