@@ -250,7 +250,7 @@ def run_row(controller: Controller, plant: Plant, *, q_d: Sequence[float], durat
     (kind "growing") even when its late envelope decays: the small start grew out of the linear
     region (pp_dr's measured-q̈ loop past its cutoff bursts into large motions that calm down far
     from the linear regime and grow again)."""
-    from jointlab.sim.loop import simulate
+    from jointlab.sim import simulate
     from jointlab.sim.references import Constant
 
     try:
@@ -259,7 +259,7 @@ def run_row(controller: Controller, plant: Plant, *, q_d: Sequence[float], durat
         rest = np.asarray(q_d, float)
     duration = max(float(duration), MIN_PERIODS * plant.control_period)
     traj = simulate(plant, controller, Constant(tuple(float(v) for v in q_d)), duration=duration,
-                    q0=rest + perturbation, dq0=np.zeros(plant.n))
+                    q0=rest + perturbation, dq0=np.zeros(plant.n))[0]
     verdict = stability(traj.t, traj.e, traj.dq, dt=plant.control_period, complete=traj.complete, transient=transient)
     if verdict.stable and perturbation > 0:
         excursion = float(np.max(np.abs(traj.q - rest))) if traj.q.size else math.inf

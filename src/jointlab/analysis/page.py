@@ -21,7 +21,7 @@ radius to a quarter of `rel_tol`, 0.5 %; in a worker process of its own, beside 
 adjacent whole numbers for delays) whose trials are short runs from the variant's rest point moved
 by `perturbation` (0.02 rad) on every joint, for `duration` (3 s) or 200 control periods, judged
 by the `stable` column of a run's summary. The rows' bisections advance together: each step's
-trials of every row run as one `jointlab.sim.batch.simulate_batch` batch per plant (rows on the same
+trials of every row run as one `jointlab.sim.simulate` batch per plant (rows on the same
 base plant share its MuJoCo model, and a gain scale or a filter cutoff of the law keeps it; a
 delay, a period, a speed filter or a spring is a plant of its own), in the command's process or
 on a Dask scheduler (`--executor dask://HOST:PORT`).

@@ -6,7 +6,7 @@ one of its controllers, and a feature with its search range (:data:`~jointlab.an
 Each trial is an experiment document (:func:`trial_document`): the row's base file with the
 feature set to the trial's value, one controller, the run started at the variant's rest point
 moved by ``perturbation`` on every joint. Measured, it is a member of a
-:func:`jointlab.sim.batch.simulate_batch` batch and judged by the ``stable`` column of a run's
+:func:`jointlab.sim.simulate` batch and judged by the ``stable`` column of a run's
 summary (:func:`~jointlab.analysis.stability.run_verdict`); written out, it is a file ``jointlab
 run`` runs to the same trajectory (the batch's member i is bit-identical to its single run).
 
@@ -197,7 +197,7 @@ def run_trials(items: Sequence[tuple[RowSpec, float]], nthread: int | None = Non
     ``nthread``: the batch's threads (default 2 from :data:`THREADED_BATCH` simulations, else 1)."""
     nthread = nthread if nthread is not None else (2 if len(items) >= THREADED_BATCH else 1)
     from jointlab.analysis.stability import run_verdict
-    from jointlab.sim.batch import simulate_batch
+    from jointlab.sim import simulate
     from jointlab.sim.references import Constant
 
     built = [trial(row, v) for row, v in items]
@@ -209,11 +209,11 @@ def run_trials(items: Sequence[tuple[RowSpec, float]], nthread: int | None = Non
     from jointlab.sim.loop import mujoco_warnings_to_the_run
 
     with np.errstate(over="ignore", invalid="ignore", divide="ignore", under="ignore"), mujoco_warnings_to_the_run():
-        runs = simulate_batch(plant, [c for c, *_ in built], refs, duration=built[0][3],
-                              q0=np.stack([q0 for _, _, q0, _, _ in built]), nthread=nthread)
+        runs = simulate(plant, [c for c, *_ in built], refs, duration=built[0][3],
+                        q0=np.stack([q0 for _, _, q0, _, _ in built]), nthread=nthread)
     out = []
     for i in range(len(items)):
-        v = run_verdict(runs.trajectory(i))
+        v = run_verdict(runs[i])
         out.append((bool(v["stable"]), float(v["growth_per_period"]), str(v["kind"])))
     return out
 

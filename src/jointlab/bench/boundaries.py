@@ -3,7 +3,7 @@
 The command is timed as a process (start to exit: imports, predictions, rest points, the batched
 bisection, the files, the page and its figure). The baseline is the same trials run alone in the
 bench's process: each (row, value) the command tried (read from its boundaries.json) as one
-:func:`jointlab.sim.loop.simulate` call, only that call timed (building the controller, the plant
+:func:`jointlab.sim.simulate` call, only that call timed (building the controller, the plant
 and the rest point is not counted).
 """
 
@@ -44,7 +44,8 @@ def runs_alone(path: Path, rows_json: list[dict]) -> tuple[float, float, int]:
 
     from jointlab.analysis.files import load_rows
     from jointlab.analysis.study import build, trial
-    from jointlab.sim.loop import mujoco_warnings_to_the_run, simulate
+    from jointlab.sim import simulate
+    from jointlab.sim.loop import mujoco_warnings_to_the_run
     from jointlab.sim.references import Constant
 
     specs = {s.name: s for s in load_rows(path).rows}

@@ -75,7 +75,7 @@ from jointlab.control import make_controller
 from jointlab.control.fbl import FblGains
 from jointlab.model.pinocchio_model import ControllerModel
 from jointlab.plant.mujoco_plant import Plant
-from jointlab.sim.loop import simulate
+from jointlab.sim import simulate
 from jointlab.sim.references import Constant, Reference, report_eq27
 
 #: pd_g's joint-side gains [N·m/rad], [N·m·s/rad], its goal [rad] and every task's length [s].
@@ -130,13 +130,13 @@ def task_reference(task: str) -> Reference:
 
 def jointlab_runner(task: str, params: ArmParams | None = None) -> Callable[[], Any]:
     """A function running ``task`` once on jointlab (plant and controller built beforehand) and
-    returning its :class:`~jointlab.sim.trajectory.Trajectory`."""
+    returning its :class:`~jointlab.sim.loop.Trajectory`."""
     params = params or ArmParams()
     plant, model = Plant.from_params(params), ControllerModel.from_params(params)
     gains = {"kp": KP, "kd": KD} if task == "pd_g" else {"kp": FBL_KP, "kd": FBL_KD}
     ctrl = make_controller(task, gains, model, dt=CONTROL_PERIOD)
     ref = task_reference(task)
-    return lambda: simulate(plant, ctrl, ref, duration=DURATION, q0=np.zeros(params.n))
+    return lambda: simulate(plant, ctrl, ref, duration=DURATION, q0=np.zeros(params.n))[0]
 
 
 # ---------------------------------------------------------------------------------------------

@@ -27,7 +27,8 @@ from jointlab.model.pinocchio_model import ControllerModel
 from jointlab.arm.params import ArmParams
 from jointlab.plant.mujoco_plant import Plant
 from jointlab.sim.references import Sinusoid, report_eq27
-from jointlab.sim.loop import CHECK_EVERY, simulate
+from jointlab.sim import simulate
+from jointlab.sim.loop import CHECK_EVERY
 
 REPO = Path(__file__).resolve().parents[3]
 from jointlab.paths import EXPERIMENTS_DIR  # noqa: E402  (the shipped experiments/, also in a wheel)
@@ -132,7 +133,7 @@ def _start_pose(plant: Plant) -> np.ndarray:
 def _timed(plant: Plant, ctrl, ref, steps: int, q0: np.ndarray, notes: list[str], label: str) -> Callable[[], float]:
     def run() -> float:
         t0 = time.perf_counter()
-        traj = simulate(plant, ctrl, ref, duration=steps * 1e-3, q0=q0)
+        traj = simulate(plant, ctrl, ref, duration=steps * 1e-3, q0=q0)[0]
         elapsed = time.perf_counter() - t0
         if not traj.complete and label not in notes:
             notes.append(label)
@@ -258,10 +259,10 @@ def bench_loop_targets(report: Report, *, quick: bool) -> None:
         for case in tg.LOOP_LIGHT + tg.LOOP_HEAVY:
             ctype, extra = next((c, g) for n, c, g in SINGLE_RUN_CASES if n == case)
             ctrl = make_controller(ctype, {**file_gains.get(ctype, {}), **(extra or {})} or None, model, dt=plant.control_period)
-            U = simulate(plant, ctrl, exp.reference, duration=steps * plant.control_period, q0=q0).u  # also compiles
+            U = simulate(plant, ctrl, exp.reference, duration=steps * plant.control_period, q0=q0)[0].u  # also compiles
 
             def run() -> int:
-                return simulate(plant, ctrl, exp.reference, duration=steps * plant.control_period, q0=q0).t.size
+                return simulate(plant, ctrl, exp.reference, duration=steps * plant.control_period, q0=q0)[0].t.size
 
             def raw() -> int:
                 plant.reset(q0)
@@ -358,8 +359,6 @@ def bench_batch(report: Report, *, quick: bool) -> None:
     """Batched throughput (simulation-steps per second) on ``mujoco.batch.Batch`` against raw
     batched stepping of the same model, and the same cases as a loop of single runs."""
     from jointlab.bench import targets as tg
-    from jointlab.sim.batch import simulate_batch_summary
-
     params = ArmParams()
     plant, model = Plant.from_params(params), ControllerModel.from_params(params)
     ref = report_eq27()
@@ -372,7 +371,7 @@ def bench_batch(report: Report, *, quick: bool) -> None:
                 continue
             controllers = [make_controller(ctype, gains, model, dt=1e-3) for _ in range(nsim)]
             t0 = time.perf_counter()
-            simulate_batch_summary(plant, controllers, ref, duration=duration, q0=np.zeros(2))
+            simulate(plant, controllers, ref, duration=duration, q0=np.zeros(2), keep="summaries")
             rate = nsim * (steps + 1) / (time.perf_counter() - t0)
             base = _raw_batch_rate(plant, nsim, steps)
             report.batch.append({"case": label, "nsim": nsim, "steps_per_s": rate, "baseline_steps_per_s": base,
