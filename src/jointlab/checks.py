@@ -102,10 +102,10 @@ def flag(where: str, value: Any) -> bool:
     return bool(value)
 
 
-def choice(where: str, value: Any, options: typing.Sequence[str], *, sep: str = " ") -> str:
-    """``value``, one of the strings ``options`` (``expected one of<sep>a, b, c``)."""
+def choice(where: str, value: Any, options: typing.Sequence[str], *, sep: str = " ", expected: str | None = None) -> str:
+    """``value``, one of the strings ``options`` (``expected one of<sep>a, b, c``, or ``expected``)."""
     if not isinstance(value, str) or value not in options:
-        refuse(where, f"one of{sep}{', '.join(options)}", value)
+        refuse(where, expected or f"one of{sep}{', '.join(options)}", value)
     return value
 
 
@@ -123,7 +123,7 @@ def vector(where: str, value: Any, n: int | None = None, *, gt: float | None = N
            ) -> tuple[float, ...]:
     """A sequence of numbers, one per joint (``n`` of them when given), each checked by
     :func:`number` at ``where[i]``; a string, a mapping or a scalar is not a sequence."""
-    if isinstance(value, (str, bytes, dict)) or not hasattr(value, "__len__") or np.ndim(value) > 1:
+    if isinstance(value, (str, bytes)) or not hasattr(value, "__len__"):
         refuse(where, expected or "a sequence of numbers (one per joint)", value)
     out = tuple(number(f"{where}[{i}]", v, gt=gt, ge=ge, le=le, unit=unit) for i, v in enumerate(value))
     if not out:

@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from jointlab import checks
 from jointlab.errors import ConfigError
 from jointlab.arm.params import ArmParams, DriveParams
 from jointlab.control.cache import cached
@@ -82,21 +83,11 @@ class JointSpaceLinearModel:
     gear_ratios: np.ndarray
 
     def __post_init__(self) -> None:
-        for name in ("A", "B", "M_m", "F_m", "gear_ratios"):
-            try:
-                value = _frozen(getattr(self, name))
-            except (TypeError, ValueError):
-                raise ConfigError(f"{name}: expected a real array, got {getattr(self, name)!r}") from None
-            if not np.all(np.isfinite(value)):
-                raise ConfigError(f"{name}: expected finite values, got {value!r}")
-            object.__setattr__(self, name, value)
-        n = self.gear_ratios.size
+        n = np.size(self.gear_ratios)
         expected = {"A": (2 * n, 2 * n), "B": (2 * n, n), "M_m": (n, n), "F_m": (n, n), "gear_ratios": (n,)}
         for name, shape in expected.items():
-            if getattr(self, name).shape != shape:
-                raise ConfigError(
-                    f"{name}: expected shape {shape} for n = {n} joints, got {getattr(self, name).shape}"
-                )
+            value = checks.array(name, getattr(self, name), shape=shape, shape_note=f" for n = {n} joints")
+            object.__setattr__(self, name, _frozen(value))
 
     @property
     def n(self) -> int:
@@ -129,8 +120,7 @@ def mean_link_inertia_diagonal(params: ArmParams) -> np.ndarray:
     For the 2R arm this is (a1, a3) of the report's appendix. The armature K_r²J_m is not included
     (it enters the motor-side model as J_m).
     """
-    if not isinstance(params, ArmParams):
-        raise ConfigError(f"params: expected an ArmParams, got {type(params).__name__}")
+    checks.instance("params", params, ArmParams)
     m = np.asarray(params.masses)
     length = np.asarray(params.lengths)
     d = np.asarray(params.com_offsets)
@@ -153,23 +143,17 @@ def linear_model(params: ArmParams | DriveParams, *, m_bar: Any = None) -> Joint
             :func:`mean_link_inertia_diagonal`. Give it for arms whose M̄ is known otherwise
             (e.g. M(q) at a nominal pose, minus armature).
     """
-    if not isinstance(params, (ArmParams, DriveParams)):
-        raise ConfigError(f"params: expected an ArmParams or DriveParams, got {type(params).__name__}")
+    checks.instance("params", params, (ArmParams, DriveParams), "an ArmParams or DriveParams")
     n = params.n
     if m_bar is None:
         if not isinstance(params, ArmParams):
             raise ConfigError("m_bar: required when only the drives are given")
         m_bar = mean_link_inertia_diagonal(params)
     else:
-        try:
-            m_bar = np.array(m_bar, dtype=float)
-        except (TypeError, ValueError):
-            raise ConfigError(f"m_bar: expected {n} link inertias [kg·m²], got {m_bar!r}") from None
-        if m_bar.shape != (n,):
-            raise ConfigError(f"m_bar: expected shape ({n},), one inertia per joint, got shape {m_bar.shape}")
-        bad = np.flatnonzero(~np.isfinite(m_bar) | (m_bar < 0))
-        if bad.size:
-            raise ConfigError(f"m_bar[{bad[0]}]: expected a finite inertia >= 0 kg·m², got {m_bar[bad[0]]!r}")
+        m_bar = checks.array("m_bar", m_bar, shape=(n,), finite=False, what=f"{n} link inertias [kg·m²]",
+                             shape_note=", one inertia per joint")
+        for i, value in enumerate(m_bar):
+            checks.number(f"m_bar[{i}]", value, ge=0, expected="a finite inertia >= 0 kg·m²")
     kr = np.asarray(params.gear_ratios)
     m_m = np.asarray(params.rotor_inertias) + m_bar / kr**2
     bad = np.flatnonzero(m_m <= 0)
@@ -243,30 +227,21 @@ class LqrDesign:
 # Validation helpers
 # ---------------------------------------------------------------------------------------------
 def _check_dt(dt: Any) -> float:
-    if isinstance(dt, bool) or not isinstance(dt, (int, float, np.number)) or not math.isfinite(dt) or dt <= 0:
-        raise ConfigError(f"dt: expected a finite sample period > 0 s, got {dt!r}")
-    return float(dt)
+    return checks.number("dt", dt, gt=0, expected="a finite sample period > 0 s")
 
 
 def _check_lin(lin: Any) -> JointSpaceLinearModel:
-    if not isinstance(lin, JointSpaceLinearModel):
-        raise ConfigError(f"lin: expected a JointSpaceLinearModel, got {type(lin).__name__}")
-    return lin
+    return checks.instance("lin", lin, JointSpaceLinearModel)
 
 
 def _check_poles(lin: JointSpaceLinearModel, poles: Any) -> np.ndarray:
     n2 = 2 * lin.n
-    if isinstance(poles, (str, bytes)):
-        raise ConfigError(f"poles: expected {n2} numbers [1/s], got {poles!r}")
-    try:
-        p = np.array(poles, dtype=complex).ravel()
-    except (TypeError, ValueError):
-        raise ConfigError(f"poles: expected {n2} numbers [1/s], got {poles!r}") from None
+    p = checks.array("poles", poles, dtype=complex, finite=False, what=f"{n2} numbers [1/s]").ravel()
     if p.size != n2:
-        raise ConfigError(f"poles: expected 2n = {n2} poles for n = {lin.n} joints, got {p.size}: {p.tolist()}")
+        checks.refuse("poles", f"2n = {n2} poles for n = {lin.n} joints", f"{p.size}: {p.tolist()}", show=False)
     for s in map(complex, p):
         if not np.isfinite(s):
-            raise ConfigError(f"poles: expected finite values, got {s!r}")
+            checks.refuse("poles", "finite values", s)
     for s in map(complex, p):
         if s.real >= 0:
             raise ConfigError(f"poles: pole {s!r} has real part >= 0; expected every pole in the open left half-plane")
@@ -394,15 +369,7 @@ def sampled_closed_loop_poles(lin: JointSpaceLinearModel, K: Any, dt: float = DE
 
 
 def _check_gain(lin: JointSpaceLinearModel, K: Any) -> np.ndarray:
-    try:
-        K = np.array(K, dtype=float)
-    except (TypeError, ValueError):
-        raise ConfigError(f"K: expected a real ({lin.n}, {2 * lin.n}) gain, got {K!r}") from None
-    if K.shape != (lin.n, 2 * lin.n):
-        raise ConfigError(f"K: expected shape ({lin.n}, {2 * lin.n}), got {K.shape}")
-    if not np.all(np.isfinite(K)):
-        raise ConfigError(f"K: expected finite gains, got {K!r}")
-    return K
+    return checks.array("K", K, shape=(lin.n, 2 * lin.n), what=f"a real ({lin.n}, {2 * lin.n}) gain")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -463,24 +430,17 @@ def place_poles(
 # ---------------------------------------------------------------------------------------------
 def _weight(name: str, value: Any, size: int, *, definite: bool) -> np.ndarray:
     what = "positive definite" if definite else "positive semidefinite"
-    if isinstance(value, (bool, str, bytes)):
-        raise ConfigError(f"{name}: expected a number, ({size},) diagonal or ({size}, {size}) {what} matrix, got {value!r}")
-    try:
-        w = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ConfigError(
-            f"{name}: expected a number, ({size},) diagonal or ({size}, {size}) {what} matrix, got {value!r}"
-        ) from None
+    if isinstance(value, bool):
+        checks.refuse(name, f"a number, ({size},) diagonal or ({size}, {size}) {what} matrix", value)
+    w = checks.array(name, value, finite=False, what=f"a number, ({size},) diagonal or ({size}, {size}) {what} matrix")
     if not np.all(np.isfinite(w)):
-        raise ConfigError(f"{name}: expected finite weights, got {w.tolist()}")
+        checks.refuse(name, "finite weights", w.tolist())
     if w.ndim == 0:
         w = float(w) * np.eye(size)
     elif w.shape == (size,):
         w = np.diag(w)
     elif w.shape != (size, size):
-        raise ConfigError(f"{name}: expected a number, shape ({size},) or ({size}, {size}), got shape {w.shape}")
-    if not np.all(np.isfinite(w)):
-        raise ConfigError(f"{name}: expected finite weights, got {w.tolist()}")
+        checks.refuse(name, f"a number, shape ({size},) or ({size}, {size})", f"shape {w.shape}", show=False)
     scale = max(1.0, float(np.max(np.abs(w))))
     asym = float(np.max(np.abs(w - w.T)))
     if asym > 1e-12 * scale:

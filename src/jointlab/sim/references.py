@@ -14,6 +14,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from jointlab import checks
 from jointlab.errors import ConfigError
 from jointlab.arm.params import ArmParams
 
@@ -25,27 +26,10 @@ def _frozen(a: np.ndarray) -> np.ndarray:
 
 
 def _number(name: str, value: Any, *, positive: bool = False, nonnegative: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ConfigError(f"{name}: expected a number, got {value!r}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ConfigError(f"{name}: expected a finite number, got {value!r}")
-    if positive and value <= 0:
-        raise ConfigError(f"{name}: expected a value > 0, got {value!r}")
-    if nonnegative and value < 0:
-        raise ConfigError(f"{name}: expected a value >= 0, got {value!r}")
-    return value
+    return checks.number(name, value, gt=0 if positive else None, ge=0 if nonnegative else None)
 
 
-def _vector(name: str, value: Any, n: int | None = None) -> tuple[float, ...]:
-    if isinstance(value, (str, bytes)) or not hasattr(value, "__len__"):
-        raise ConfigError(f"{name}: expected a sequence of numbers (one per joint), got {value!r}")
-    out = tuple(_number(f"{name}[{i}]", v) for i, v in enumerate(value))
-    if not out:
-        raise ConfigError(f"{name}: expected at least one joint, got an empty sequence")
-    if n is not None and len(out) != n:
-        raise ConfigError(f"{name}: expected {n} values (one per joint), got {len(out)}: {out}")
-    return out
+_vector = checks.vector
 
 
 @dataclass(frozen=True, eq=False)
@@ -77,14 +61,9 @@ class ReferenceSamples:
 
 
 def _times(t: Any) -> np.ndarray:
-    try:
-        arr = np.atleast_1d(np.asarray(t, dtype=float))
-    except (TypeError, ValueError):
-        raise ConfigError(f"t: expected times in s, got {t!r}") from None
+    arr = np.atleast_1d(checks.array("t", t, what="times in s"))
     if arr.ndim != 1:
-        raise ConfigError(f"t: expected a 1-D time grid, got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ConfigError("t: expected finite times")
+        checks.refuse("t", "a 1-D time grid", f"shape {arr.shape}", show=False)
     return arr
 
 
@@ -255,8 +234,7 @@ class CartesianCircle(Reference):
     margin: float | None = None
 
     def __post_init__(self) -> None:
-        if not isinstance(self.params, ArmParams):
-            raise ConfigError(f"params: expected an ArmParams, got {type(self.params).__name__}")
+        checks.instance("params", self.params, ArmParams)
         if self.params.n != 2:
             raise ConfigError(
                 f"params: CartesianCircle needs n = 2 joints (closed-form 2R inverse kinematics), "
@@ -268,8 +246,8 @@ class CartesianCircle(Reference):
         phase = _number("phase", self.phase)
         l1, l2 = self.params.lengths
         margin = 0.01 * (l1 + l2) if self.margin is None else _number("margin", self.margin, positive=True)
-        if self.elbow is not None and self.elbow not in ("up", "down"):
-            raise ConfigError(f"elbow: expected 'up' or 'down', got {self.elbow!r}")
+        if self.elbow is not None:
+            checks.choice("elbow", self.elbow, ("up", "down"), expected="'up' or 'down'")
         if self.q_guess is not None and self.elbow is not None:
             raise ConfigError(f"q_guess, elbow: expected one way to choose the branch, got both "
                               f"(q_guess={self.q_guess!r}, elbow={self.elbow!r})")
