@@ -63,38 +63,36 @@ def test_the_cli_imports_and_locks_where_fcntl_does_not_exist(tmp_path):
     assert done.stderr == ""
 
 
-def test_a_symlink_planted_at_the_lock_path_is_refused_and_its_target_unchanged(tmp_path):
-    victim = tmp_path / "victim.txt"
-    victim.write_text("precious\n")
+@pytest.fixture
+def victim(tmp_path) -> Path:
+    """A file (text "precious") that a planted lock link points at."""
+    path = tmp_path / "victim.txt"
+    path.write_text("precious\n")
+    return path
+
+
+@pytest.mark.parametrize("plant, match", [(os.symlink, r"--out: cannot lock .*symbolic link"),
+                                          (os.link, r"not a plain file of its own \(2 names\)")], ids=["symlink", "hard link"])
+def test_a_link_planted_at_the_lock_path_is_refused_and_its_target_never_written(tmp_path, victim, plant, match):
     out = tmp_path / "out"
-    os.symlink(victim, lock_path(out))
-    with pytest.raises(ConfigError, match=r"--out: cannot lock .*symbolic link"):
+    plant(victim, lock_path(out))
+    with pytest.raises(ConfigError, match=match):
         lock_folder(out, "run")
     assert victim.read_text() == "precious\n"
-    # a dangling link (to a file that would be created) is refused too, and creates nothing
-    target = tmp_path / "created-through-link"
-    os.unlink(lock_path(out))
+
+
+def test_a_dangling_symlink_at_the_lock_path_is_refused_and_creates_nothing(tmp_path):
+    out = tmp_path / "out"
+    target = tmp_path / "created-through-link"  # a file that writing through the link would create
     os.symlink(target, lock_path(out))
     with pytest.raises(ConfigError, match="symbolic link"):
         lock_folder(out, "run")
     assert not target.exists()
 
 
-def test_a_hard_link_planted_at_the_lock_path_is_never_written(tmp_path):
-    victim = tmp_path / "victim.txt"
-    victim.write_text("precious\n")
-    out = tmp_path / "out"
-    os.link(victim, lock_path(out))
-    with pytest.raises(ConfigError, match=r"not a plain file of its own \(2 names\)"):
-        lock_folder(out, "run")
-    assert victim.read_text() == "precious\n"
-
-
-def test_the_cli_refuses_a_planted_lock_link_with_one_line_and_exit_2(tmp_path):
+def test_the_cli_refuses_a_planted_lock_link_with_one_line_and_exit_2(tmp_path, victim):
     from jointlab.cli.main import main
 
-    victim = tmp_path / "victim.txt"
-    victim.write_text("precious\n")
     run_folder = tmp_path / "runs" / "exp"
     run_folder.mkdir(parents=True)
     os.symlink(victim, lock_path(run_folder))
