@@ -515,3 +515,197 @@ def test_every_report_run_states_its_integration_error_within_the_convergence_bo
             assert run.integration is not None and run.integration.periods >= 20, (name, run.label)
             if run.trajectory.complete:
                 assert run.integration.worst_q < CONVERGENCE_BOUND, (name, run.label, run.integration)
+
+
+# --- the difference ladder: the authors' loop to the continuous plant, one change at a time -------------
+def _ladder(records, cid):
+    lad = records[cid]["ladder"]
+    assert lad is not None, cid
+    return {e["rung"]: e for e in lad["rungs"]}, lad
+
+
+def test_every_claim_the_authors_loop_computes_has_a_whole_ladder(records):
+    from jointlab.experiments.claims.ladder import CONTINUOUS, rung_names
+
+    with_authors = [c for c in records.values() if c["authors"] is not None]
+    assert len(with_authors) >= 18
+    for c in records.values():
+        lad = c["ladder"]
+        if c["authors"] is None:
+            assert lad is None, c["id"]
+            continue
+        names = [e["rung"] for e in lad["rungs"]]
+        assert names == list(rung_names()) and names[-1] == CONTINUOUS, c["id"]
+        assert lad["rungs"][0]["figure"] == c["authors"], c["id"]  # the first rung is the authors' own map
+        previous = None
+        for e in lad["rungs"]:
+            assert e["verdict"] in LABELS[:1] + LABELS[2:], (c["id"], e)
+            if e["verdict"] == "not decidable":
+                assert e["why"] and e["figure"] is None, (c["id"], e["rung"])
+                continue
+            if previous is not None:
+                # a rung is in moved_by exactly when its verdict differs from the last decided rung's
+                assert (e["rung"] in lad["moved_by"]) == (e["verdict"] != previous["verdict"]), (c["id"], e["rung"])
+            previous = e
+        assert set(lad["moved_by"]) <= set(names), c["id"]
+
+
+def test_the_continuous_rung_is_the_claim_s_own_figure_on_the_runs(results, records):
+    """The last rung's figure is the claim's measured one (to 1e-12 relative: the same runs), and the
+    verdict it gives against the ladder's threshold is the claim's own where the claim is decided by
+    its figure alone."""
+    rungs, _ = _ladder(records, "C6a")
+    np.testing.assert_allclose(rungs["continuous plant"]["figure"]["rms_pp"], rms(traj(results, "tracking", "pp")),
+                               rtol=1e-12)
+    rungs, _ = _ladder(records, "C15")
+    nom, mis = rms(traj(results, "tracking", "fbl")).max(), rms(traj(results, "tracking_mismatch", "fbl")).max()
+    np.testing.assert_allclose(rungs["continuous plant"]["figure"]["ratio"], mis / nom, rtol=1e-12)
+    rungs, _ = _ladder(records, "C1")
+    np.testing.assert_allclose(rungs["continuous plant"]["figure"]["reach_time"],
+                               records["C1"]["measured"]["reach_time_code_gains"], rtol=1e-12)
+    for c in records.values():
+        if c["ladder"] and c["verdict"] in ("reproduced", "not reproduced"):
+            assert c["ladder"]["rungs"][-1]["verdict"] == c["verdict"], c["id"]
+
+
+def _authors_static_offset(kp: float, g0: float) -> np.ndarray:
+    """pd's static offset on the authors' 2R at q_d = (π/2, -π/2): K_p e = g(q_d - e) [rad], their units."""
+    from jointlab.witness import model as wm
+
+    a = wm.coefficients(wm.AuthorsArm(), g0)
+    qd = np.array([np.pi / 2, -np.pi / 2])
+    return np.abs(fsolve(lambda e: kp * e - wm.gravity(a, qd - e), np.zeros(2), xtol=1e-14))
+
+
+def test_the_gravity_offsets_are_moved_by_si_gravity_as_the_static_balance_predicts(records):
+    """Their g0 = 0.00981 m/ms² is 9810 m/s²: pd's offset K_p⁻¹ g(q) is a thousand times too large. On
+    their loop pd (K_p = 1 in their units) ends where K_p e = g(q_d - e); at SI gravity that offset falls
+    below the 1 mrad band. So SI gravity is the first change that moves C2a, and with it C3a and C4a (pp's
+    offset, which pp_dr is to reject, falls inside the band too); the continuous plant moves them back only
+    because the files' substitute gains are softer than the rule's (their PD: 1e6 N m/rad)."""
+    from jointlab.witness import model as wm
+
+    rungs, lad = _ladder(records, "C2a")
+    for rung, g0 in (("authors", wm.G0_AUTHORS), ("SI gravity", wm.G0_SI)):
+        predicted = _authors_static_offset(1.0, g0)
+        np.testing.assert_allclose(rungs[rung]["figure"]["offset"], predicted, rtol=0.02)
+        assert rungs[rung]["figure"]["static_balance_residual"] < 0.02
+    assert min(_authors_static_offset(1.0, wm.G0_AUTHORS)) > BAND > max(_authors_static_offset(1.0, wm.G0_SI))
+    for cid in ("C2a", "C3a", "C4a"):
+        assert _ladder(records, cid)[1]["moved_by"][0] == "SI gravity", cid
+    rungs, _ = _ladder(records, "C3a")
+    assert max(rungs["SI gravity"]["figure"]["offset_pp"]) < BAND < max(rungs["authors"]["figure"]["offset_pp"])
+
+
+def test_the_free_swing_is_moved_by_si_friction_as_the_hanging_modes_say(records):
+    """Fig. 6 on their loop: their D = 1 kg m²/ms (1000 N m s/rad) with their gravity damps the swing
+    within 0.1 s (the arm rests on -π/2 for the last 5 s); with SI gravity the same D overdamps the
+    hanging arm (every mode real: it creeps, never crossing -π/2); with F_v = 1 N m s/rad every mode
+    oscillates and decays over seconds: the swing of the report's figure. The modes are those of the
+    linearized hanging arm, M ë + D ė + (∂g/∂q) e = 0, in their units."""
+    from jointlab.witness import model as wm
+
+    def modes(g0, friction):
+        a = wm.coefficients(wm.AuthorsArm(), g0)
+        qh, h = np.array([-np.pi / 2, 0.0]), 1e-7
+        K = np.column_stack([(wm.gravity(a, qh + h * e) - wm.gravity(a, qh - h * e)) / (2 * h) for e in np.eye(2)])
+        M = wm.mass_matrix(a, qh)
+        A = np.block([[np.zeros((2, 2)), np.eye(2)], [-np.linalg.solve(M, K), -np.linalg.solve(M, friction * np.eye(2))]])
+        return np.linalg.eigvals(A)  # [1/ms]
+
+    theirs, si_g, si_f = modes(wm.G0_AUTHORS, 1.0), modes(wm.G0_SI, 1.0), modes(wm.G0_SI, 1e-3)
+    assert 1.0 / np.abs(theirs.real).min() < 100.0           # slowest decay < 100 ms: at rest long before the last 5 s
+    assert np.all(np.abs(si_g.imag) == 0.0)                  # overdamped: no swing across -π/2
+    assert np.all(np.abs(si_f.imag) > 0) and 1.0 / np.abs(si_f.real).max() > 1000.0  # swings, decaying over > 1 s
+    rungs, lad = _ladder(records, "F6")
+    assert lad["moved_by"] == ["SI friction"]
+    assert np.ptp([rungs["authors"]["figure"][k] for k in ("q1_low", "q1_high")]) < 1e-6
+    assert rungs["SI gravity"]["figure"]["q1_low"] > -np.pi / 2
+    assert rungs["SI friction"]["figure"]["q1_high"] - rungs["SI friction"]["figure"]["q1_low"] > 0.5
+
+
+def test_pd_under_mismatch_is_moved_only_by_the_continuous_plant(records, results):
+    """Their mismatch changes the plant's friction too (D_r = D - diag(n_r/5, -n_r/5), exp_main.m), so
+    their pd, which reads no model, still moves; jointlab's mismatch is the controller's model alone,
+    and pd's run is the nominal one bit for bit."""
+    rungs, lad = _ladder(records, "C7c")
+    change = {name: e["figure"]["trajectory_change"] for name, e in rungs.items()}
+    assert all(change[name] > 0.0 for name in list(rungs)[:-1])
+    # SI friction scales D and the mismatch's ±n_r/5 by 1e-3: pd's change falls by more than 100x
+    assert change["authors"] > 0.05 and change["SI friction"] < change["authors"] / 100
+    assert lad["moved_by"] == ["continuous plant"]
+    assert np.array_equal(traj(results, "regulation", "pd").q, traj(results, "regulation_mismatch", "pd").q)
+
+
+def test_c4b_no_rung_moves_it_the_consistent_scaling_makes_the_sampled_loop_diverge(records):
+    """Their pp_er reaches the 2 % band in about 0.12 s because their scaling x = N⁻¹(q - q_d) makes the
+    loop 16x softer than placed (test_witness). With x = N (q - q_d) the placed gains are the real ones,
+    but they are designed on the diagonal M̄: on the coupled arm the velocity feedback per step is
+    M(q)⁻¹K_d dt, and semi-implicit Euler at their dt = 1 ms damps q̇ by (1 - λ dt) a step, stable only for
+    λ dt < 2. At the start (q2 = 0) λ dt is 0.4 with their scaling and 6 with the consistent one, so
+    that rung's run leaves the bounded region within a few rows; the verdict stays "not reproduced" on every
+    rung, as on MuJoCo at the report's poles by the rule (C4b)."""
+    from jointlab import witness
+    from jointlab.witness import model as wm
+
+    def damping_per_step(corrections):
+        a = wm.coefficients(wm.AuthorsArm(), wm.G0_SI, corrected_gravity=True)
+        z = np.zeros(2)
+        torque = lambda dq: witness.controller_torque("pp_er", z, dq, z, z, z, z, z, corrections=corrections)  # noqa: E731
+        # at q = 0 (sin q2 = 0) d has no Coriolis term: its gravity part cancels in the difference
+        Kd = np.column_stack([torque(z) - torque(e) for e in np.eye(2)])  # their units, dt = 1 ms
+        return np.linalg.eigvals(np.linalg.solve(wm.mass_matrix(a, np.zeros(2)), Kd)).real.max()
+
+    C = witness.Corrections
+    assert damping_per_step(C(True, True, True, True)) < 2.0 < damping_per_step(C(True, True, True, True, True))
+    rungs, lad = _ladder(records, "C4b")
+    assert rungs["authors"]["figure"]["reach_time_pp_er"] > 0.1
+    consistent = rungs["K_r-consistent pp scaling"]["figure"]
+    assert consistent["reach_time_pp_er"] is None and consistent["diverged_row"] is not None
+    assert not records["C4b"]["measured"]["report_poles_run"]["complete"]
+    assert lad["moved_by"] == []
+
+
+def test_a_damaged_or_missing_authors_log_is_a_marked_rung_not_a_traceback(tmp_path, monkeypatch):
+    """The claims read the authors' logs through jointlab.witness.logs_folder(): a damaged identification
+    log (the mismatch runs' a_r) makes every rung that needs it "not decidable" with the file's error, a
+    missing one likewise; the nominal rungs and the record itself are still computed."""
+    import shutil
+
+    from jointlab import witness
+    from jointlab.experiments.claims import CLAIMS
+    from jointlab.witness import logs as witness_logs
+
+    specs = tuple(s for s in CLAIMS if s.id in ("C1", "C7a", "C15"))
+    for damage, match in ((lambda d: (d / "exp_track_real_fbl.csv.gz").write_bytes(b"\x1f\x8bnot gzip"),
+                           "exp_track_real_fbl: damaged gzip data"),
+                          (lambda d: (d / "exp_reg_real_fbl.csv.gz").unlink(), "exp_reg_real_fbl: no such shipped log")):
+        data = tmp_path / f"data{len(list(tmp_path.iterdir()))}"
+        shutil.copytree(witness.logs_folder(), data)
+        damage(data)
+        monkeypatch.setattr(witness_logs, "logs_folder", lambda: data)
+        recs = {r.id: r for r in evaluate({}, claims=specs)}  # no MuJoCo results: the records are marked too
+        assert all(r.verdict == "not decidable" and "could not be computed" in r.why for r in recs.values())
+        assert recs["C1"].ladder["rungs"][0]["verdict"] == "reproduced"  # nominal fbl needs no a_r
+        for cid in ("C7a", "C15"):
+            rec = recs[cid]
+            assert rec.authors is None and match in rec.authors_why, cid
+            first = rec.ladder["rungs"][0]
+            assert first["verdict"] == "not decidable" and match in first["why"], cid
+            assert rec.ladder["rungs"][-1]["verdict"] == "not decidable"
+            assert "\n" not in first["why"]
+        json.loads(rp.claims_json(list(recs.values())))
+        md = rp.reproduction_markdown(list(recs.values()))
+        assert match in md
+
+
+def test_the_table_names_what_moves_each_verdict(written):
+    doc, md = written
+    for c in doc["claims"]:
+        row = next(line for line in md.splitlines() if line.startswith(f"| {c['id']} |"))
+        cell = row.split(" | ")[4]
+        if c["ladder"] is None:
+            assert cell.strip() == "", c["id"]
+        else:
+            assert cell.startswith(", ".join(c["ladder"]["moved_by"]) or "none"), (c["id"], cell)
+            assert f"<summary>{c['id']}:" in md

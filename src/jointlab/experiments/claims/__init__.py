@@ -24,8 +24,9 @@ __all__ = ["CLAIMS", "LABELS", "ClaimSpec", "Context", "Record", "authors_figure
 CLAIMS: tuple[ClaimSpec, ...] = nominal.CLAIMS + mismatch.CLAIMS + sliding.CLAIMS
 
 
-def authors_figure(spec: ClaimSpec, cache: dict) -> tuple[Any, str]:
-    """The same figure from the authors' own loop (:mod:`.authors`), or (None, why)."""
+def authors_figure(spec: ClaimSpec, cache) -> tuple[Any, str]:
+    """The same figure from the authors' own loop (:mod:`.authors`; ``cache``: an
+    :class:`~jointlab.experiments.claims.authors.Loop` or a plain dict of runs), or (None, why)."""
     try:
         import jointlab.witness  # noqa: F401
     except Exception as exc:  # noqa: BLE001  - absent, or not importable: the field says which
@@ -40,12 +41,27 @@ def authors_figure(spec: ClaimSpec, cache: dict) -> tuple[Any, str]:
         return None, f"the authors' loop could not compute it: {type(exc).__name__}: {exc}"
 
 
+def _ladder(spec: ClaimSpec, loop: authors.Loop, fields: dict[str, Any]) -> tuple[dict[str, Any] | None, str]:
+    """The claim's difference ladder (:mod:`.ladder`), or (None, why) when it cannot be built at all."""
+    try:
+        from jointlab.experiments.claims import ladder
+    except Exception as exc:  # noqa: BLE001  - the witness absent from this tree: the field says so
+        return None, f"no ladder: {type(exc).__name__}: {exc}"
+    try:
+        return ladder.claim_ladder(spec.id, loop, measured=fields.get("measured") or None,
+                                   record_verdict=fields.get("verdict", ""), record_why=fields.get("why", ""),
+                                   record_gains=fields.get("gains", "")), ""
+    except Exception as exc:  # noqa: BLE001  - a ladder that cannot be built is a marked field, not a traceback
+        return None, f"the ladder could not be built: {type(exc).__name__}: {exc}"
+
+
 def evaluate(results: Results, *, claims: tuple[ClaimSpec, ...] = CLAIMS) -> list[Record]:
-    """One :class:`Record` per claim, in order; a claim that raises is a "not decidable" record."""
-    ctx, witness_runs = Context(results), {}
+    """One :class:`Record` per claim, in order; a claim that raises is a "not decidable" record.
+    The authors' loop runs once per evaluation for all claims' ``authors`` figures and ladders."""
+    ctx, loop = Context(results), authors.Loop()
     out = []
     for spec in claims:
-        figure, figure_why = authors_figure(spec, witness_runs)
+        figure, figure_why = authors_figure(spec, loop)
         base = dict(id=spec.id, quote=spec.quote, claim=spec.claim, kind=spec.kind, authors=figure,
                     authors_why=figure_why)
         try:
@@ -53,9 +69,13 @@ def evaluate(results: Results, *, claims: tuple[ClaimSpec, ...] = CLAIMS) -> lis
             margin = fields.get("margin")
             error = ctx.integration_error(str(fields.get("figure", "")).split("/")[0] or None)
             near = margin is not None and error is not None and abs(margin) < MARGIN_FACTOR * error
-            out.append(Record(**base, **fields, integration_error=error, near_integration_error=bool(near)))
+            extra = dict(integration_error=error, near_integration_error=bool(near))
         except Exception as exc:  # noqa: BLE001  - every claim gets its row, with the reason it has no figure
-            out.append(Record(**base, measured={}, threshold="", threshold_why="", verdict="not decidable",
-                              why=f"its figure could not be computed: {type(exc).__name__}: {exc}", gains="",
-                              figure=""))
+            fields = dict(measured={}, threshold="", threshold_why="", verdict="not decidable",
+                          why=f"its figure could not be computed: {type(exc).__name__}: {exc}", gains="", figure="")
+            extra = {}
+        steps, steps_why = _ladder(spec, loop, fields)
+        if steps is None and steps_why and figure is not None:
+            base["authors_why"] = f"{figure_why}; {steps_why}"
+        out.append(Record(**base, **fields, **extra, ladder=steps))
     return out

@@ -1,9 +1,11 @@
 """The same figures on the authors' own loop (:mod:`jointlab.witness`), for the ``authors`` field.
 
-Each function takes a cache (one dict per :func:`~jointlab.experiments.claims.evaluate`) and returns
-the figure a claim measures, computed on the authors' MATLAB loop as ported (their map: ms units,
+Each function takes a :class:`Loop` (the corrections of one rung of the difference ladder and a cache
+of runs shared by one :func:`~jointlab.experiments.claims.evaluate`) and returns the figure a claim
+measures, computed on the authors' MATLAB loop as ported (at no corrections their map: ms units,
 g0 = 0.00981, their clamps and gains, their ``place``), in SI, with the same thresholds' quantity.
-Claims with no entry here get ``authors = None`` and say why.
+Claims with no entry here get ``authors = None`` and say why; :mod:`.ladder` computes the same
+figure on every rung.
 """
 
 from __future__ import annotations
@@ -19,16 +21,71 @@ WHERE = ("the authors' loop as ported in jointlab.witness (their units, g0, clam
          "figures in SI")
 
 
-def _run(cache: dict, controller: str, experiment: str, mismatch: bool = False, steps: int = 2000, log: str = ""):
-    """One run of the authors' loop (cached); ``log``: take the gains of that shipped log (e.g. the
-    report's Fig. 15 run), else exp_main.m's."""
-    key = ("witness", controller, experiment, mismatch, steps, log)
-    if key not in cache:
-        from jointlab import witness
+class Loop:
+    """The authors' loop at one rung of the difference ladder: the :class:`~jointlab.witness.Corrections`
+    its runs take, and a cache of runs shared by every rung and every claim of one evaluation (a run
+    is keyed by what it is and by the corrections that touch its controller, so a rung whose change
+    does not touch a controller reuses that controller's previous run). ``used`` collects the
+    controllers the figures computed with this loop ran."""
 
+    def __init__(self, runs: dict | None = None, corrections=None):
+        from jointlab.witness import Corrections
+
+        self.runs = {} if runs is None else runs
+        self.corrections = Corrections() if corrections is None else corrections
+        self.used: set[str] = set()
+
+    def at(self, corrections) -> "Loop":
+        """The same cache at other corrections."""
+        return Loop(self.runs, corrections)
+
+
+def effective(controller: str, corrections):
+    """``corrections`` without the changes that do not touch ``controller`` (the pp scaling touches the
+    pole-placement family only, the coupling compensation pp_er only)."""
+    from dataclasses import replace
+
+    from jointlab.witness.loop import PP_FAMILY
+
+    if controller not in PP_FAMILY:
+        return replace(corrections, kr_consistent_pp=False, full_coupling=False)
+    if controller != "pp_er":
+        return replace(corrections, full_coupling=False)
+    return corrections
+
+
+def _run(c: Loop, controller: str, experiment: str, mismatch: bool = False, steps: int = 2000, log: str = ""):
+    """One run of the authors' loop at ``c``'s corrections (cached in ``c.runs``); ``log``: take the
+    gains of that shipped log (e.g. the report's Fig. 15 run), else exp_main.m's."""
+    from jointlab import witness
+
+    if not isinstance(c, Loop):  # a plain dict: the authors' map, cached in it
+        c = Loop(c)
+    corrections = effective(controller, c.corrections)
+    c.used.add(controller)
+    key = ("witness", controller, experiment, mismatch, steps, log, corrections)
+    if key not in c.runs:
         extra = {"gains": witness.log_spec(log).gains} if log else {}
-        cache[key] = witness.run(controller, experiment=experiment, mismatch=mismatch, steps=steps, **extra)
-    return cache[key]
+        c.runs[key] = witness.run(controller, experiment=experiment, mismatch=mismatch, steps=steps,
+                                  corrections=corrections, **extra)
+    return c.runs[key]
+
+
+def _coefficients(r) -> np.ndarray:
+    """The plant's coefficients a of run ``r`` (its corrections' g0 and gravity form) [their units]."""
+    from jointlab.witness import model
+
+    g0 = model.G0_SI if r.corrections.si_gravity else model.G0_AUTHORS
+    return model.coefficients(model.AuthorsArm(), g0, corrected_gravity=r.corrections.corrected_gravity)
+
+
+def _static_balance(r, torque: np.ndarray) -> float:
+    """Largest |u − g(q)| / |g(q)| at the last row: how well ``torque`` (the law's static torque
+    there, their units) balances the plant's gravity."""
+    from jointlab.witness import model
+
+    g = model.gravity(_coefficients(r), r.raw.q[-1])
+    return float(np.max(np.abs(torque - g) / np.abs(g)))
 
 
 #: The authors' log of the report's Fig. 15 (pp_sm, mismatched tracking): its gains differ from exp_main.m's.
@@ -75,12 +132,18 @@ def c1(c):
 
 def c2a(c):
     r = _run(c, "pd", "regulation")
-    return {"offset": _final(r), **_status(r)}
+    e = r.raw.qd[-1] - r.raw.q[-1]
+    return {"offset": _final(r), "static_balance_residual": _static_balance(r, r.gains.kp_pd * e), **_status(r)}
 
 
 def c3a(c):
+    from jointlab import witness
+
     r = _run(c, "pp", "regulation")
-    return {"offset_pp": _final(r), "offset_pd": _final(_run(c, "pd", "regulation")), **_status(r)}
+    q, qd, zero = r.raw.q[-1], r.raw.qd[-1], np.zeros(2)
+    static = witness.controller_torque("pp", q, zero, zero, qd, zero, qd - q, qd - q, corrections=r.corrections)
+    return {"offset_pp": _final(r), "offset_pd": _final(_run(c, "pd", "regulation")),
+            "static_balance_residual": _static_balance(r, static), **_status(r)}
 
 
 def c4a(c):
@@ -140,8 +203,10 @@ def c8a(c):
 
 def c10(c):
     early = lambda r: float(np.abs(_e(r)[r.t < 0.2]).max())  # noqa: E731
+    mis = _run(c, "fbl", "tracking", True)
     return {"peak_error_first_0.2s_nominal": early(_run(c, "fbl", "tracking")),
-            "peak_error_first_0.2s_mismatch": early(_run(c, "fbl", "tracking", True))}
+            "peak_error_first_0.2s_mismatch": early(mis),
+            "peak_error_last_0.5s_mismatch": float(np.abs(_e(mis)[mis.t >= mis.t[-1] - 0.5]).max())}
 
 
 def _same(c, k):

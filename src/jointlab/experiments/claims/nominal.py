@@ -321,6 +321,7 @@ def judge_c4_time(ctx: Context) -> dict[str, Any]:
     limit = drive_limit()
     measured = {
         "report_poles": list(units.REPORT_GAINS["pp_er"].si), "report_poles_run": _stop(report),
+        "reach_time_report_poles": reach_time(report) if report.complete else None,
         "peak_tau_m_report_poles": peak_torque(report),
         "largest_running_scale": c, "reach_time_at_largest_scale": reach_time(at_c) if at_c is not None else None,
         "peak_tau_m_at_largest_scale": peak_torque(at_c) if at_c is not None else None,
