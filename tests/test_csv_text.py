@@ -101,3 +101,17 @@ def test_a_written_run_loads_exactly(tmp_path) -> None:
     path = write_csv(tmp_path / "pp.csv", cols)
     run = load_run(path)
     assert _same_bits(run.t, t) and _same_bits(run.u[:, 1], cols["u2"]) and _same_bits(run.dqd[:, 0], cols["dqd1"])
+
+
+def test_writing_and_reading_runs_does_not_import_pandas() -> None:
+    """pyarrow's pa.array() and to_numpy() import pandas (0.4 s a process); the run CSV paths avoid them."""
+    import subprocess
+    import sys
+
+    code = ("import sys, numpy as np\n"
+            "from jointlab.io.outputs import csv_bytes\nfrom jointlab.io.runs import parse_rows\n"
+            "b = csv_bytes({'t': np.arange(3.0), 'q1': np.ones(3)})\n"
+            "assert parse_rows(b.partition(b'\\n')[2], 2).shape == (3, 2)\n"
+            "print('pandas' in sys.modules)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "False"

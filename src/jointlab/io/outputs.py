@@ -181,7 +181,9 @@ def csv_bytes(columns: Mapping[str, np.ndarray]) -> bytes:
         raise ValueError(f"columns: expected 1-D arrays of one length, got shapes {[a.shape for a in arrays]}")
     if not arrays or arrays[0].size == 0:
         return header
-    table = pa.Table.from_arrays([pa.array(a) for a in arrays], names=[f"c{i}" for i in range(len(arrays))])
+    # from the arrays' own buffers: pa.array() would import pandas (0.4 s) to look for its types
+    table = pa.Table.from_arrays([pa.Array.from_buffers(pa.float64(), a.size, [None, pa.py_buffer(a)]) for a in arrays],
+                                 names=[f"c{i}" for i in range(len(arrays))])
     sink = pa.BufferOutputStream()
     pacsv.write_csv(table, sink, pacsv.WriteOptions(include_header=False, quoting_style="none"))
     return header + sink.getvalue().to_pybytes()

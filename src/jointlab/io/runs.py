@@ -165,6 +165,14 @@ def _read_metadata(csv_path: Path) -> dict[str, Any]:
     return data
 
 
+def _floats(column) -> np.ndarray:
+    """A pyarrow float64 column without nulls as a NumPy array, read from its data buffers
+    (``to_numpy`` would import pandas, 0.4 s, to look for its types)."""
+    parts = [np.frombuffer(chunk.buffers()[1], dtype="<f8", count=len(chunk), offset=8 * chunk.offset)
+             for chunk in column.chunks]
+    return np.concatenate(parts) if parts else np.empty(0)
+
+
 def parse_rows(body: bytes, columns: int, *, usecols: Sequence[int] | None = None) -> np.ndarray:
     """The rows of a run CSV after its header, as a (rows, columns) float array (only the columns
     ``usecols``, in that order, when given); (0, k) for no rows.
@@ -190,7 +198,7 @@ def parse_rows(body: bytes, columns: int, *, usecols: Sequence[int] | None = Non
     except (pa.ArrowInvalid, pa.ArrowTypeError, pa.ArrowNotImplementedError):
         table = None
     if table is not None and table.num_rows and all(c.null_count == 0 for c in table.columns):
-        return np.column_stack([c.to_numpy() for c in table.columns]).astype(float, copy=False)
+        return np.column_stack([_floats(c) for c in table.columns])
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)  # "input contained no data": the callers check
         data = np.loadtxt(io.BytesIO(body), delimiter=",", ndmin=2, dtype=float,
