@@ -15,7 +15,7 @@ import dataclasses
 import math
 import warnings
 from dataclasses import dataclass
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Iterator, Sequence
 
 import mujoco
 import numpy as np
@@ -171,19 +171,24 @@ def _variant(controller: Controller, plant: Plant, name: str, value: float, *, r
                              options=new)
 
 
-def _bisect(judge: Callable[[float], tuple[bool, float]], f: Feature, lo: float, hi: float, rel_tol: float, how: str) -> Boundary:
-    """Bisection of ``judge`` (value -> (stable, figure)) between lo and hi: geometric for real
-    features, on whole numbers for integer ones; the ends must disagree."""
-    trials = []
+def _mid(a: float, b: float) -> float:
+    """The next trial between a and b of a real feature: geometric (arithmetic should an end be 0)."""
+    return math.sqrt(a * b) if a > 0 and b > 0 else 0.5 * (a + b)
 
-    def ask(v: float) -> bool:
-        stable, fig = judge(v)
-        trials.append((float(v), bool(stable), float(fig)))
-        return stable
 
-    if f.integer:
-        lo, hi = int(round(lo)), int(round(hi))
-    s_lo, s_hi = ask(lo), ask(hi)
+def bisection_steps(f: Feature, lo: float, hi: float, rel_tol: float, how: str) -> Iterator[list[float]]:
+    """The bisection of feature ``f`` between ``lo`` and ``hi`` as a generator: it yields the values
+    to try, a list a step (both ends first, then one midpoint a step), and is sent their verdicts,
+    a ``(stable, figure, ...)`` per value; its return value (``StopIteration.value``) is the
+    :class:`Boundary` found ``how`` ("linear", "mujoco").
+
+    Geometric to a relative bracket ``rel_tol`` for real features, on whole numbers (to adjacent
+    ones) for integer features. Ends that agree give a Boundary with ``found = False`` and why.
+    """
+    lo, hi = (int(round(lo)), int(round(hi))) if f.integer else (float(lo), float(hi))
+    verdicts = yield [lo, hi]
+    trials = [(float(v), bool(s[0]), float(s[1])) for v, s in zip((lo, hi), verdicts)]
+    s_lo, s_hi = (bool(s[0]) for s in verdicts)
     if s_lo == s_hi:
         side = "stable" if s_lo else "unstable"
         return Boundary(f.name, f.unit, None, None, None, False, how, tuple(trials),
@@ -197,13 +202,26 @@ def _bisect(judge: Callable[[float], tuple[bool, float]], f: Feature, lo: float,
         else:
             if abs(b - a) <= rel_tol * min(abs(a), abs(b)):
                 break
-            m = math.sqrt(a * b) if a > 0 and b > 0 else 0.5 * (a + b)
-        if ask(m):
+            m = _mid(a, b)
+        (s_m,) = yield [m]
+        trials.append((float(m), bool(s_m[0]), float(s_m[1])))
+        if s_m[0]:
             a = m
         else:
             b = m
-    value = float(b) if f.integer else (math.sqrt(a * b) if a > 0 and b > 0 else 0.5 * (a + b))
+    value = float(b) if f.integer else _mid(a, b)
     return Boundary(f.name, f.unit, value, float(a), float(b), True, how, tuple(trials))
+
+
+def _bisect(judge: Callable[[float], tuple[bool, float]], f: Feature, lo: float, hi: float, rel_tol: float, how: str) -> Boundary:
+    """:func:`bisection_steps` with ``judge`` (value -> (stable, figure)) asked one value at a time."""
+    steps = bisection_steps(f, lo, hi, rel_tol, how)
+    try:
+        values = next(steps)
+        while True:
+            values = steps.send([judge(v) for v in values])
+    except StopIteration as done:
+        return done.value
 
 
 def _range(f: Feature, lo: float | None, hi: float | None) -> tuple[float, float]:

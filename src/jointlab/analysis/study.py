@@ -28,7 +28,8 @@ from typing import Any, Iterator, Sequence
 
 import numpy as np
 
-from jointlab.analysis.boundaries import FEATURES, MIN_PERIODS, Boundary, check_applies, predict_boundary, variant
+from jointlab.analysis.boundaries import (FEATURES, MIN_PERIODS, Boundary, bisection_steps, check_applies,
+                                       predict_boundary, variant)
 from jointlab.errors import ConfigError
 
 #: Features that change only the controller: their trials keep the row's plant (one batch).
@@ -221,35 +222,9 @@ def run_trials(items: Sequence[tuple[RowSpec, float]], nthread: int | None = Non
 # ---- the step-synchronous bisection ----------------------------------------------------------------
 def bisection(row: RowSpec) -> Iterator[list[float]]:
     """A generator of the values to try, a list per step (both ends first); send it the verdicts
-    (a list of bools). Its return value (StopIteration.value) is the :class:`Boundary`."""
-    f = FEATURES[row.feature]
-    lo, hi = (int(round(row.lo)), int(round(row.hi))) if f.integer else (float(row.lo), float(row.hi))
-    trials: list[tuple[float, bool, float]] = []
-    verdicts = yield [lo, hi]
-    s_lo, s_hi = verdicts
-    trials += [(float(lo), s_lo[0], s_lo[1]), (float(hi), s_hi[0], s_hi[1])]
-    if s_lo[0] == s_hi[0]:
-        side = "stable" if s_lo[0] else "unstable"
-        return Boundary(f.name, f.unit, None, None, None, False, "mujoco", tuple(trials),
-                        f"no boundary in range: {side} at both {lo:g} and {hi:g} {f.unit}")
-    a, b = (lo, hi) if s_lo[0] else (hi, lo)
-    while True:
-        if f.integer:
-            if abs(b - a) <= 1:
-                break
-            m = (a + b) // 2
-        else:
-            if abs(b - a) <= row.rel_tol * min(abs(a), abs(b)):
-                break
-            m = math.sqrt(a * b)
-        (s_m,) = yield [m]
-        trials.append((float(m), s_m[0], s_m[1]))
-        if s_m[0]:
-            a = m
-        else:
-            b = m
-    value = float(b) if f.integer else math.sqrt(a * b)
-    return Boundary(f.name, f.unit, value, float(a), float(b), True, "mujoco", tuple(trials))
+    (a ``(stable, growth_per_period, kind)`` per value). Its return value (StopIteration.value) is
+    the :class:`Boundary`: :func:`~jointlab.analysis.boundaries.bisection_steps` on the row's range."""
+    return (yield from bisection_steps(FEATURES[row.feature], row.lo, row.hi, row.rel_tol, "mujoco"))
 
 
 @dataclass
