@@ -51,14 +51,15 @@ def refuse(where: str, expected: str, got: Any, *, show: bool = True) -> typing.
 
 
 @contextlib.contextmanager
-def under(where: str, *, sep: str = ": ") -> Iterator[None]:
-    """Errors raised inside the block name ``where`` first: ``<where><sep><message>`` (``sep="."``
-    for a key below ``where``); a message that already starts with ``where`` is kept."""
+def under(where: str, *, sep: str = ": ", once: bool = False) -> Iterator[None]:
+    """ConfigErrors raised inside the block name ``where`` first: ``<where><sep><message>``
+    (``sep="."`` for a key below ``where``); with ``once``, a message that already starts with
+    ``where`` is kept as it is."""
     try:
         yield
     except ConfigError as exc:
         message = str(exc)
-        raise ConfigError(message if message.startswith(where) else f"{where}{sep}{message}") from None
+        raise ConfigError(message if once and message.startswith(where) else f"{where}{sep}{message}") from None
 
 
 def _bounds_text(gt: float | None, ge: float | None, le: float | None, lt: float | None, unit: str) -> str:

@@ -29,6 +29,7 @@ import sys
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
+from jointlab import checks
 from jointlab.control.base import Controller, Gains, check_names, gives_law, per_joint
 from jointlab.control.fbl import FeedbackLinearization
 from jointlab.control.lqr import LQR
@@ -120,10 +121,8 @@ def check_controller_class(obj: Any, *, where: str = "controller", what: str | N
     gains = getattr(obj, "gains_type", None)
     if not (isinstance(gains, type) and issubclass(gains, Gains) and dataclasses.is_dataclass(gains)):
         raise ConfigError(f"{where}: {what}.gains_type must be a Gains dataclass, got {gains!r}")
-    try:
+    with checks.under(where):
         check_names(obj)
-    except ConfigError as exc:
-        raise ConfigError(f"{where}: {exc}") from None
     return obj
 
 
@@ -228,7 +227,7 @@ def _from_module(text: str, search: Sequence[str], where: str) -> type[Controlle
         raise ConfigError(f"{where}: expected module:Class (Python names, e.g. my_laws:ComputedTorque), got {text!r}")
     try:
         mod = _import_module(module, search)
-    except ConfigError as exc:
+    except ConfigError as exc:  # jointlab's own refusal (a shadowing module), before USER_ERRORS below
         raise ConfigError(f"{where}: {exc}") from None
     except ModuleNotFoundError as exc:
         if exc.name is not None and exc.name != module and not module.startswith(exc.name + "."):
@@ -307,7 +306,7 @@ def controller_class(name: Any, *, where: str = "controller") -> type[Controller
     if resolved is not None:
         return check_controller_class(resolved, where=where, what=str(name))
     if not isinstance(name, str):
-        raise ConfigError(f"{where}: expected a controller name (a string), got {name!r}")
+        checks.refuse(where, "a controller name (a string)", name)
     if name in REGISTRY:
         return REGISTRY[name]
     if ":" in name:
@@ -330,11 +329,8 @@ def make_controller(
         gains = cls.gains_type()
     elif not isinstance(gains, Gains):
         gains = cls.gains_type.from_mapping(gains, where=where)
-    try:
+    with checks.under(where, once=True):
         return cls(gains, model, dt=dt)
-    except ConfigError as exc:
-        msg = str(exc)
-        raise ConfigError(msg if msg.startswith(where) else f"{where}: {msg}") from None
 
 
 __all__ = [

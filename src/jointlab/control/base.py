@@ -52,13 +52,13 @@ A law that is more than one kernel (a model call, a branch) overrides ``law`` in
 from __future__ import annotations
 
 import keyword
-import math
 from abc import ABC
 from dataclasses import asdict, dataclass, fields
 from typing import Any, Callable, ClassVar, Mapping, Sequence
 
 import numpy as np
 
+from jointlab import checks
 from jointlab.control import kernels
 from jointlab.errors import ConfigError
 from jointlab.model.pinocchio_model import ControllerModel
@@ -77,32 +77,17 @@ CONTROLLER_ERRORS = (ArithmeticError, np.linalg.LinAlgError, ValueError, Runtime
 
 
 def per_joint(field: str, value: Any, n: int, *, minimum: float = 0.0, strict: bool = False) -> np.ndarray:
-    """A gain given as one number or one per joint, as an (n,) float array, range-checked.
+    """A gain given as one number or one per joint, as an (n,) float array, range-checked
+    (:func:`jointlab.checks.per_joint`).
 
     ``strict`` demands value > minimum, else value >= minimum.
     """
-    arr = np.atleast_1d(np.asarray(value, dtype=object))
-    if arr.ndim != 1 or arr.size not in (1, n):
-        raise ConfigError(f"{field}: expected a number or {n} numbers (one per joint), got {value!r}")
-    out = np.empty(arr.size)
-    for i, item in enumerate(arr):
-        if isinstance(item, bool) or not isinstance(item, (int, float, np.integer, np.floating)):
-            raise ConfigError(f"{field}: expected numbers, got {item!r}")
-        item = float(item)
-        if not math.isfinite(item):
-            raise ConfigError(f"{field}: expected finite numbers, got {item!r}")
-        if (item <= minimum) if strict else (item < minimum):
-            op = ">" if strict else ">="
-            raise ConfigError(f"{field}: expected values {op} {minimum:g}, got {item!r}")
-        out[i] = item
-    return np.broadcast_to(out, (n,)).copy() if out.size == 1 else out
+    return checks.per_joint(field, value, n, gt=minimum if strict else None, ge=None if strict else minimum)
 
 
 def check_flag(field: str, value: Any) -> bool:
-    """A true/false gain; ConfigError naming the field otherwise."""
-    if not isinstance(value, bool):
-        raise ConfigError(f"{field}: expected true or false, got {value!r}")
-    return value
+    """A true/false gain; ConfigError naming the field otherwise (:func:`jointlab.checks.flag`)."""
+    return checks.flag(field, value)
 
 
 @dataclass(frozen=True)
@@ -216,10 +201,8 @@ class Controller(ABC):
     def __init__(self, gains: Gains, model: ControllerModel, *, dt: float):
         check_law(type(self))
         check_names(type(self))
-        if not isinstance(gains, self.gains_type):
-            raise ConfigError(f"{self.name}: expected gains of type {self.gains_type.__name__}, got {type(gains).__name__}")
-        if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
-            raise ConfigError(f"dt: expected a control period > 0 s, got {dt!r}")
+        checks.instance(self.name, gains, self.gains_type, f"gains of type {self.gains_type.__name__}")
+        dt = checks.number("dt", dt, gt=0, expected="a control period > 0 s")
         self.gains = gains
         self.model = model
         self.dt = float(dt)

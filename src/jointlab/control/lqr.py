@@ -13,21 +13,16 @@ from typing import Any
 
 import numpy as np
 
+from jointlab import checks
 from jointlab.control import design, kernels
 from jointlab.control.base import Gains
 from jointlab.control.pp_dr import PolePlacementDR, affine_with_disturbance, prepare_rejection
-from jointlab.errors import ConfigError
 
 
 def _weight(field: str, value: Any) -> Any:
-    if isinstance(value, bool):
-        raise ConfigError(f"{field}: expected a number, a diagonal or a matrix, got {value!r}")
-    if isinstance(value, (int, float)):
-        return float(value)
-    try:
-        return np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ConfigError(f"{field}: expected a number, a diagonal or a matrix, got {value!r}") from None
+    if isinstance(value, (bool, np.bool_)):
+        checks.refuse(field, "a number, a diagonal or a matrix", value)
+    return checks.array(field, value, finite=False, what="a number, a diagonal or a matrix")
 
 
 @dataclass(frozen=True)
@@ -53,12 +48,8 @@ class LQR(PolePlacementDR):
     setup_keys = PolePlacementDR.setup_keys + ("reject",)
 
     def __init__(self, gains, model, *, dt):
-        if not isinstance(gains.disturbance_rejection, bool):
-            raise ConfigError(
-                f"lqr.disturbance_rejection: expected true or false, got {gains.disturbance_rejection!r}"
-            )
+        self.reject = checks.flag("lqr.disturbance_rejection", gains.disturbance_rejection)
         super().__init__(gains, model, dt=dt)
-        self.reject = gains.disturbance_rejection
 
     def _design(self, gains):
         Q = _weight(f"{self.name}.Q", gains.Q)

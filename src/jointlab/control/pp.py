@@ -16,10 +16,10 @@ from typing import Any
 
 import numpy as np
 
+from jointlab import checks
 from jointlab.control import design
 from jointlab.control import kernels
 from jointlab.control.base import Controller, Gains, affine_setup
-from jointlab.errors import ConfigError
 
 DESIGNS = ("continuous", "discrete")
 SCALINGS = ("state", "kref")
@@ -29,29 +29,24 @@ STRUCTURES = ("per_joint", "coupled")
 def parse_poles(field: str, value: Any, count: int) -> np.ndarray:
     """Poles from a file: real numbers, or [re, im] pairs for complex ones [1/s]."""
     if isinstance(value, (str, bytes)) or not isinstance(value, (list, tuple, np.ndarray)):
-        raise ConfigError(f"{field}: expected a list of {count} poles [1/s], got {value!r}")
+        checks.refuse(field, f"a list of {count} poles [1/s]", value)
     out = []
     for i, p in enumerate(value):
-        if isinstance(p, (list, tuple)) and len(p) == 2 and all(
-            isinstance(x, (int, float)) and not isinstance(x, bool) for x in p
-        ):
-            out.append(complex(float(p[0]), float(p[1])))
-        elif isinstance(p, (int, float, complex, np.number)) and not isinstance(p, bool):
-            out.append(complex(p))
-        else:
-            raise ConfigError(f"{field}[{i}]: expected a real pole or a [re, im] pair, got {p!r}")
+        pair = isinstance(p, (list, tuple)) and len(p) == 2 and all(checks.is_number(x) for x in p)
+        if not (pair or checks.is_number(p) or isinstance(p, (complex, np.complexfloating))):
+            checks.refuse(f"{field}[{i}]", "a real pole or a [re, im] pair", p)
+        out.append(complex(float(p[0]), float(p[1])) if pair else complex(p))
         if not (math.isfinite(out[-1].real) and math.isfinite(out[-1].imag)):
-            raise ConfigError(f"{field}[{i}]: expected a finite pole, got {p!r}")
+            checks.refuse(f"{field}[{i}]", "a finite pole", p)
     if len(out) != count:
-        raise ConfigError(f"{field}: expected {count} poles (2 per joint), got {len(out)}")
+        checks.refuse(field, f"{count} poles (2 per joint)", len(out))
     arr = np.asarray(out)
     return arr.real if np.all(arr.imag == 0) else arr
 
 
 def check_choice(field: str, value: Any, choices: tuple[str, ...]) -> str:
-    if value not in choices:
-        raise ConfigError(f"{field}: expected one of {', '.join(choices)}, got {value!r}")
-    return value
+    """``value``, one of ``choices`` (:func:`jointlab.checks.choice`)."""
+    return checks.choice(field, value, choices)
 
 
 @dataclass(frozen=True)
@@ -87,9 +82,7 @@ class PolePlacement(Controller):
         self.design = self._design(gains)
         self.K = np.asarray(self.design.K, dtype=float)
         self.K_ref = np.asarray(design.reference_gain(self.linear, self.K), dtype=float)
-        if not isinstance(gains.feedforward, bool):
-            raise ConfigError(f"{self.name}.feedforward: expected true or false, got {gains.feedforward!r}")
-        self.feedforward = gains.feedforward
+        self.feedforward = checks.flag(f"{self.name}.feedforward", gains.feedforward)
         # tau_m of the linear model along the reference: M_m K_r q̈_d + F_m K_r q̇_d (zero when off)
         on = 1.0 if self.feedforward else 0.0
         self.ff_acc = on * np.diag(self.linear.M_m) * self.gear

@@ -39,10 +39,10 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from jointlab import checks
 from jointlab.control import kernels
 from jointlab.control.base import affine, each_model
 from jointlab.control.pp import PolePlacement, PpGains, check_choice
-from jointlab.errors import ConfigError
 
 #: The accelerations d̂ may be computed with (see the module docstring).
 ACCELERATIONS = ("reference", "measured")
@@ -61,10 +61,9 @@ class PpDrGains(PpGains):
 def check_acceleration(name: str, gains) -> tuple[str, float]:
     """The (acceleration, cutoff [Hz]) of ``gains``, checked; ConfigError naming the field."""
     kind = check_choice(f"{name}.acceleration", gains.acceleration, ACCELERATIONS)
-    fc = gains.acceleration_cutoff_hz
-    if isinstance(fc, bool) or not isinstance(fc, (int, float)) or not math.isfinite(fc) or fc <= 0:
-        raise ConfigError(f"{name}.acceleration_cutoff_hz: expected a cutoff > 0 Hz, got {fc!r}")
-    return kind, float(fc)
+    fc = checks.number(f"{name}.acceleration_cutoff_hz", gains.acceleration_cutoff_hz, gt=0,
+                       expected="a cutoff > 0 Hz")
+    return kind, fc
 
 
 class PolePlacementDR(PolePlacement):
