@@ -11,7 +11,7 @@ from jointlab.model.pinocchio_model import ControllerModel
 from jointlab.plant.accuracy import integration_error, sampled_periods
 from jointlab.plant.mujoco_plant import Plant
 from jointlab.plant.options import CONVERGENCE_BOUND, PlantOptions
-from jointlab.sim.loop import simulate
+from jointlab.sim import simulate
 from jointlab.sim.references import Constant
 
 GOAL = (np.pi / 2, -np.pi / 2)
@@ -23,7 +23,7 @@ def _run(options: PlantOptions, duration: float = 0.3, controller: str = "fbl", 
     plant = Plant.from_params(arm, options=options)
     ctrl = make_controller(controller, FBL if gains is None else gains, ControllerModel.from_params(arm),
                            dt=plant.control_period)
-    traj = simulate(plant, ctrl, Constant(GOAL), duration=duration, q0=np.zeros(2))
+    traj = simulate(plant, ctrl, Constant(GOAL), duration=duration, q0=np.zeros(2))[0]
     assert traj.complete
     return plant, traj
 

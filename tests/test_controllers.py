@@ -12,7 +12,7 @@ from jointlab.errors import ConfigError
 from jointlab.model.pinocchio_model import ControllerModel
 from jointlab.arm.params import ArmParams
 from jointlab.sim.references import Constant, report_eq27
-from jointlab.sim.loop import simulate
+from jointlab.sim import simulate
 
 Q_GOAL = np.array([np.pi / 2, -np.pi / 2])
 
@@ -109,7 +109,7 @@ def test_fbl_with_exact_model_makes_the_error_a_linear_second_order_system(plant
     """ë + K_d ė + K_p e = 0: the measured error follows the closed-form critically damped decay."""
     kp, kd = 400.0, 40.0  # ω = 20 rad/s, ζ = 1
     ctrl = make_controller("fbl", {"kp": kp, "kd": kd}, model, dt=1e-3)
-    tr = simulate(plant, ctrl, Constant(tuple(Q_GOAL)), duration=0.5, q0=np.zeros(2))
+    tr = simulate(plant, ctrl, Constant(tuple(Q_GOAL)), duration=0.5, q0=np.zeros(2))[0]
     w = np.sqrt(kp)
     expected = Q_GOAL[None, :] * ((1 + w * tr.t) * np.exp(-w * tr.t))[:, None]
     # the torque is held over each 1 ms step: first-order in dt against ω = 20 rad/s
@@ -118,16 +118,16 @@ def test_fbl_with_exact_model_makes_the_error_a_linear_second_order_system(plant
 
 def test_pd_gravity_compensation_removes_the_offset_that_pd_leaves(plant, model):
     ref = Constant(tuple(Q_GOAL))
-    pd = simulate(plant, make_controller("pd", None, model, dt=1e-3), ref, duration=4.0, q0=np.zeros(2))
-    pdg = simulate(plant, make_controller("pd_g", None, model, dt=1e-3), ref, duration=4.0, q0=np.zeros(2))
+    pd = simulate(plant, make_controller("pd", None, model, dt=1e-3), ref, duration=4.0, q0=np.zeros(2))[0]
+    pdg = simulate(plant, make_controller("pd_g", None, model, dt=1e-3), ref, duration=4.0, q0=np.zeros(2))[0]
     assert np.abs(pd.e[-1]).min() > 1e-2
     assert np.abs(pdg.e[-1]).max() < 0.1 * np.abs(pd.e[-1]).min()
 
 
 def test_pid_integral_removes_the_offset_given_time(plant, model):
     ref = Constant(tuple(Q_GOAL))
-    tr = simulate(plant, make_controller("pid", {"kp": 1000.0, "ki": 1000.0, "kd": 200.0}, model, dt=1e-3), ref, duration=8.0, q0=np.zeros(2))
-    pd = simulate(plant, make_controller("pd", {"kp": 1000.0, "kd": 200.0}, model, dt=1e-3), ref, duration=8.0, q0=np.zeros(2))
+    tr = simulate(plant, make_controller("pid", {"kp": 1000.0, "ki": 1000.0, "kd": 200.0}, model, dt=1e-3), ref, duration=8.0, q0=np.zeros(2))[0]
+    pd = simulate(plant, make_controller("pd", {"kp": 1000.0, "kd": 200.0}, model, dt=1e-3), ref, duration=8.0, q0=np.zeros(2))[0]
     assert np.abs(tr.e[-1]).max() < 0.05 * np.abs(pd.e[-1]).max()
 
 
@@ -204,7 +204,7 @@ def test_the_law_in_the_loop_is_the_controllers_equation(name, mismatch, plant, 
     model = ControllerModel.from_params(perturb(arm, 0.5, 1) if mismatch else arm)
     ref = report_eq27()
     ctrl = make_controller(name, None, model, dt=1e-3)
-    tr = simulate(plant, ctrl, ref, duration=1.0, q0=np.zeros(2))
+    tr = simulate(plant, ctrl, ref, duration=1.0, q0=np.zeros(2))[0]
     tr.ddqd = ref.sample(tr.t).ddq
     expected = textbook_torque(ctrl, tr)
     scale = max(1.0, np.abs(expected).max())
@@ -218,19 +218,19 @@ def test_reference_scaling_kref_is_the_state_law_for_a_constant_target(plant, mo
     n = 2
     np.testing.assert_allclose(b.K_ref, a.K[:, :n], rtol=1e-9, atol=1e-12)
     ref = Constant(tuple(Q_GOAL))
-    ta = simulate(plant, a, ref, duration=0.5, q0=np.zeros(2))
-    tb = simulate(plant, b, ref, duration=0.5, q0=np.zeros(2))
+    ta = simulate(plant, a, ref, duration=0.5, q0=np.zeros(2))[0]
+    tb = simulate(plant, b, ref, duration=0.5, q0=np.zeros(2))[0]
     np.testing.assert_allclose(tb.q, ta.q, atol=1e-9)
 
 
 @pytest.mark.parametrize("name", ["pp", "pp_dr", "pp_sm", "lqr"])
 def test_feedforward_in_the_loop_is_the_law_and_the_batch_is_the_single_run(name, plant, model):
-    from jointlab.sim.batch import simulate_batch
-
     ref = report_eq27()
     ctrl = make_controller(name, {"feedforward": True}, model, dt=1e-3)
-    single = simulate(plant, ctrl, ref, duration=0.5, q0=np.zeros(2))
-    batch = simulate_batch(plant, [make_controller(name, {"feedforward": True}, model, dt=1e-3)], ref, duration=0.5, q0=np.zeros(2))
+    single = simulate(plant, ctrl, ref, duration=0.5, q0=np.zeros(2))[0]
+    # a batch of two on mujoco.batch (a list of one is the single run: one run takes mj_step)
+    batch = simulate(plant, [make_controller(name, {"feedforward": True}, model, dt=1e-3), make_controller("pd", None, model, dt=1e-3)],
+                     ref, duration=0.5, q0=np.zeros(2))
     single.ddqd = ref.sample(single.t).ddq
     expected = textbook_torque(ctrl, single)
     np.testing.assert_allclose(single.u, expected, rtol=0, atol=1e-9 * max(1.0, np.abs(expected).max()))
@@ -249,8 +249,8 @@ def test_feedforward_is_the_linear_models_torque_along_the_reference(model):
 
 def test_feedforward_cuts_the_tracking_error_of_pp_dr(plant, model):
     ref = report_eq27()
-    plain = simulate(plant, make_controller("pp_dr", None, model, dt=1e-3), ref, duration=2.0, q0=np.zeros(2))
-    ff = simulate(plant, make_controller("pp_dr", {"feedforward": True}, model, dt=1e-3), ref, duration=2.0, q0=np.zeros(2))
+    plain = simulate(plant, make_controller("pp_dr", None, model, dt=1e-3), ref, duration=2.0, q0=np.zeros(2))[0]
+    ff = simulate(plant, make_controller("pp_dr", {"feedforward": True}, model, dt=1e-3), ref, duration=2.0, q0=np.zeros(2))[0]
     rms = lambda tr: np.sqrt(np.mean(tr.e**2, axis=0))  # noqa: E731
     assert np.all(rms(ff) < 0.5 * rms(plain))
 
@@ -294,7 +294,7 @@ def test_measured_acceleration_in_the_loop_is_the_filtered_backward_difference(n
     model = ControllerModel.from_params(perturb(arm, 0.5, 1))
     ctrl = make_controller(name, MEASURED, model, dt=1e-3)
     ref = report_eq27()
-    tr = simulate(plant, ctrl, ref, duration=1.0, q0=np.zeros(2))
+    tr = simulate(plant, ctrl, ref, duration=1.0, q0=np.zeros(2))[0]
     assert tr.complete
     alpha = 1.0 - np.exp(-2.0 * np.pi * 10.0 * 1e-3)
     gear, n = ctrl.gear, ctrl.n
@@ -322,7 +322,7 @@ def test_measured_acceleration_brings_the_exact_model_onto_its_linear_design(pla
 
     def deviation(gains):
         ctrl = make_controller("pp_dr", gains, model, dt=1e-3)
-        tr = simulate(plant, ctrl, ref, duration=1.5, q0=np.zeros(2))
+        tr = simulate(plant, ctrl, ref, duration=1.5, q0=np.zeros(2))[0]
         ad, bd = ctrl.linear.discretize(1e-3)
         xd = np.concatenate([goal * ctrl.gear, np.zeros(2)])
         x, q_lin = np.zeros(4), np.zeros_like(tr.q)
@@ -348,9 +348,9 @@ def test_measured_acceleration_loop_is_stable_below_the_cutoff_its_eigenvalues_a
     assert 50.0 < f_max < 80.0  # about 66 Hz on the report's arm
     ref = Constant(tuple(Q_GOAL))
     ok = simulate(plant, make_controller("pp_dr", {**MEASURED, "acceleration_cutoff_hz": 0.5 * f_max}, model, dt=1e-3),
-                  ref, duration=1.0, q0=q0)
+                  ref, duration=1.0, q0=q0)[0]
     bad = simulate(plant, make_controller("pp_dr", {**MEASURED, "acceleration_cutoff_hz": 1.5 * f_max}, model, dt=1e-3),
-                   ref, duration=1.0, q0=q0)
+                   ref, duration=1.0, q0=q0)[0]
     assert ok.complete and np.abs(ok.e[-1]).max() < 0.1
     assert not bad.complete and bad.t[-1] < 0.1
 
@@ -407,15 +407,15 @@ def test_a_setup_or_prepare_that_would_overwrite_the_loops_own_names_is_refused(
     cls = _pd_variant(**attrs)
     ctrl = cls(make_controller("pd", None, model, dt=1e-3).gains, model, dt=1e-3)
     with pytest.raises(ConfigError, match=message):
-        simulate(plant, ctrl, Constant(Q_GOAL), duration=0.01, q0=np.zeros(2))
+        simulate(plant, ctrl, Constant(Q_GOAL), duration=0.01, q0=np.zeros(2))[0]
 
 
 def test_undeclared_setup_keys_that_are_valid_names_run(plant, model):
     """A user's class that does not declare setup_keys runs with the keys its setup returns."""
     cls = _pd_variant(setup_keys=None, setup=_setup_with({"gain": np.ones(2)}))
     ctrl = cls(make_controller("pd", None, model, dt=1e-3).gains, model, dt=1e-3)
-    mine = simulate(plant, ctrl, Constant(Q_GOAL), duration=0.05, q0=np.zeros(2))
-    theirs = simulate(plant, make_controller("pd", None, model, dt=1e-3), Constant(Q_GOAL), duration=0.05, q0=np.zeros(2))
+    mine = simulate(plant, ctrl, Constant(Q_GOAL), duration=0.05, q0=np.zeros(2))[0]
+    theirs = simulate(plant, make_controller("pd", None, model, dt=1e-3), Constant(Q_GOAL), duration=0.05, q0=np.zeros(2))[0]
     np.testing.assert_array_equal(mine.u, theirs.u)
 
 
@@ -437,15 +437,14 @@ def test_pid_anti_windup_holds_the_integral_while_saturated_in_a_scattered_batch
     after a saturated one where e has the command's sign, and advanced by e·dt on the others."""
     from jointlab.plant.mujoco_plant import Plant
     from jointlab.plant.options import PlantOptions
-    from jointlab.sim.batch import simulate_batch
 
     limited = Plant.from_params(arm, options=PlantOptions(torque_limit=60.0))
     gains = {"kp": 500.0, "ki": 800.0, "kd": 100.0}
     pids = [make_controller("pid", gains, model, dt=1e-3) for _ in range(2)]
     pd = make_controller("pd", {"kp": 500.0, "kd": 100.0}, model, dt=1e-3)
     ref, args = Constant(Q_GOAL), dict(duration=0.6, q0=np.zeros(2))
-    batch = simulate_batch(limited, [pids[0], pd, pids[1]], ref, **args)
-    alone = simulate(Plant.from_params(arm, options=PlantOptions(torque_limit=60.0)), pids[0], ref, **args)
+    batch = simulate(limited, [pids[0], pd, pids[1]], ref, **args)
+    alone = simulate(Plant.from_params(arm, options=PlantOptions(torque_limit=60.0)), pids[0], ref, **args)[0]
     assert alone.saturated[:, 0].any() and not alone.saturated[:, 0].all()
     for i in (0, 2):
         member = batch.trajectory(i)

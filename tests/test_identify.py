@@ -149,7 +149,7 @@ def test_realize_planar_raises_masses_when_the_prior_is_infeasible(result):
 
 def test_seven_joint_arm_base_parameters_from_fourier_excitation():
     from jointlab.control import make_controller
-    from jointlab.sim.loop import simulate
+    from jointlab.sim import simulate
     from jointlab.arm.urdf import drives_from_urdf
 
     mjcf, urdf = REPO / "models" / "iiwa14.xml", REPO / "models" / "iiwa14.urdf"
@@ -166,7 +166,7 @@ def test_seven_joint_arm_base_parameters_from_fourier_excitation():
                                  amplitude=0.8, max_speed=1.0, max_acceleration=3.0)
     ctrl = make_controller("pd_g", {"kp": 2000.0, "kd": 200.0}, cm, dt=plant.control_period)
     s0 = exc.sample([0.0])
-    traj = simulate(plant, ctrl, exc, duration=exc.period, q0=s0.q[0], dq0=s0.dq[0])
+    traj = simulate(plant, ctrl, exc, duration=exc.period, q0=s0.q[0], dq0=s0.dq[0])[0]
     assert traj.complete
     data = idf.excitation_data(plant, traj)
     est = idf.estimate(model, basis, data)

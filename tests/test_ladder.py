@@ -109,14 +109,14 @@ seeds = [2]
     from jointlab.control import make_controller
     from jointlab.experiments.files import Mismatch
     from jointlab.experiments.models import controller_model, plant as plant_of
-    from jointlab.sim.loop import simulate
+    from jointlab.sim import simulate
     from jointlab.sim.metrics import run_metrics
 
     exp = dataclasses.replace(sweep.experiments[0], mismatch=Mismatch(0.3, 2))
     spec = next(c for c in exp.controllers if c.label == "pp")
     plant = plant_of(exp)
     ctrl = make_controller(spec.type, spec.gains, controller_model(exp), dt=plant.control_period)
-    traj = simulate(plant, ctrl, exp.reference, duration=0.1, q0=np.array(exp.q0))
+    traj = simulate(plant, ctrl, exp.reference, duration=0.1, q0=np.array(exp.q0))[0]
     single = np.linalg.norm(run_metrics(traj).rms_error)
     assert cols["rms_e"][3] == pytest.approx(single, rel=1e-9)
 

@@ -155,13 +155,13 @@ def test_delay_block_shifts_by_whole_periods():
 
 def test_linear_loop_follows_mujoco_from_a_small_start(plant, model):
     # pp_dr with d̂ on the measured q̈ at 63 Hz: its filter loop grows; model and MuJoCo agree step by step
-    from jointlab.sim.loop import simulate
+    from jointlab.sim import simulate
     from jointlab.sim.references import Constant
 
     c = build("pp_dr", {"acceleration": "measured", "acceleration_cutoff_hz": 63.0}, model)
     loop = linear_loop(c, plant, q_d=(0.0, 0.0), margins=False)
     assert not loop.stable
-    traj = simulate(plant, c, Constant((0.0, 0.0)), duration=0.2, q0=loop.rest.q + 1e-4, dq0=np.zeros(2))
+    traj = simulate(plant, c, Constant((0.0, 0.0)), duration=0.2, q0=loop.rest.q + 1e-4, dq0=np.zeros(2))[0]
     A, C = np.asarray(loop.closed_loop.A), np.asarray(loop.closed_loop.C)
     x = np.zeros(A.shape[0])
     x[:2] = 1e-4  # the plant's position states come first; the filter starts at rest, as the law's

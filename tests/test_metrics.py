@@ -63,11 +63,11 @@ def test_every_joint_must_be_within_its_band_and_bands_may_differ_per_joint():
 
 def test_the_run_metrics_use_the_same_definition(plant, model):
     from jointlab.control import make_controller
-    from jointlab.sim.loop import simulate
+    from jointlab.sim import simulate
     from jointlab.sim.references import Constant
 
     ctrl = make_controller("fbl", {"kp": 400.0, "kd": 40.0}, model, dt=plant.control_period)
-    traj = simulate(plant, ctrl, Constant((0.5, -0.5)), duration=1.0, q0=np.zeros(2))
+    traj = simulate(plant, ctrl, Constant((0.5, -0.5)), duration=1.0, q0=np.zeros(2))[0]
     assert run_metrics(traj).settling_time == settling_time(traj.t, traj.e, SETTLING_BAND)
     assert 0 < run_metrics(traj).settling_time < 1.0
 

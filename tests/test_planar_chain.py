@@ -11,7 +11,7 @@ from jointlab.model.pinocchio_model import ControllerModel
 from jointlab.arm.params import ArmParams
 from jointlab.plant.mujoco_plant import Plant
 from jointlab.sim.references import Sinusoid
-from jointlab.sim.loop import simulate
+from jointlab.sim import simulate
 
 RTOL = 1e-9
 
@@ -46,6 +46,6 @@ def test_every_controller_runs_on_seven_links(name: str) -> None:
     ctrl = make_controller(name, gains, model, dt=plant.control_period)
     q0 = np.full(n, 0.1)
     ref = Sinusoid(offset=tuple(q0), amplitude=(0.05,) * n, omega=(3.0,) * n, phase=(0.0,) * n)
-    traj = simulate(plant, ctrl, ref, duration=0.05, q0=q0, dq0=np.zeros(n))
+    traj = simulate(plant, ctrl, ref, duration=0.05, q0=q0, dq0=np.zeros(n))[0]
     assert traj.complete, traj.failure
     assert traj.q.shape == (51, n) and np.isfinite(traj.u).all()

@@ -20,8 +20,7 @@ from jointlab.experiments.runner import run_and_write
 from jointlab.model.pinocchio_model import ControllerModel
 from jointlab.plant.mujoco_plant import Plant
 from jointlab.plant.options import PlantOptions
-from jointlab.sim.batch import simulate_batch
-from jointlab.sim.loop import simulate
+from jointlab.sim import simulate
 from jointlab.sim.references import Constant
 
 
@@ -53,7 +52,7 @@ def test_a_control_period_is_substeps_physics_steps_with_the_torque_held(model):
     arm = ArmParams()
     plant = Plant.from_params(arm, options=PlantOptions(integrator="RK4", substeps=10))
     ctrl = make_controller("pd", None, ControllerModel.from_params(arm), dt=plant.control_period)
-    tr = simulate(plant, ctrl, Constant((0.5, -0.5)), duration=0.05, q0=np.zeros(2))
+    tr = simulate(plant, ctrl, Constant((0.5, -0.5)), duration=0.05, q0=np.zeros(2))[0]
     assert tr.t[1] - tr.t[0] == pytest.approx(1e-3)
     fresh = Plant.from_params(arm, options=PlantOptions(integrator="RK4", substeps=10))
     fresh.reset(np.zeros(2))
@@ -72,7 +71,7 @@ def test_finer_integration_converges_to_the_same_motion():
                         "euler": PlantOptions(integrator="Euler")}.items():
         plant = Plant.from_params(arm, options=opts)
         zero = make_controller("zero", None, ControllerModel.from_params(arm), dt=plant.control_period)
-        runs[label] = simulate(plant, zero, Constant((0.0, 0.0)), duration=1.0, q0=np.zeros(2)).q
+        runs[label] = simulate(plant, zero, Constant((0.0, 0.0)), duration=1.0, q0=np.zeros(2))[0].q
     assert np.abs(runs["rk4"] - runs["rk4_fine"]).max() < 1e-6
     assert np.abs(runs["euler"] - runs["rk4_fine"]).max() > 1e-3
 
@@ -106,7 +105,7 @@ class Huge(Controller):
 
 
 def test_a_control_mujoco_rejects_stops_the_run_with_the_warning_named(plant, model):
-    tr = simulate(plant, Huge(NoGains(), model, dt=1e-3), Constant((0.0, 0.0)), duration=0.2, q0=np.zeros(2))
+    tr = simulate(plant, Huge(NoGains(), model, dt=1e-3), Constant((0.0, 0.0)), duration=0.2, q0=np.zeros(2))[0]
     assert not tr.complete and tr.failure_kind == "mujoco_badctrl"
     assert "mjWARN_BADCTRL" in tr.failure and "at step 20, t = 0.020 s" in tr.failure
     assert tr.t.size == 20 and np.abs(tr.u).max() == 0.0  # the rows kept are the ones the plant received
@@ -114,7 +113,7 @@ def test_a_control_mujoco_rejects_stops_the_run_with_the_warning_named(plant, mo
 
 def test_the_batch_stops_a_rejected_control_the_same_way(plant, model):
     ok = make_controller("pd", None, model, dt=1e-3)
-    res = simulate_batch(plant, [ok, Huge(NoGains(), model, dt=1e-3)], Constant((0.0, 0.0)), duration=0.2, q0=np.zeros(2))
+    res = simulate(plant, [ok, Huge(NoGains(), model, dt=1e-3)], Constant((0.0, 0.0)), duration=0.2, q0=np.zeros(2))
     assert res.failure_kinds == [None, "mujoco_badctrl"] and res.kept.tolist() == [201, 20]
 
 
@@ -122,14 +121,14 @@ def test_a_state_mujoco_resets_is_not_a_complete_run(plant, model):
     """MuJoCo resets a state whose velocity is beyond its bound; the run says so instead of going on."""
     zero = make_controller("zero", None, model, dt=1e-3)
     tr = simulate(plant, zero, Constant((0.0, 0.0)), duration=0.2, q0=np.zeros(2), dq0=np.array([1e11, 0.0]),
-                  max_speed=float("inf"))
+                  max_speed=float("inf"))[0]
     assert not tr.complete and tr.failure_kind.startswith("mujoco_bad")
     assert "mjWARN_BAD" in tr.failure
 
 
 def test_mujocos_warning_is_in_the_runs_record_not_loose_on_stderr(plant, model, capfd):
     before = mujoco.get_mju_user_warning()
-    tr = simulate(plant, Huge(NoGains(), model, dt=1e-3), Constant((0.0, 0.0)), duration=0.1, q0=np.zeros(2))
+    tr = simulate(plant, Huge(NoGains(), model, dt=1e-3), Constant((0.0, 0.0)), duration=0.1, q0=np.zeros(2))[0]
     assert tr.failure_kind == "mujoco_badctrl"
     out, err = capfd.readouterr()
     assert "Nan, Inf or huge value" not in out + err

@@ -17,8 +17,7 @@ from jointlab.model.pinocchio_model import ControllerModel
 from jointlab.plant.mujoco_plant import Plant
 from jointlab.plant.options import PlantOptions
 from jointlab.plant.sensors import Sensors
-from jointlab.sim.batch import simulate_batch
-from jointlab.sim.loop import simulate
+from jointlab.sim import simulate
 from jointlab.sim.metrics import run_metrics
 from jointlab.sim.references import Constant, report_eq27
 
@@ -29,7 +28,7 @@ GOAL = Constant((math.pi / 2, -math.pi / 2))
 def run(options: PlantOptions, name="pd", gains=None, *, arm=ARM, duration=1.0, ref=GOAL, q0=(0.0, 0.0)):
     plant = Plant.from_params(arm, options=options)
     ctrl = make_controller(name, gains, ControllerModel.from_params(arm), dt=plant.control_period)
-    return simulate(plant, ctrl, ref, duration=duration, q0=np.array(q0))
+    return simulate(plant, ctrl, ref, duration=duration, q0=np.array(q0))[0]
 
 
 def test_the_ideal_plant_adds_no_columns():
@@ -204,7 +203,7 @@ def test_pp_dr_keeps_no_memory_of_saturation():
     plant = Plant.from_params(arm, options=PlantOptions(torque_limit=60.0))  # above the 49 N·m gravity load
     model = ControllerModel.from_params(arm)
     ctrl = make_controller("pp_dr", None, model, dt=plant.control_period)
-    tr = simulate(plant, ctrl, GOAL, duration=2.0, q0=np.zeros(2))
+    tr = simulate(plant, ctrl, GOAL, duration=2.0, q0=np.zeros(2))[0]
     free = np.flatnonzero(~tr.saturated.any(axis=1))
     k = int(free[free > np.flatnonzero(tr.saturated.any(axis=1)).min()][0])
     fresh = ctrl.compute(tr.t[k], tr.q[k], tr.dq[k], tr.qd[k], tr.dqd[k], np.zeros(2))
@@ -217,9 +216,9 @@ def test_a_batch_of_realistic_plants_is_its_single_runs():
     plant = Plant.from_params(ARM, options=opts)
     model = ControllerModel.from_params(ARM)
     ctrls = [make_controller(name, None, model, dt=plant.control_period) for name in ("pd", "pp", "fbl")]
-    batch = simulate_batch(plant, ctrls, report_eq27(), duration=0.5, q0=np.zeros(2))
+    batch = simulate(plant, ctrls, report_eq27(), duration=0.5, q0=np.zeros(2))
     for i, c in enumerate(ctrls):
-        single = simulate(Plant.from_params(ARM, options=opts), c, report_eq27(), duration=0.5, q0=np.zeros(2))
+        single = simulate(Plant.from_params(ARM, options=opts), c, report_eq27(), duration=0.5, q0=np.zeros(2))[0]
         member = batch.trajectory(i)
         for name in ("q", "dq", "u", "q_meas", "dq_meas", "u_cmd", "q_motor", "saturated"):
             np.testing.assert_array_equal(getattr(member, name), getattr(single, name), err_msg=f"{c.name} {name}")
@@ -285,7 +284,7 @@ def _noisy_case(keys, size=3, duration=0.1):
     plant = Plant.from_params(ARM, options=NOISY)
     ctrl = make_controller("pd", None, ControllerModel.from_params(ARM), dt=plant.control_period)
     args = dict(duration=duration, q0=np.zeros(2))
-    batch = simulate_batch(plant, [ctrl] * size, GOAL, noise_keys=keys, **args)
+    batch = simulate(plant, [ctrl] * size, GOAL, noise_keys=keys, **args)
     return plant, ctrl, args, batch
 
 
@@ -296,7 +295,7 @@ def test_monte_carlo_members_with_their_own_keys_read_their_own_noise_and_equal_
     assert np.abs(noise[1] - noise[0]).max() > 1e-4  # two draws: two noise sequences
     np.testing.assert_array_equal(members[2].q_meas, members[0].q_meas)  # one key: one sequence
     for key, member in zip((1, 2), members[:2]):
-        alone = simulate(plant, ctrl, GOAL, noise_key=key, **args)
+        alone = simulate(plant, ctrl, GOAL, noise_keys=[key], **args)[0]
         for name in ("q", "q_meas", "u"):
             np.testing.assert_array_equal(getattr(member, name), getattr(alone, name), err_msg=f"key {key}: {name}")
 
@@ -304,7 +303,7 @@ def test_monte_carlo_members_with_their_own_keys_read_their_own_noise_and_equal_
 def test_noise_is_gaussian_from_the_seed_alone_without_a_key():
     """Without keys every member reads the noise of default_rng(seed), as a single run does."""
     plant, ctrl, args, batch = _noisy_case(None)
-    alone = simulate(plant, ctrl, GOAL, **args)
+    alone = simulate(plant, ctrl, GOAL, **args)[0]
     first = np.random.default_rng(NOISY.seed).normal(0.0, NOISY.position_noise, size=2)
     np.testing.assert_array_equal(alone.q_meas[0] - alone.q[0], first)
     for i in range(batch.nsim):
@@ -322,9 +321,9 @@ def test_bad_noise_keys_are_one_line(keys, message):
     plant = Plant.from_params(ARM, options=NOISY)
     ctrl = make_controller("pd", None, ControllerModel.from_params(ARM), dt=plant.control_period)
     with pytest.raises(ConfigError, match=message):
-        simulate_batch(plant, [ctrl] * 3, GOAL, duration=0.01, q0=np.zeros(2), noise_keys=keys)
-    with pytest.raises(ConfigError, match=r"^noise_key: expected a whole number >= 0 or None, got 1.5$"):
-        simulate(plant, ctrl, GOAL, duration=0.01, q0=np.zeros(2), noise_key=1.5)
+        simulate(plant, [ctrl] * 3, GOAL, duration=0.01, q0=np.zeros(2), noise_keys=keys)
+    with pytest.raises(ConfigError, match=r"^noise_keys\[0\]: expected a whole number >= 0 or None, got 1.5$"):
+        simulate(plant, ctrl, GOAL, duration=0.01, q0=np.zeros(2), noise_keys=[1.5])
 
 
 def test_a_sweeps_monte_carlo_draws_read_their_own_noise_each_as_its_single_run(tmp_path):
@@ -364,6 +363,6 @@ position_noise = 1e-3
         exp = dataclasses.replace(base, plant=sweep.plant_options[0][0], mismatch=Mismatch(0.0, seed, sweep.per_link))
         plant = models.plant(exp)
         ctrl = make_controller(spec.type, spec.gains, models.controller_model(exp), dt=plant.control_period)
-        alone = run_metrics(simulate(plant, ctrl, exp.reference, duration=0.2, q0=np.array(exp.q0), noise_key=seed))
+        alone = run_metrics(simulate(plant, ctrl, exp.reference, duration=0.2, q0=np.array(exp.q0), noise_keys=[seed])[0])
         for name in ("max_error", "final_error", "effort"):
             np.testing.assert_allclose(float(row[name]), getattr(alone, name), rtol=1e-9, err_msg=f"seed {seed}: {name}")

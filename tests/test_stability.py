@@ -143,12 +143,12 @@ def test_a_tracking_run_is_judged_on_its_speed_error(row):
     # sampled law leaves a forced tracking error (0.1 mrad here), rest once the floors allow it
     from jointlab.analysis import stability_of
     from jointlab.control import make_controller
-    from jointlab.sim.loop import simulate
+    from jointlab.sim import simulate
     from jointlab.sim.references import report_eq27
 
     arm, plant, pd = row
     fbl = make_controller("fbl", None, pd.model, dt=1e-3)
-    traj = simulate(plant, fbl, report_eq27(), duration=3.0, q0=np.zeros(2))
+    traj = simulate(plant, fbl, report_eq27(), duration=3.0, q0=np.zeros(2))[0]
     assert stability_of(traj, error_floor=1e-3, speed_floor=0.05).kind == "settled"
     # its speed alone, the reference's motion, is not rest at any such floor
     assert not stability(traj.t, traj.e, traj.dq, dt=DT, error_floor=1e-3, speed_floor=0.05).stable

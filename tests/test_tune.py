@@ -17,7 +17,7 @@ from jointlab.model.pinocchio_model import ControllerModel
 from jointlab.arm.params import ArmParams
 from jointlab.plant.mujoco_plant import Plant
 from jointlab.sim.references import Constant
-from jointlab.sim.loop import simulate
+from jointlab.sim import simulate
 from jointlab.cli.tune import load_tune, run_tune, status_of
 
 REPO = Path(__file__).resolve().parents[1]
@@ -86,7 +86,7 @@ def test_tuned_lqr_meets_the_spec_it_reports_on_the_plant(tuned):
     gains = {"Q": result.Q.tolist(), "R": result.R.tolist(), "disturbance_rejection": True}
     ctrl = make_controller("lqr", gains, ControllerModel.from_params(arm), dt=plant.control_period)
     goal = np.asarray(spec.q_start) + spec.step
-    traj = simulate(plant, ctrl, Constant(tuple(goal)), duration=cfg.duration, q0=np.asarray(spec.q_start))
+    traj = simulate(plant, ctrl, Constant(tuple(goal)), duration=cfg.duration, q0=np.asarray(spec.q_start))[0]
     assert traj.complete
     err = traj.q - goal
     step = np.asarray(spec.step)

@@ -360,14 +360,13 @@ def _assert_half_of_pd(traj, pd):
 
 
 def test_a_subclass_overriding_law_runs_its_law_alone_and_in_a_batch(tmp_path):
-    from jointlab.sim.batch import simulate_batch
-    from jointlab.sim.loop import simulate
+    from jointlab.sim import simulate
 
     exp, plant, half, pd = _half_case(tmp_path)
     args = dict(duration=exp.duration, q0=np.array(exp.q0), dq0=np.array(exp.dq0))
-    single = simulate(plant, half, exp.reference, **args)
+    single = simulate(plant, half, exp.reference, **args)[0]
     _assert_half_of_pd(single, pd)
-    batch = simulate_batch(plant, [pd, half, pd], exp.reference, **args)
+    batch = simulate(plant, [pd, half, pd], exp.reference, **args)
     member = batch.trajectory(1)
     _assert_half_of_pd(member, pd)
     np.testing.assert_array_equal(member.u, single.u)
@@ -375,12 +374,12 @@ def test_a_subclass_overriding_law_runs_its_law_alone_and_in_a_batch(tmp_path):
 
 
 def test_a_subclass_overriding_law_runs_its_law_in_a_sweep(tmp_path):
-    from jointlab.sim.loop import simulate
+    from jointlab.sim import simulate
     from jointlab.sim.metrics import run_metrics
     from jointlab.studies.sweep import load_sweep, run_sweep
 
     exp, plant, half, pd = _half_case(tmp_path)
-    single = simulate(plant, half, exp.reference, duration=exp.duration, q0=np.array(exp.q0), dq0=np.array(exp.dq0))
+    single = simulate(plant, half, exp.reference, duration=exp.duration, q0=np.array(exp.q0), dq0=np.array(exp.dq0))[0]
     _assert_half_of_pd(single, pd)
     (tmp_path / "sweep.toml").write_text(HALF_SWEEP)
     run_sweep(load_sweep(tmp_path / "sweep.toml"), tmp_path / "out", chunk_size=2, echo=lambda *a, **k: None)
