@@ -107,3 +107,39 @@ def test_the_ladders_verdicts_from_a_fresh_sweep(ladder):
     agree = sum((p.spectral_radius < 1.0) == p.measured_stable for p in preds)
     assert {p.plant for p in preds} == {"elastic_joints", "elastic_joints_0.5ms"}  # the linear model's plants
     assert len(preds) == 64 and agree >= 0.9 * len(preds)
+
+
+def test_a_second_drive_on_the_same_arm_is_its_own_arm_with_its_own_reference():
+    rows = [dict(r, gear=4.0) for r in ROWS[:12]] + [dict(r, gear=160.0) for r in ROWS[12:]]
+    rows += [dict(_row("reg100", "ideal", "a", 0.2), gear=100.0),  # misses on its own reference already
+             dict(_row("reg100", "spring", "a", 0.2), gear=100.0)]
+    from jointlab.studies.realism_report import arm_labels
+
+    table = {k: [r[k] for r in rows] for k in [*rows[0]]}
+    assert arm_labels(rows) == ["2R"] * 12 + ["3R"] * 3 + ["2R, K_r = 100"] * 2
+    vs = {(v.arm, v.plant, v.controller): v for v in verdicts(table, tolerance=0.01, plants=["ideal", "rough", "spring"])}
+    # the K_r = 100 drive is judged against its own ideal run (missed there too: nothing lost), not the K_r = 4 one
+    assert vs[("2R, K_r = 100", "spring", "a")].verdict == "survives" and vs[("2R, K_r = 100", "spring", "a")].tasks == 1
+    assert vs[("2R", "spring", "a")].verdict == "diverges" and vs[("2R", "spring", "a")].tasks == 2
+    text = realism_markdown(table, tolerance=0.01, plants=["ideal", "rough", "spring"], command="c", commit="x")
+    assert "2R, K_r = 100: survives" in text
+
+
+def test_the_drives_section_sets_each_drive_s_bound_beside_its_runs():
+    from jointlab.studies.realism_report import Drive, Prediction, drives_markdown
+
+    rows = [dict(_row("reg", "spring", "a", NAN, complete=False, fail_time=0.01, failure="diverged"), gear=4.0),
+            dict(_row("reg", "spring", "b", 1e-3), gear=4.0),
+            dict(_row("reg100", "spring", "a", 1e-3), gear=100.0), dict(_row("reg100", "spring", "b", 1e-3), gear=100.0)]
+    table = {k: [r[k] for r in rows] for k in [*rows[0]]}
+    light = Drive("2R", 2, 4.0, 1e-2, ("reg",), (("spring", 1e-3),), ())
+    heavy = Drive("2R, K_r = 100", 2, 100.0, 6e-5, ("reg100",), (("spring", 1e-3),), ("rough",))
+    preds = [Prediction("spring", "reg", "a", 1e-3, 1.3, False), Prediction("spring", "reg", "b", 1e-3, 0.99, True),
+             Prediction("spring", "reg100", "a", 1e-3, 0.98, True), Prediction("spring", "reg100", "b", 1e-3, 0.99, True)]
+    text = "\n".join(drives_markdown([light, heavy], table, preds, tolerance=0.01))
+    # K_r^2 J_m: 0.16 and 0.6 kg m^2; the bound 2 K_r^2 J_m / dt: 320 and 1200 N m s/rad at 1 ms
+    assert "| `spring` | 1 | 2R | 0.16 | 320 | a | a | b |" in text
+    assert "| `spring` | 1 | 2R, K_r = 100 | 0.6 | 1.2e+03 | none | none | a, b |" in text
+    assert "K_r = 4 is the report's drive, unlike real arms of this size" in text
+    assert "`rough`" in text  # the rungs whose motor keys are the report's motor's are named
+    assert drives_markdown([], table, preds, tolerance=0.01) == []

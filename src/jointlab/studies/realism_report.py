@@ -12,6 +12,11 @@ given per arm, plant and controller, over the tasks (experiments) of that arm:
 
 The tolerance is the sweep file's (final |e| in rad); a run *meets* it when it completes and its
 final |e| is at or below it. Each verdict is of one kind: measured, on MuJoCo, from the runs.
+
+An arm is its joint count and its drive: tasks of the same joint count whose gear ratio (the
+table's ``gear``) differs from the first one seen are their own arm (``2R, K_r = 100``), with their
+own reference plant. :func:`drives_markdown` sets such drives side by side on the elastic plants:
+the sampled-data bound of each drive's rotor, what the linear loop predicts and what MuJoCo did.
 """
 
 from __future__ import annotations
@@ -67,6 +72,24 @@ def _joints(row: Mapping[str, Any]) -> int:
     return n
 
 
+def _gear(row: Mapping[str, Any]) -> float | None:
+    value = row.get("gear")
+    return float(value) if isinstance(value, (int, float)) and math.isfinite(value) else None
+
+
+def arm_labels(rows: Sequence[Mapping[str, Any]]) -> list[str]:
+    """Each row's arm: ``"<n>R"``, or ``"<n>R, K_r = <gear>"`` when its gear ratio differs from the
+    first row's of the same joint count (a second drive on the same arm)."""
+    first: dict[int, float | None] = {}
+    out = []
+    for row in rows:
+        n, gear = _joints(row), _gear(row)
+        first.setdefault(n, gear)
+        same = gear is None or first[n] is None or gear == first[n]
+        out.append(f"{n}R" if same else f"{n}R, K_r = {gear:g}")
+    return out
+
+
 def _rows(columns: Mapping[str, Sequence[Any]]) -> list[dict[str, Any]]:
     keys = list(columns)
     count = len(columns[keys[0]]) if keys else 0
@@ -87,11 +110,12 @@ def verdicts(columns: Mapping[str, Sequence[Any]], *, tolerance: float, plants: 
         return []
     base = plants[0]
     cells: dict[tuple[str, str, str], list[dict[str, Any]]] = defaultdict(list)
-    for row in rows:
-        row = {**row, "arm": f"{_joints(row)}R"}
-        cells[(row["arm"], str(row["plant"]), str(row["controller"]))].append(row)
+    labels = arm_labels(rows)
+    for row, arm in zip(rows, labels):
+        cells[(arm, str(row["plant"]), str(row["controller"]))].append({**row, "arm": arm})
     out = []
-    arms = sorted({k[0] for k in cells}, key=lambda a: int(a[:-1]))
+    order = list(dict.fromkeys(labels))
+    arms = sorted(order, key=lambda a: (int(a.split("R")[0]), order.index(a)))
     controllers = list(dict.fromkeys(str(c) for c in columns["controller"]))
     for arm in arms:
         for plant in plants:
@@ -131,7 +155,7 @@ def _ratio(v: float | None) -> str:
 
 def realism_markdown(columns: Mapping[str, Sequence[Any]], *, tolerance: float, plants: Sequence[str],
                      command: str, commit: str, plant_notes: Mapping[str, str] | None = None,
-                     predictions: Sequence["Prediction"] = ()) -> str:
+                     predictions: Sequence["Prediction"] = (), drives: Sequence["Drive"] = ()) -> str:
     """The page: its first line names ``command`` and ``commit``; then the counts per plant and arm,
     and every (arm, plant, controller) verdict with the figures that decide it."""
     vs = verdicts(columns, tolerance=tolerance, plants=plants)
@@ -183,6 +207,7 @@ def realism_markdown(columns: Mapping[str, Sequence[Any]], *, tolerance: float, 
                              f"{_ratio(v.rms_ratio)} | {v.saturated:.2f} | {_why(v)} |")
             lines.append("")
     lines += predictions_markdown(predictions)
+    lines += drives_markdown(drives, columns, predictions, tolerance=tolerance)
     return "\n".join(lines).rstrip() + "\n"
 
 
@@ -207,8 +232,9 @@ def write_realism(sweep: Any, results: Any, out: Any, *, command: str) -> Any:
     if len(sweep.plants) < 2:
         return None
     columns = read_results(results)
+    preds = elastic_predictions(sweep)
     text = realism_markdown(columns, tolerance=sweep.tolerance, plants=list(sweep.plants), command=command,
-                            commit=source_commit(), predictions=elastic_predictions(sweep))
+                            commit=source_commit(), predictions=preds, drives=sweep_drives(sweep))
     return atomic_write_text(Path(out) / "realism.md", text)
 
 
@@ -294,4 +320,116 @@ def predictions_markdown(preds: Sequence[Prediction]) -> list[str]:
         ok = "—" if p.measured_stable is None else ("yes" if (p.spectral_radius < 1.0) == p.measured_stable else "**no**")
         lines.append(f"| `{p.plant}` | {p.control_period * 1e3:g} | {p.experiment} | {p.controller} | "
                      f"{p.spectral_radius:.4f} | {predicted} | {measured} | {ok} |")
+    return lines
+
+
+# --- two drives on one arm: the report's K_r = 4 beside a real arm's reduction ----------------------
+#: The plant keys that belong to one motor (motor-side limits and resolution): a preset written for
+#: one drive's motor does not describe another drive's.
+MOTOR_KEYS = ("torque_limit", "speed_limit", "encoder_counts")
+
+
+@dataclass(frozen=True)
+class Drive:
+    """One drive of a planar arm in a sweep.
+
+    Attributes:
+        label: the arm's label in the table (:func:`arm_labels`).
+        joints: joint count.
+        gear: K_r (the first joint's) [-].
+        rotor_inertia: J_m, motor side (the first joint's) [kg·m²].
+        tasks: the drive's nominal regulation tasks (constant reference, no mismatch): experiment names.
+        elastic: the sweep's elastic plants and their control periods [s], in sweep order.
+        motor_bound: the plants whose options carry :data:`MOTOR_KEYS` (written for one motor).
+    """
+
+    label: str
+    joints: int
+    gear: float
+    rotor_inertia: float
+    tasks: tuple[str, ...]
+    elastic: tuple[tuple[str, float], ...]
+    motor_bound: tuple[str, ...]
+
+    @property
+    def reflected(self) -> float:
+        """K_r²·J_m, the rotor's inertia at the joint [kg·m²]."""
+        return self.gear**2 * self.rotor_inertia
+
+
+def sweep_drives(sweep: Any) -> list[Drive]:
+    """The drives of ``sweep``'s planar arms, labelled as :func:`arm_labels` labels the table's rows;
+    empty unless some joint count has more than one drive."""
+    from jointlab.sim.references import Constant
+
+    first: dict[int, float] = {}
+    found: dict[str, dict[str, Any]] = {}
+    for ei, exp in enumerate(sweep.experiments):
+        arm = exp.arm if exp.robot is None else None
+        if arm is None:
+            continue
+        gear, rotor = float(arm.gear_ratios[0]), float(arm.rotor_inertias[0])
+        first.setdefault(arm.n, gear)
+        label = f"{arm.n}R" if gear == first[arm.n] else f"{arm.n}R, K_r = {gear:g}"
+        entry = found.setdefault(label, {"joints": arm.n, "gear": gear, "rotor": rotor, "tasks": [], "ei": ei})
+        if isinstance(exp.reference, Constant) and exp.mismatch is None:
+            entry["tasks"].append(exp.name)
+    counts = defaultdict(int)
+    for e in found.values():
+        counts[e["joints"]] += 1
+    out = []
+    for label, e in found.items():
+        if counts[e["joints"]] < 2:
+            continue
+        opts = sweep.plant_options[e["ei"]] if sweep.plant_options else ()
+        elastic = tuple((name, o.control_period) for name, o in zip(sweep.plants, opts) if o.elastic)
+        bound = tuple(name for name, o in zip(sweep.plants, opts) if any(getattr(o, k) is not None for k in MOTOR_KEYS))
+        out.append(Drive(label, e["joints"], e["gear"], e["rotor"], tuple(e["tasks"]), elastic, bound))
+    return out
+
+
+def drives_markdown(drives: Sequence[Drive], columns: Mapping[str, Sequence[Any]], predictions: Sequence[Prediction],
+                    *, tolerance: float) -> list[str]:
+    """The section of realism.md that sets an arm's drives side by side on the elastic plants: each
+    drive's reflected rotor inertia and the sampled-data bound on a velocity gain it allows, the
+    linear loop's prediction and MuJoCo's outcome on the drive's nominal regulation tasks."""
+    if not drives:
+        return []
+    from jointlab.arm.params import ArmParams
+
+    report = ArmParams()
+    rows = _rows(columns)
+    lines = []
+    for n in dict.fromkeys(d.joints for d in drives):
+        group = [d for d in drives if d.joints == n]
+        names = ", ".join(f"K_r = {d.gear:g} with J_m = {d.rotor_inertia:g} kg·m² (K_r²J_m = {d.reflected:.3g} kg·m²)"
+                          for d in group)
+        lines += ["", f"## {n}R: the drives side by side on the elastic plants", "",
+                  f"The {n}R runs on {len(group)} drives: {names}."]
+        for d in group:
+            if n == report.n and d.gear == report.gear_ratios[0] and d.rotor_inertia == report.rotor_inertias[0]:
+                lines[-1] += (f" K_r = {d.gear:g} is the report's drive, unlike real arms of this size, whose reductions "
+                              "are 50 to 160 (the iiwa 14's 160) and whose motor loop sees mostly the reflected rotor.")
+        lines[-1] += (" On an elastic plant the encoder reads the rotor, and a sampled velocity loop on it is stable only "
+                      "while k_d·dt/(K_r²J_m) stays below about 2: the bound 2K_r²J_m/dt on a joint-side velocity gain "
+                      "grows with the reflected inertia. Below, each drive's nominal regulation tasks on each elastic "
+                      "plant: the controllers the linear sampled-data loop predicts unstable (ρ ≥ 1), those whose run "
+                      "stopped early on MuJoCo, and those that met the tolerance (results.csv).")
+        other = sorted({p for d in group if d is not group[0] for p in d.motor_bound})
+        if other:
+            lines[-1] += (" The motor keys of the presets (torque and speed limits, encoder) are written for the report's "
+                          f"motor: on {', '.join(f'`{p}`' for p in other)} the other drives run with that motor's limits, "
+                          "not their own, and their verdicts there are not a real drive's.")
+        lines += ["", "| plant | control period [ms] | drive | K_r²J_m [kg·m²] | bound 2K_r²J_m/dt [N·m·s/rad] | "
+                  "predicted unstable | diverged on MuJoCo | met the tolerance |", "|---|---:|---|---:|---:|---|---|---|"]
+        for plant, dt in group[0].elastic:
+            for d in group:
+                preds = [p for p in predictions if p.plant == plant and p.experiment in d.tasks]
+                mine = [r for r in rows if str(r["plant"]) == plant and r["experiment"] in d.tasks]
+                unstable = sorted({p.controller for p in preds if p.spectral_radius >= 1.0})
+                stopped = sorted({str(r["controller"]) for r in mine if not r["complete"]})
+                met = sorted({str(r["controller"]) for r in mine if _meets(r, tolerance)})
+                show = lambda xs: ", ".join(xs) if xs else "none"  # noqa: E731
+                lines.append(f"| `{plant}` | {dt * 1e3:g} | {d.label} | {d.reflected:.3g} | {2 * d.reflected / dt:.3g} | "
+                             f"{show(unstable)} | {show(stopped)} | {show(met)} |")
     return lines
