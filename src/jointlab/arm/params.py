@@ -15,6 +15,7 @@ from typing import Any, Literal, Mapping
 
 import numpy as np
 
+from jointlab import checks
 from jointlab.errors import ConfigError
 
 #: Moment of inertia about a link's own long axis, as a fraction of the transverse one. It plays
@@ -50,24 +51,19 @@ LIMITS: dict[str, tuple[float, float, str]] = {
 }
 
 
-def _check_range(name: str, values: tuple[float, ...]) -> None:
-    """ConfigError naming ``name[i]`` for the first value outside :data:`LIMITS`."""
-    lo, hi, unit = LIMITS[name]
-    for i, v in enumerate(values):
-        if not lo <= v <= hi:
-            raise ConfigError(f"{name}[{i}]: expected a value from {lo:g} to {hi:g}{' ' + unit if unit else ''} "
-                              f"(outside it the models refuse or overflow), got {v!r}")
-
-
-def _as_float_tuple(name: str, value: Any, n: int | None) -> tuple[float, ...]:
-    """``value`` as finite floats by the schema's list-of-numbers type (a Python or NumPy number
-    each, not a bool), ``n`` of them when given."""
-    from jointlab.schema.core import FLOATS, validate_value
-
-    out = validate_value(FLOATS, value, where=name)
-    if n is not None and len(out) != n:
-        raise ConfigError(f"{name}: expected {n} values (one per joint), got {len(out)}: {tuple(out)}")
-    return tuple(out)
+def _joint_values(name: str, value: Any, n: int | None, *, gt: float | None = None, ge: float | None = None,
+                  expected: str | None = None, empty: str = "at least one joint") -> tuple[float, ...]:
+    """``value`` as finite floats, one per joint (``n`` of them when given; a Python or NumPy number
+    each, not a bool), each ``> gt`` / ``>= ge`` (``expected`` saying so) and within :data:`LIMITS`
+    (outside them the models refuse or overflow); ConfigError naming ``name[i]`` otherwise."""
+    out = checks.vector(name, value, n, empty=empty)
+    lo, hi, unit = LIMITS.get(name, (-math.inf, math.inf, ""))
+    for i, v in enumerate(out):
+        if gt is not None or ge is not None:
+            checks.number(f"{name}[{i}]", v, gt=gt, ge=ge, expected=expected)
+        checks.number(f"{name}[{i}]", v, ge=lo, le=hi, expected=f"a value from {lo:g} to {hi:g}{' ' + unit if unit else ''} "
+                      "(outside it the models refuse or overflow)")
+    return out
 
 
 #: Most links a planar arm may have: MuJoCo's XML reader nests at most a few hundred elements
@@ -95,24 +91,10 @@ class DriveParams:
     rotor_inertias: tuple[float, ...]
 
     def __post_init__(self) -> None:
-        gears = _as_float_tuple("gear_ratios", self.gear_ratios, None)
+        gears = _joint_values("gear_ratios", self.gear_ratios, None, gt=0, expected="K_r > 0")
         n = len(gears)
-        if n < 1:
-            raise ConfigError("gear_ratios: expected at least one joint, got an empty sequence")
-        friction = _as_float_tuple("viscous_friction", self.viscous_friction, n)
-        rotors = _as_float_tuple("rotor_inertias", self.rotor_inertias, n)
-        for i, k in enumerate(gears):
-            if k <= 0:
-                raise ConfigError(f"gear_ratios[{i}]: expected K_r > 0, got {k!r}")
-        for i, f in enumerate(friction):
-            if f < 0:
-                raise ConfigError(f"viscous_friction[{i}]: expected F_v >= 0 N·m·s/rad, got {f!r}")
-        for i, j in enumerate(rotors):
-            if j < 0:
-                raise ConfigError(f"rotor_inertias[{i}]: expected J_m >= 0 kg·m², got {j!r}")
-        _check_range("gear_ratios", gears)
-        _check_range("viscous_friction", friction)
-        _check_range("rotor_inertias", rotors)
+        friction = _joint_values("viscous_friction", self.viscous_friction, n, ge=0, expected="F_v >= 0 N·m·s/rad")
+        rotors = _joint_values("rotor_inertias", self.rotor_inertias, n, ge=0, expected="J_m >= 0 kg·m²")
         object.__setattr__(self, "gear_ratios", gears)
         object.__setattr__(self, "viscous_friction", friction)
         object.__setattr__(self, "rotor_inertias", rotors)
@@ -155,28 +137,16 @@ class ArmParams:
     gravity: float = STANDARD_GRAVITY
 
     def __post_init__(self) -> None:
-        masses = _as_float_tuple("masses", self.masses, None)
+        if not isinstance(self.masses, (str, bytes)) and hasattr(self.masses, "__len__") and len(self.masses) > MAX_JOINTS:
+            checks.refuse("masses", f"at most {MAX_JOINTS} links (MuJoCo's XML nests one body per link)",
+                          len(self.masses))
+        masses = _joint_values("masses", self.masses, None, gt=0, expected="a mass > 0 kg", empty="at least one link")
         n = len(masses)
-        if n < 1:
-            raise ConfigError("masses: expected at least one link, got an empty sequence")
-        if len(masses) > MAX_JOINTS:
-            raise ConfigError(f"masses: expected at most {MAX_JOINTS} links (MuJoCo's XML nests one body per link), "
-                              f"got {len(masses)}")
-        lengths = _as_float_tuple("lengths", self.lengths, n)
-        com = _as_float_tuple("com_offsets", self.com_offsets, n)
-        for i, m in enumerate(masses):
-            if m <= 0:
-                raise ConfigError(f"masses[{i}]: expected a mass > 0 kg, got {m!r}")
-        for i, length in enumerate(lengths):
-            if length <= 0:
-                raise ConfigError(f"lengths[{i}]: expected a length > 0 m, got {length!r}")
+        lengths = _joint_values("lengths", self.lengths, n, gt=0, expected="a length > 0 m")
+        com = checks.vector("com_offsets", self.com_offsets, n)
         for i, (d, length) in enumerate(zip(com, lengths)):
-            if not 0.0 <= d <= length:
-                raise ConfigError(
-                    f"com_offsets[{i}]: expected the COM within the link, 0 <= d <= {length!r} m, got {d!r}"
-                )
-        _check_range("masses", masses)
-        _check_range("lengths", lengths)
+            checks.number(f"com_offsets[{i}]", d, ge=0.0, le=length,
+                          expected=f"the COM within the link, 0 <= d <= {length!r} m")
         if self.inertias is None:
             inertias = tuple(slender_rod_inertia(m, length) for m, length in zip(masses, lengths))
             lo = LIMITS["inertias"][0]
@@ -185,27 +155,16 @@ class ArmParams:
                     raise ConfigError(f"masses[{i}], lengths[{i}]: the link's inertia m·l²/12 = {inertia:.3g} kg·m² is "
                                       f"below the {lo:g} kg·m² MuJoCo needs; expected a heavier or longer link")
         else:
-            inertias = _as_float_tuple("inertias", self.inertias, n)
-            for i, inertia in enumerate(inertias):
-                if inertia <= 0:
-                    raise ConfigError(f"inertias[{i}]: expected an inertia > 0 kg·m², got {inertia!r}")
-            _check_range("inertias", inertias)
+            inertias = _joint_values("inertias", self.inertias, n, gt=0, expected="an inertia > 0 kg·m²")
         rotors = (DEFAULT_ROTOR_INERTIA,) * n if self.rotor_inertias is None else self.rotor_inertias
-        drives = DriveParams(  # the drives' own checks (ranges), after the per-joint counts here
-            _as_float_tuple("gear_ratios", self.gear_ratios, n),
-            _as_float_tuple("viscous_friction", self.viscous_friction, n),
-            _as_float_tuple("rotor_inertias", rotors, n),
+        drives = DriveParams(  # the drives' own checks (signs, ranges), after the per-joint counts here
+            checks.vector("gear_ratios", self.gear_ratios, n),
+            checks.vector("viscous_friction", self.viscous_friction, n),
+            checks.vector("rotor_inertias", rotors, n),
         )
         gears, friction, rotors = drives.gear_ratios, drives.viscous_friction, drives.rotor_inertias
-        from jointlab.schema.core import is_number
-
-        if not is_number(self.gravity):
-            raise ConfigError(f"gravity: expected a number in m/s², got {self.gravity!r}")
-        gravity = float(self.gravity)
-        if not (math.isfinite(gravity) and gravity >= 0):
-            raise ConfigError(f"gravity: expected a finite magnitude >= 0 m/s², got {gravity!r}")
-        if gravity > LIMITS["gravity"][1]:
-            raise ConfigError(f"gravity: expected at most {LIMITS['gravity'][1]:g} m/s², got {gravity!r}")
+        gravity = checks.number("gravity", self.gravity, ge=0, expected="a finite magnitude >= 0 m/s²")
+        checks.number("gravity", gravity, le=LIMITS["gravity"][1], expected=f"at most {LIMITS['gravity'][1]:g} m/s²")
         for name, value in (
             ("masses", masses),
             ("lengths", lengths),
@@ -275,15 +234,13 @@ class ArmParams:
     def from_dict(cls, data: Mapping[str, Any], *, where: str = "arm") -> "ArmParams":
         """Build from a mapping (an experiment file's ``[arm]`` table); unknown keys are refused."""
         if not isinstance(data, Mapping):
-            raise ConfigError(f"{where}: expected a table of arm parameters, got {data!r}")
+            checks.refuse(where, "a table of arm parameters", data)
         names = [f.name for f in dataclasses.fields(cls)]
         unknown = sorted(set(data) - set(names))
         if unknown:
             raise ConfigError(f"{where}.{unknown[0]}: unknown key; expected one of {', '.join(names)}")
-        try:
+        with checks.under(where, sep="."):
             return cls(**dict(data))
-        except ConfigError as exc:
-            raise ConfigError(f"{where}.{exc}") from None
 
 
 @dataclass(frozen=True)
@@ -336,8 +293,7 @@ def perturbation(
 
     n_r, seed = validate_value(AnyWeight, n_r, where="n_r"), validate_value(Seed, seed, where="seed")
     max_draws = validate_value(Count, max_draws, where="max_draws")
-    if on_invalid not in ("redraw", "error"):
-        raise ConfigError(f"on_invalid: expected 'redraw' or 'error', got {on_invalid!r}")
+    checks.choice("on_invalid", on_invalid, ("redraw", "error"), expected="'redraw' or 'error'")
     rng = np.random.default_rng(int(seed))
     m = np.asarray(params.masses)
     length = np.asarray(params.lengths)
