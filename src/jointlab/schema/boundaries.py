@@ -10,7 +10,7 @@ from typing import Annotated, Any, Optional
 
 from pydantic import BeforeValidator, Field, model_validator
 
-from jointlab.schema.core import Doc, FilePath, Name, Number, Numbers, Section, Text, fail, shown
+from jointlab.schema.core import Doc, FilePath, Name, Number, Numbers, Section, Text, fail, non_empty, shown
 from jointlab.schema.sections import MAX_DURATION, PlantTable
 
 #: Most rows of a boundaries file.
@@ -69,11 +69,7 @@ class BoundaryRow(Section):
 
 
 def _rows(value: Any) -> Any:
-    if not isinstance(value, (list, tuple)) or not value:
-        fail(f"expected a non-empty array of tables ([[rows]]), got {shown(value)}")
-    if len(value) > MAX_ROWS:
-        fail(f"expected at most {MAX_ROWS} rows, got {len(value)}")
-    return value
+    return non_empty(value, "a non-empty array of tables ([[rows]])", most=MAX_ROWS, of="rows")
 
 
 class BoundariesFile(Section):

@@ -172,6 +172,16 @@ def at(key: str, check: typing.Callable[[Any], Any], value: Any) -> Any:
         fail(exc.context["message"], key=key)
 
 
+def non_empty(value: Any, what: str, *, most: int, of: str = "values", **key: Any) -> Any:
+    """``value`` if it is a non-empty list (or tuple) of at most ``most`` items; else the error
+    ``expected <what>`` or ``expected at most <most> <of>`` (named at ``key=``, if given)."""
+    if not isinstance(value, (list, tuple)) or not value:
+        fail(f"expected {what}, got {shown(value)}", **key)
+    if len(value) > most:
+        fail(f"expected at most {most} {of}, got {len(value)}", **key)
+    return value
+
+
 def each(items: typing.Iterable[Any], check: typing.Callable[[Any], Any], *, where: str = "") -> tuple[Any, ...]:
     """``check`` of each of ``items``, in order; an error named at ``<where>[i]``."""
     return tuple(at(f"{where}[{i}]", check, item) for i, item in enumerate(items))

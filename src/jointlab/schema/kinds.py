@@ -18,7 +18,7 @@ from pydantic import BeforeValidator, Discriminator, Field, Tag, ValidationInfo,
 
 from jointlab.schema.core import (Choice, Doc, FilePath, Flag, Name, Number, Section, Seed, Strings, Text, Vector,
                                   Whole, at, check_name, check_number, check_seed, check_whole, each, fail, is_number,
-                                  is_whole, resolve_path, shown)
+                                  is_whole, non_empty, resolve_path, shown)
 from jointlab.schema.boundaries import BoundariesFile
 from jointlab.schema.sections import (MAX_DURATION, Arm, Controller, Controllers, Initial, Mismatch, PlantEntry,
                                       PlantTable, PlantValue, Reference, Robot, horizon_problem)
@@ -86,11 +86,7 @@ def Axis(check, what: str) -> Any:
     """A non-empty list of distinct values (each checked at ``[i]``), sorted."""
 
     def parse(value: Any) -> tuple[Any, ...]:
-        if not isinstance(value, (list, tuple)) or not value:
-            fail(f"expected a non-empty list, got {shown(value)}")
-        if len(value) > MAX_AXIS:
-            fail(f"expected at most {MAX_AXIS} values, got {len(value)}")
-        out = each(value, check)
+        out = each(non_empty(value, "a non-empty list", most=MAX_AXIS), check)
         if len(set(out)) != len(out):
             dup = next(v for v in out if out.count(v) > 1)
             fail(f"{dup!r} is given twice; each value once")
@@ -165,10 +161,7 @@ def gain_axis(key: str, value: Any) -> tuple[Any, ...]:
     """The values of the gain axis ``key``: a non-empty list of distinct values, in file order (the
     sweep sorts an axis of numbers); errors name ``grid."<key>"[i]``."""
     where = f'"{key}"'
-    if not isinstance(value, (list, tuple)) or not value:
-        fail(f"expected a non-empty list of gain values, got {shown(value)}", key=where)
-    if len(value) > MAX_AXIS:
-        fail(f"expected at most {MAX_AXIS} values, got {len(value)}", key=where)
+    non_empty(value, "a non-empty list of gain values", most=MAX_AXIS, key=where)
     out, seen = [], []
     for i, item in enumerate(value):
         out.append(at(f"{where}[{i}]", _gain_value, item))
@@ -243,10 +236,7 @@ class Grid(Section):
 
 
 def _plants(value: Any) -> Any:
-    if not isinstance(value, (list, tuple)) or not value:
-        fail(f"expected a non-empty array of tables ([[plants]] with a name each), got {shown(value)}")
-    if len(value) > MAX_PLANTS:
-        fail(f"expected at most {MAX_PLANTS} entries, got {len(value)}")
+    non_empty(value, "a non-empty array of tables ([[plants]] with a name each)", most=MAX_PLANTS, of="entries")
     names = []
     for i, entry in enumerate(value):
         if isinstance(entry, dict) and "name" not in entry:
