@@ -33,16 +33,30 @@ MAX_RUN_BYTES = 8 << 30  # a run's CSV: 1000 s at 1 kHz of a 100-joint arm stays
 _XML_DECLARATIONS = re.compile(rb"<!\s*(DOCTYPE|ENTITY)", re.IGNORECASE)
 
 
+def _unreadable(path: Path, kind: str, exc: BaseException) -> ConfigError:
+    """The one-line refusal of the ``kind`` file at ``path`` that could not be opened, read or
+    decoded (``exc``): missing, a folder, not UTF-8, or the system's reason."""
+    if isinstance(exc, FileNotFoundError):
+        return ConfigError(f"{path}: no such {kind} file")
+    if isinstance(exc, IsADirectoryError):
+        return ConfigError(f"{path}: is a folder; expected a regular {kind} file")
+    if isinstance(exc, UnicodeDecodeError):
+        return ConfigError(f"{path}: the {kind} file is not UTF-8 text (byte {exc.start})")
+    return ConfigError(f"{path}: cannot read the {kind} file: {getattr(exc, 'strerror', None) or exc}")
+
+
+#: What opening or reading a file may raise: the system's errors, and ValueError for a NUL in the path.
+_READ_ERRORS = (OSError, ValueError)
+
+
 def check_input_file(path: str | Path, kind: str, *, max_bytes: int) -> os.stat_result:
     """The ``stat`` of ``path`` if it is a regular file of at most ``max_bytes``; else a one-line
     ConfigError saying what it is instead (missing, a folder, a FIFO or device, too large)."""
     path = Path(path)
     try:
         info = os.stat(path)
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: no such {kind} file") from None
-    except (OSError, ValueError) as exc:  # ValueError: a NUL in the path
-        raise ConfigError(f"{path}: cannot read the {kind} file: {getattr(exc, 'strerror', None) or exc}") from None
+    except _READ_ERRORS as exc:
+        raise _unreadable(path, kind, exc) from None
     _check_stat(path, info, kind, max_bytes)
     return info
 
@@ -53,8 +67,14 @@ def _check_stat(path: Path, info: os.stat_result, kind: str, max_bytes: int) -> 
     if not stat.S_ISREG(info.st_mode):
         what = "a FIFO" if stat.S_ISFIFO(info.st_mode) else "a socket" if stat.S_ISSOCK(info.st_mode) else "a device"
         raise ConfigError(f"{path}: is {what}, not a regular {kind} file")
-    if info.st_size > max_bytes:
-        raise ConfigError(f"{path}: the {kind} file has {info.st_size} bytes; at most {max_bytes} are read")
+    _check_size(path, kind, info.st_size, max_bytes)
+
+
+def _check_size(path: Path, kind: str, size: int, max_bytes: int, *, grew: bool = False) -> None:
+    """Refuse a file of more than ``max_bytes`` (``grew``: found so while reading, after the check)."""
+    if size > max_bytes:
+        raise ConfigError(f"{path}: the {kind} file has {f'more than {max_bytes}' if grew else size} bytes; "
+                          f"at most {max_bytes} are read")
 
 
 def read_input_bytes(path: str | Path, kind: str, *, max_bytes: int) -> bytes:
@@ -64,24 +84,19 @@ def read_input_bytes(path: str | Path, kind: str, *, max_bytes: int) -> bytes:
     path = Path(path)
     try:
         fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0))
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: no such {kind} file") from None
-    except IsADirectoryError:
-        raise ConfigError(f"{path}: is a folder; expected a regular {kind} file") from None
-    except (OSError, ValueError) as exc:
-        raise ConfigError(f"{path}: cannot read the {kind} file: {getattr(exc, 'strerror', None) or exc}") from None
+    except _READ_ERRORS as exc:
+        raise _unreadable(path, kind, exc) from None
     try:
         _check_stat(path, os.fstat(fd), kind, max_bytes)
         with os.fdopen(fd, "rb", closefd=True) as fh:
             fd = -1
             raw = fh.read(max_bytes + 1)
     except OSError as exc:
-        raise ConfigError(f"{path}: cannot read the {kind} file: {exc.strerror or exc}") from None
+        raise _unreadable(path, kind, exc) from None
     finally:
         if fd >= 0:
             os.close(fd)
-    if len(raw) > max_bytes:  # grew since the check
-        raise ConfigError(f"{path}: the {kind} file has more than {max_bytes} bytes; at most {max_bytes} are read")
+    _check_size(path, kind, len(raw), max_bytes, grew=True)  # grew since the check
     return raw
 
 
@@ -91,7 +106,7 @@ def read_input_text(path: str | Path, kind: str, *, max_bytes: int) -> str:
     try:
         return raw.decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise ConfigError(f"{path}: the {kind} file is not UTF-8 text (byte {exc.start})") from None
+        raise _unreadable(Path(path), kind, exc) from None
 
 
 def check_xml_text(where: str, text: str | bytes) -> None:
@@ -127,7 +142,7 @@ def read_toml(path: Path, kind: str) -> tuple[dict[str, Any], bytes]:
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise ConfigError(f"{path}: cannot read the {kind} file: {exc}") from None
+        raise _unreadable(Path(path), kind, exc) from None
     try:
         return tomllib.loads(text), raw
     except tomllib.TOMLDecodeError as exc:

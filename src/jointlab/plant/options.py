@@ -139,15 +139,16 @@ class PlantOptions:
         """Whether the transmission is elastic (a rotor degree of freedom per joint)."""
         return self.joint_stiffness is not None
 
-    def per_joint(self, name: str, n: int) -> "np.ndarray | None":
-        """Field ``name`` as an (n,) array, or None when off; ConfigError when its length is not 1 or n."""
+    def per_joint(self, name: str, n: int, *, where: str = "plant") -> "np.ndarray | None":
+        """Field ``name`` as an (n,) array, or None when off; ConfigError naming ``<where>.<name>``
+        when its length is not 1 or n."""
         import numpy as np
 
         value = getattr(self, name)
         if value is None:
             return None
         if len(value) not in (1, n):
-            raise ConfigError(f"plant.{name}: expected one number or {n} (one per joint), got {len(value)}: {list(value)}")
+            raise ConfigError(f"{where}.{name}: expected one number or {n} (one per joint), got {len(value)}: {list(value)}")
         return np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
 
     @property

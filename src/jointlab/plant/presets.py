@@ -322,8 +322,4 @@ PER_JOINT = ("torque_limit", "speed_limit", "encoder_counts", "coulomb", "joint_
 def check_joints(options: PlantOptions, n: int, *, where: str = "plant") -> None:
     """ConfigError (naming ``where``.key) when a per-joint key has neither one value nor ``n``."""
     for key in PER_JOINT:
-        try:
-            options.per_joint(key, n)
-        except ConfigError as exc:
-            msg = str(exc)
-            raise ConfigError(msg.replace("plant.", f"{where}.", 1) if where != "plant" else msg) from None
+        options.per_joint(key, n, where=where)
