@@ -23,7 +23,8 @@ from jointlab.viz.frames import ArmFrames, FrameStyle, caption_height
 from jointlab.arm.params import ArmParams
 from jointlab.io.runs import load_experiment, load_run
 from jointlab.io.outputs import _umask
-from jointlab.viz.video import frame_times, grid_shape, probe_backend, render_directory, render_grid, render_run
+from jointlab.viz.video import (frame_times, grid_shape, probe_backend, render_directory, render_grid, render_run,
+                                tiled_cell_shape)
 
 ARM = ArmParams()
 BARE = FrameStyle(ghost=False, trail_seconds=0.0, caption=False)
@@ -248,9 +249,45 @@ def test_render_directory(tmp_path: Path) -> None:
     files = render_directory(folder, fps=10, size=(96, 64), progress=False)
     assert [f.name for f in files] == ["pd.mp4", "pp.mp4", "grid.mp4"]
     assert all(f.parent == folder / "videos" for f in files)
-    assert read_video(files[-1])[0]["size"] == (96, 32)  # two cells of half size side by side
+    cell_w, cell_h, _ = tiled_cell_shape((96, 64))
+    assert cell_w == 48 and read_video(files[-1])[0]["size"] == (96, cell_h)  # two cells of half width side by side
     files = render_directory(folder, controllers="pp", fps=10, size=(96, 64), gif=True, progress=False)
     assert [f.name for f in files] == ["pp.gif"]
+
+
+def _halved(frame: np.ndarray) -> np.ndarray:
+    return frame.reshape(frame.shape[0] // 2, 2, frame.shape[1] // 2, 2, 3).mean(axis=(1, 3))
+
+
+def test_a_folders_grid_is_tiled_from_its_runs_own_frames(tmp_path: Path) -> None:
+    """render_directory renders each frame once: the grid's cells are the runs' own video frames
+    halved (to codec noise), under a caption strip sized to the cell; a run that ended early
+    holds its last frame; every video of one arm is framed by one box (one scale)."""
+    from jointlab.viz.video import _shared_boxes
+
+    folder = tmp_path / "exp"
+    write_run(folder, "fbl", duration=0.5)  # moves, ends at 0.5 s
+    write_run(folder, "pd", duration=1.0, moving=False)  # stands still
+    runs = load_experiment(folder)
+    boxes = _shared_boxes(runs)
+    assert boxes["fbl"] == boxes["pd"]
+    files = render_directory(folder, fps=10, size=(192, 128), progress=False)
+    own = {f.stem: read_video(f)[1] for f in files if f.stem != "grid"}
+    meta, grid = read_video(folder / "videos" / "grid.mp4")
+    cell_w, cell_h, strip = tiled_cell_shape((192, 128))
+    top = caption_height(128) // 2
+    assert len(own["fbl"]) == 6 and len(own["pd"]) == 11 and len(grid) == 11
+    assert grid[:, :strip].mean() < 70  # the cells' caption strips: dark, with light text
+    assert grid[:, :strip].max() > 200
+    for k in range(11):
+        for i, name in enumerate(("fbl", "pd")):
+            got = grid[k, strip:cell_h, i * cell_w:(i + 1) * cell_w].astype(float)
+            mine = _halved(own[name][min(k, len(own[name]) - 1)].astype(float))[top:top + cell_h - strip]
+            other = _halved(own["pd" if name == "fbl" else "fbl"][min(k, 5)].astype(float))[top:top + cell_h - strip]
+            off = (np.abs(got - mine).max(axis=2) > 48).mean()  # share of pixels off by more than codec noise
+            assert off < 0.015, (k, name, off)
+            if name == "fbl":  # the moving arm's cell is its own frame (held after its end), not the other's
+                assert (np.abs(got - other).max(axis=2) > 48).mean() > 2 * off
 
 
 def test_render_directory_needs_arm_metadata(tmp_path: Path) -> None:

@@ -58,7 +58,10 @@ def test_robot_videos_render_decode_and_move(tmp_path: Path) -> None:
     diffs = [np.mean(np.abs(frames[k + 1].astype(int) - frames[k].astype(int)).max(axis=2) > 20) for k in range(5)]
     assert min(diffs) > 0.002
     grid = read_video(exp / "videos" / "grid.mp4")
-    assert grid.shape[1:] == (60, 160, 3)  # two cells of size/2 side by side
+    from jointlab.viz.video import tiled_cell_shape
+
+    _, cell_h, _ = tiled_cell_shape((160, 120))
+    assert grid.shape[1:] == (cell_h + cell_h % 2, 160, 3)  # two cells of half width side by side
 
 
 def test_relative_mjcf_path_is_found_beside_the_run(tmp_path: Path) -> None:

@@ -27,11 +27,12 @@ from jointlab.viz.gl import probe_backend
 from jointlab.viz.workers import worker_pool
 from jointlab.io.outputs import publish, temporary_sibling
 from jointlab.errors import ConfigError, RenderError
-from jointlab.viz.frames import ArmFrames, FrameStyle, PlantSource, draw_caption, gl_failure_message, plant_joint_count
+from jointlab.viz.frames import (ArmFrames, FrameStyle, PlantSource, caption_height, draw_caption, gl_failure_message,
+                                 plant_joint_count)
 from jointlab.arm.params import ArmParams
 from jointlab.io.runs import RunData, load_run, load_runs
 
-__all__ = ["probe_backend", "render_run", "render_grid", "render_directory", "frame_times", "check_renderer"]
+__all__ = ["probe_backend", "render_run", "render_grid", "tile_grid", "render_directory", "frame_times", "check_renderer"]
 
 #: Spacing of the tip-trail points [s].
 TRAIL_STEP = 0.02
@@ -102,18 +103,32 @@ def _nearest_rows(t: np.ndarray, times: np.ndarray) -> np.ndarray:
     return np.where(np.abs(times - t[left]) <= np.abs(t[right] - times), left, right)
 
 
+def _shown_rows(run: RunData, times: np.ndarray) -> np.ndarray:
+    """The row each frame time shows: the nearest, or for a run that blew up and ends in
+    non-finite rows, the last finite pose before it (ConfigError if there is none)."""
+    finite = np.isfinite(run.q).all(axis=1)
+    last_finite = np.maximum.accumulate(np.where(finite, np.arange(len(finite)), -1))
+    if last_finite[-1] < 0:
+        raise ConfigError(f"run {run.name!r}: no row with finite joint positions to draw")
+    rows = _nearest_rows(run.t, times)
+    return np.where(last_finite[rows] >= 0, last_finite[rows], int(np.argmax(finite)))
+
+
+def _caption_lines(run: RunData, title: str, row: int, time: float) -> tuple[str, str]:
+    """A frame's caption: ``title``, then the time of the row shown [s] ("ended" once ``time``
+    is past the run's end) and |e| there [rad]."""
+    err = float(np.linalg.norm(run.e[row]))
+    ended = " (ended)" if time > run.t[-1] + 1e-9 else ""
+    return title, f"t {run.t[row]:.3f} s{ended}  |e| {err:.3g} rad"
+
+
 class _Track:
     """What one run shows at each frame time: rows, trail points, caption lines."""
 
     def __init__(self, run: RunData, frames: ArmFrames, times: np.ndarray, *, title: str):
         self.run = run
-        # A run that blew up may end in non-finite rows: show the last finite pose instead.
         finite = np.isfinite(run.q).all(axis=1)
-        last_finite = np.maximum.accumulate(np.where(finite, np.arange(len(finite)), -1))
-        if last_finite[-1] < 0:
-            raise ConfigError(f"run {run.name!r}: no row with finite joint positions to draw")
-        rows = _nearest_rows(run.t, times)
-        self.rows = np.where(last_finite[rows] >= 0, last_finite[rows], int(np.argmax(finite)))
+        self.rows = _shown_rows(run, times)
         self.times = times
         self.title = title if run.complete else f"{title} (incomplete)"
         self.trail_seconds = frames.style.trail_seconds
@@ -133,9 +148,7 @@ class _Track:
             lo = np.searchsorted(self.trail_t, t_row - self.trail_seconds, side="right")
             hi = np.searchsorted(self.trail_t, t_row, side="right")
             trail = np.vstack([self.trail_tip[lo:hi], self.current_tip[k][None]])
-        err = float(np.linalg.norm(self.run.e[row]))
-        ended = " (ended)" if self.times[k] > self.run.t[-1] + 1e-9 else ""
-        lines = (self.title, f"t {t_row:.3f} s{ended}  |e| {err:.3g} rad")
+        lines = _caption_lines(self.run, self.title, row, self.times[k])
         qd = self.run.qd[row]
         return self.run.q[row], (qd if np.isfinite(qd).all() else None), trail, lines
 
@@ -203,6 +216,7 @@ def render_run(
     gif: bool = False,
     progress: bool = True,
     style: FrameStyle = FrameStyle(),
+    box: tuple[float, float, float, float] | None = None,
 ) -> Path:
     """Write a video of ``run`` on the arm ``params`` (the plant's) to ``out_path``; return it.
 
@@ -217,6 +231,9 @@ def render_run(
         gif: write a GIF instead of an MP4.
         progress: show a tqdm bar of frames (only on a terminal).
         style: ghost / trail / caption / shadows switches.
+        box: a planar arm's x-z box to frame (x_min, x_max, z_min, z_max) [m]; default the
+            box the run's links and targets sweep. :func:`render_directory` passes the box of
+            all the folder's runs on that arm, so its videos (and their grid) share one scale.
     Raises:
         ConfigError: bad fps, size or name, or an arm whose joint count differs from the run's.
         RenderError: no GL context, size above the framebuffer, or ffmpeg failure (one line).
@@ -231,7 +248,7 @@ def render_run(
     times = frame_times(float(run.t[0]), float(run.t[-1]), fps)
     with ArmFrames(params, size, style) as frames:
         if frames.planar:  # frame what the arm and its target sweep, not the whole disc of its reach
-            frames.frame_box(frames.motion_box(run.q, run.qd))
+            frames.frame_box(box if box is not None else frames.motion_box(run.q, run.qd))
         track = _Track(run, frames, times, title=title)
         with _AtomicVideo(out, (size[1], size[0]), fps, gif) as sink, _progress(len(times), run.name, progress) as bar:
             for k in range(len(times)):
@@ -311,6 +328,121 @@ def render_grid(
     return out
 
 
+def _halved(frame: np.ndarray) -> np.ndarray:
+    """``frame`` (H, W, 3) uint8 at half its width and height: the rounded mean of each 2x2 block."""
+    a = frame.astype(np.uint16)
+    return ((a[0::2, 0::2] + a[1::2, 0::2] + a[0::2, 1::2] + a[1::2, 1::2] + 2) >> 2).astype(np.uint8)
+
+
+def _decoded(path: Path):
+    """(width, height) and a generator of the frames (H, W, 3) uint8 of the video at ``path``."""
+    import imageio_ffmpeg  # noqa: PLC0415
+
+    gen = imageio_ffmpeg.read_frames(str(path))
+    try:
+        width, height = next(gen)["size"]
+    except Exception as exc:  # noqa: BLE001
+        gen.close()
+        raise RenderError(f"{path}: cannot be read back as a video: {str(exc).strip().splitlines()[:1]}") from None
+
+    def frames():
+        for raw in gen:
+            yield np.frombuffer(raw, np.uint8).reshape(height, width, 3)
+
+    return (int(width), int(height)), gen, frames()
+
+
+def tiled_cell_shape(size: tuple[int, int]) -> tuple[int, int, int]:
+    """(cell width, cell height, cell caption strip) [px] of a grid tiled from videos of ``size``
+    (width, height) by :func:`tile_grid`: half the width; the halved frame below its own caption
+    strip, under a strip sized to the cell (:func:`~jointlab.viz.frames.caption_height` of the
+    cell's height, as a cell :func:`render_grid` renders)."""
+    width, height = size
+    body = height // 2 - caption_height(height) // 2
+    strip = caption_height(height // 2)
+    for _ in range(64):  # the strip grows with the cell's height, which grows with the strip
+        grown = caption_height(body + strip)
+        if grown == strip:
+            break
+        strip = grown
+    return width // 2, body + strip, strip
+
+
+def tile_grid(
+    runs: Mapping[str, RunData],
+    videos: Mapping[str, str | Path],
+    out_path: str | Path,
+    *,
+    fps: float = 30,
+    columns: int | None = None,
+    gif: bool = False,
+    progress: bool = True,
+) -> Path:
+    """Write the grid video of ``runs`` from their own videos, rendering nothing again.
+
+    ``videos``: name -> the file :func:`render_run` wrote for that run at this ``fps`` (with its
+    caption strip; all of one even size W x H). Each frame of each video is decoded once, halved
+    (the mean of each 2x2 block of pixels), its caption strip replaced by one sized to the cell
+    (the run's name, time and |e|, as :func:`render_grid` captions a cell) and tiled. The cells
+    are (W/2) x (:func:`tiled_cell_shape`) [px]: the arm at half the scale of the run's own
+    video, the caption as legible as a rendered cell's. The time base runs from the earliest
+    start to the latest end; a run that ended early holds its last frame ("ended" in its caption).
+    """
+    if not runs:
+        raise ConfigError("runs: expected at least one run, got none")
+    fps = _check_fps(fps)
+    out = _check_out(out_path, gif)
+    missing = [name for name in runs if name not in videos]
+    if missing:
+        raise ConfigError(f"videos: no video for {', '.join(map(repr, missing))}")
+    rows, cols = grid_shape(len(runs), columns)
+    t0 = min(float(r.t[0]) for r in runs.values())
+    times = frame_times(t0, max(float(r.t[-1]) for r in runs.values()), fps)
+    sources, gens = [], []
+    try:
+        size = None
+        for name, run in runs.items():
+            shape, gen, frames = _decoded(Path(videos[name]))
+            gens.append(gen)
+            if size is not None and shape != size:
+                raise RenderError(f"{videos[name]}: {shape[0]}x{shape[1]}, expected {size[0]}x{size[1]} as the other videos")
+            size = shape
+            own = frame_times(float(run.t[0]), float(run.t[-1]), fps)
+            title = name if run.complete else f"{name} (incomplete)"
+            sources.append([run, title, own, _shown_rows(run, own), frames, -1, None])
+        if size[0] % 2 or size[1] % 2:
+            raise RenderError(f"videos: {size[0]}x{size[1]}; tiling needs an even width and height")
+        cell_w, cell_h, strip = tiled_cell_shape(size)
+        top = caption_height(size[1]) // 2
+        width, height = cols * cell_w, rows * cell_h
+        if not gif:  # H.264: an even size, padded with background
+            width, height = width + width % 2, height + height % 2
+        canvas = np.full((height, width, 3), _GRID_BACKGROUND, np.uint8)
+        cell = np.zeros((cell_h, cell_w, 3), np.uint8)
+        with _AtomicVideo(out, (height, width), fps, gif) as sink, _progress(len(times), "grid", progress) as bar:
+            for t in times:
+                for i, source in enumerate(sources):
+                    run, title, own, shown_rows, frames, index, body = source
+                    want = int(np.clip(np.rint((t - own[0]) * fps), 0, len(own) - 1))
+                    while index < want:  # a video shorter than its run's frames holds its last one
+                        frame = next(frames, None)
+                        if frame is None:
+                            want = index
+                            break
+                        index, body = index + 1, _halved(frame)[top:]
+                    source[5], source[6] = index, body
+                    cell[strip:] = body[:cell_h - strip]
+                    r, c = divmod(i, cols)
+                    lines = _caption_lines(run, title, int(shown_rows[max(index, 0)]), float(t))
+                    canvas[r * cell_h:(r + 1) * cell_h, c * cell_w:(c + 1) * cell_w] = draw_caption(cell, lines)
+                sink.add(canvas)
+                bar.update(1)
+    finally:
+        for gen in gens:
+            gen.close()
+    return out
+
+
 def _arm_of(run: RunData) -> PlantSource:
     """The run's plant: its planar ``arm`` parameters, or the MJCF file of its ``robot``."""
     arm = run.metadata.get("arm")
@@ -335,13 +467,19 @@ def _even(v: int) -> int:
     return max(16, v - v % 2)
 
 
-def _render_task(kind: str, csv_paths: list[str], out: str, fps: float, size: tuple[int, int], gif: bool, progress: bool) -> str:
-    """One unit of :func:`render_directory`'s work; runs in this or a child process."""
+def _render_task(kind: str, csv_paths: list[str], out: str, fps: float, size: tuple[int, int], extra,
+                 gif: bool, progress: bool) -> str:
+    """One unit of :func:`render_directory`'s work; runs in this or a child process. ``kind``:
+    "run" (``extra``: the box to frame, or None), "tile" (``extra``: the runs' videos, written by
+    earlier tasks: :func:`tile_grid`) or "grid" (cell by cell: :func:`render_grid`)."""
     runs = {Path(p).stem: load_run(p) for p in csv_paths}
+    if kind == "tile":
+        return str(tile_grid(runs, dict(zip(runs, extra)), out, fps=fps, gif=gif, progress=progress))
     check_renderer()
     if kind == "run":
         (run,) = runs.values()
-        return str(render_run(run, _arm_of(run), out, fps=fps, size=size, gif=gif, progress=progress))
+        return str(render_run(run, _arm_of(run), out, fps=fps, size=size, gif=gif, progress=progress,
+                              box=None if extra is None else tuple(extra)))
     arms = {name: _arm_of(run) for name, run in runs.items()}
     return str(render_grid(runs, arms, out, fps=fps, size_per_cell=size, gif=gif, progress=progress))
 
@@ -360,9 +498,15 @@ def render_directory(
     """Render every run (or ``controllers``) of an experiment folder into ``exp_dir/videos/``.
 
     Writes ``<controller>.mp4`` per run at ``size`` and, with two or more runs and ``grid``,
-    ``grid.mp4`` (cells of size / min(columns, 2), so 2-4 runs give a grid about 2x``size`` wide
-    at most). ``.gif`` instead with ``gif=True``. Each run's plant comes from its JSON:
-    ``arm`` (planar-arm parameters) or ``robot.mjcf`` (an MJCF file). ``jobs`` > 1 renders files in that many spawned processes. Returns the files.
+    ``grid.mp4``: each frame is rendered once, for its run's video, and the grid tiles those
+    frames halved (:func:`tile_grid`, once the runs' videos are written; cells half the width
+    of ``size``, each under a caption strip sized to the cell), so 2-4 runs give a grid about
+    ``size`` wide. A ``size`` whose halves are odd gets a grid rendered cell by cell
+    (:func:`render_grid`, cells of about half the size). With a grid, every planar run on one arm
+    is framed by the box all of them sweep, so the videos and the cells share one scale.
+    ``.gif`` instead with ``gif=True``. Each run's plant comes from its JSON: ``arm``
+    (planar-arm parameters) or ``robot.mjcf`` (an MJCF file). ``jobs`` > 1 renders files in that
+    many spawned processes. Returns the files.
 
     Raises:
         ConfigError: unknown controller names (listing the available ones), bad options, a
@@ -422,15 +566,38 @@ def _video_tasks(exp_dir: Path, *, controllers, fps, size, gif, grid) -> list[tu
     check_renderer()
     suffix = ".gif" if gif else ".mp4"
     out_dir = exp_dir / "videos"
-    tasks = [("run", [str(r.path)], str(out_dir / f"{name}{suffix}"), fps, size) for name, r in runs.items()]
-    if grid and len(runs) > 1:
+    with_grid = grid and len(runs) > 1
+    boxes = _shared_boxes(runs) if with_grid else {}
+    tasks = [("run", [str(r.path)], str(out_dir / f"{name}{suffix}"), fps, size, boxes.get(name)) for name, r in runs.items()]
+    if with_grid:
         _, cols = grid_shape(len(runs))
         scale = min(cols, 2)
         cell = (_even(size[0] // scale), _even(size[1] // scale))
-        tasks.append(("grid", [str(r.path) for r in runs.values()], str(out_dir / f"{GRID_FILE}{suffix}"), fps, cell))
+        grid_out = str(out_dir / f"{GRID_FILE}{suffix}")
+        if (2 * cell[0], 2 * cell[1]) == tuple(size):  # the runs' own frames, halved, are the cells
+            tasks.append(("tile", [str(r.path) for r in runs.values()], grid_out, fps, size, [t[2] for t in tasks]))
+        else:
+            tasks.append(("grid", [str(r.path) for r in runs.values()], grid_out, fps, cell, None))
     weight = {str(r.path): r.duration for r in runs.values()}
-    # rough cost for ordering: duration x cells
-    return [(task, sum(weight[p] for p in task[1])) for task in tasks]
+    # rough cost for ordering: duration x cells (a tiled grid renders nothing)
+    return [(task, 0.1 * sum(weight[p] for p in task[1]) if task[0] == "tile" else sum(weight[p] for p in task[1]))
+            for task in tasks]
+
+
+def _shared_boxes(runs: Mapping[str, RunData]) -> dict[str, tuple[float, float, float, float]]:
+    """The box each planar run of a folder is framed by: the box every run on the same arm sweeps,
+    so that its videos, and the grid's cells, show those runs at one scale."""
+    arms: dict[ArmParams, list[str]] = {}
+    for name, run in runs.items():
+        arm = _arm_of(run)
+        if isinstance(arm, ArmParams):
+            arms.setdefault(arm, []).append(name)
+    boxes = {}
+    for arm, names in arms.items():
+        frames = ArmFrames(arm, (64, 64))  # kinematics only: no renderer is opened
+        box = tuple(float(v) for v in frames.motion_box(*(runs[n].q for n in names), *(runs[n].qd for n in names)))
+        boxes.update({n: box for n in names})
+    return boxes
 
 
 def _run_tasks(weighted: list[tuple], *, jobs: int, gif: bool, progress: bool) -> list[Path]:
@@ -442,14 +609,24 @@ def _run_tasks(weighted: list[tuple], *, jobs: int, gif: bool, progress: bool) -
     folders = sorted({str(Path(task[2]).parent) for task in tasks})
     # An interrupt (SIGINT, SIGTERM) or a failed video stops the pool at once: queued videos are
     # cancelled, running ones terminated and their temporary files removed (worker_pool).
+    # a tiled grid waits for the videos it is made of
+    waiting = [i for i in order if tasks[i][0] == "tile"]
     with worker_pool(min(jobs, len(tasks)), cleanup=folders) as pool:
-        futures = {pool.submit(_render_task, *tasks[i], gif, False): i for i in order}
+        running = {pool.submit(_render_task, *tasks[i], gif, False): i for i in order if i not in waiting}
+        finished: set[str] = set()
         from tqdm import tqdm  # noqa: PLC0415
 
         with tqdm(total=len(tasks), desc="videos", unit="file", disable=not progress or not sys.stderr.isatty()) as bar:
-            for future in concurrent.futures.as_completed(futures):
-                results[futures[future]] = Path(future.result())
-                bar.update(1)
+            while running:
+                done, _ = concurrent.futures.wait(running, return_when=concurrent.futures.FIRST_COMPLETED)
+                for future in done:
+                    i = running.pop(future)
+                    results[i] = Path(future.result())
+                    finished.add(tasks[i][2])
+                    bar.update(1)
+                for i in [i for i in waiting if all(src in finished for src in tasks[i][5])]:
+                    waiting.remove(i)
+                    running[pool.submit(_render_task, *tasks[i], gif, False)] = i
     return [results[i] for i in range(len(tasks))]
 
 
