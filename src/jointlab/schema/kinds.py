@@ -148,7 +148,7 @@ def _gain_value(value: Any) -> Any:
         if len(value) > MAX_AXIS:
             fail(f"expected a number, a string or a list of numbers, got a list of {len(value)} values")
         for item in value:
-            if not isinstance(item, (list, tuple)) and not (is_number(item) and not isinstance(item, bool)):
+            if not isinstance(item, (list, tuple)) and not is_number(item):
                 fail(f"expected a number, a string or a list of numbers (one per joint), got {shown(value)}")
             _gain_value(item)
         return value
@@ -176,7 +176,7 @@ def _frozen(value: Any) -> Any:
     """``value`` with lists as tuples and numbers as floats (1 and 1.0 are one gain)."""
     if isinstance(value, (list, tuple)):
         return tuple(_frozen(v) for v in value)
-    return float(value) if is_number(value) and not isinstance(value, bool) else value
+    return float(value) if is_number(value) else value
 
 
 class Grid(Section):

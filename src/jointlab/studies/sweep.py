@@ -56,6 +56,7 @@ import numpy as np
 
 from jointlab.plant.options import PlantOptions
 from jointlab.plant.presets import plant_options
+from jointlab.checks import is_number
 from jointlab.errors import ConfigError, ModelError
 from jointlab.experiments.files import Experiment, Mismatch, load_experiment
 from jointlab.io.validate import read_toml
@@ -286,7 +287,7 @@ def parse_sweep(data: Mapping[str, Any], *, source: Path | None = None, fingerpr
 
 
 def _numbers_only(values: tuple[Any, ...]) -> bool:
-    return all(isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool) for v in values)
+    return all(is_number(v) for v in values)
 
 
 def _gain_axes(axes: tuple[tuple[str, tuple[Any, ...]], ...], exps: list[Experiment], labels: tuple[tuple[str, ...], ...],
@@ -368,7 +369,7 @@ def _gain_axes(axes: tuple[tuple[str, tuple[Any, ...]], ...], exps: list[Experim
 def gain_cell(value: Any) -> Any:
     """A gain value as a cell of the table: a number as a float, anything else (a per-joint list,
     poles, a string) as its JSON text, CSV-quoted."""
-    if isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool):
+    if is_number(value):
         return float(value)
     text = gain_text(value)
     return '"' + text.replace('"', '""') + '"'
@@ -376,7 +377,7 @@ def gain_cell(value: Any) -> Any:
 
 def gain_text(value: Any) -> str:
     """A gain value as text (what :func:`read_results` gives back for a cell that is not a number)."""
-    if isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool):
+    if is_number(value):
         return f"{float(value):g}"
     return json.dumps(value)
 

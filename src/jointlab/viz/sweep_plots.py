@@ -29,6 +29,7 @@ from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
 
+from jointlab.checks import is_number
 from jointlab.viz.plots import colour_for, fitted_title, new_figure, save_figure
 from jointlab.studies.sweep import Sweep, gain_text, read_results
 
@@ -267,7 +268,7 @@ def plant_heatmap(cols: dict[str, list[Any]], experiments: Sequence[str], plants
 
 
 def _is_number(value: Any) -> bool:
-    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
+    return is_number(value)
 
 
 def _matches(column: list[Any], value: Any) -> np.ndarray:
