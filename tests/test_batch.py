@@ -276,3 +276,36 @@ def test_bad_options_of_the_entry_point_are_one_line(arm, model, kwargs, message
         simulate(Plant.from_params(arm), ctrl, Constant((0.0, 0.0)), **args)
     with pytest.raises(ConfigError, match=r"^controllers: expected a Controller or a sequence of them, got str$"):
         simulate(Plant.from_params(arm), "pd", Constant((0.0, 0.0)), duration=0.01, q0=np.zeros(2))
+
+
+def test_a_member_whose_state_mujoco_resets_stops_as_its_single_run(arm, model):
+    """MuJoCo resets a state it finds bad (here a velocity beyond its bound) and counts a warning,
+    without raising, in a batch as in mj_step: the member stops, named as its single run is, and
+    the others go on; before, a batch member was reset and ran on, "complete"."""
+    zero = make_controller("zero", None, model, dt=DT)
+    ok = make_controller("pd", GAINS["pd"], model, dt=DT)
+    dq0 = np.array([[0.0, 0.0], [1e11, 0.0], [0.0, 0.0]])
+    args = dict(duration=0.2, q0=np.zeros(2), max_speed=float("inf"))
+    res = simulate(Plant.from_params(arm), [ok, zero, ok], Constant((0.1, 0.1)), dq0=dq0, **args)
+    lone = simulate(Plant.from_params(arm), zero, Constant((0.1, 0.1)), dq0=dq0[1], **args)[0]
+    assert not lone.complete and lone.failure_kind.startswith("mujoco_bad") and "mjWARN_BAD" in lone.failure
+    assert res.complete.tolist() == [True, False, True]
+    assert_same(lone, res[1])
+    assert_same(simulate(Plant.from_params(arm), ok, Constant((0.1, 0.1)), dq0=dq0[0], **args)[0], res[2])
+
+
+def test_on_the_ladders_half_millisecond_elastic_rung_a_reset_fbl_run_stops_in_a_batch_too(arm, model):
+    """The realism ladder's 0.5 ms elastic rung (1e5 N·m/rad springs, RK4 in 2 substeps): fbl's
+    regulation asks for accelerations MuJoCo resets (mjWARN_BADQACC) at once; pd runs on."""
+    from jointlab.plant.options import PlantOptions
+
+    opts = PlantOptions(control_period=5e-4, integrator="RK4", substeps=2, joint_stiffness=(1e5,), joint_damping=(12.6491,))
+    dt = opts.control_period
+    ctrls = [make_controller("fbl", GAINS["fbl"], model, dt=dt), make_controller("pd", GAINS["pd"], model, dt=dt)]
+    goal, args = Constant((np.pi / 2, -np.pi / 2)), dict(duration=0.1, q0=np.zeros(2))
+    res = simulate(Plant.from_params(arm, options=opts), ctrls, goal, **args)
+    for i, c in enumerate(ctrls):
+        alone = simulate(Plant.from_params(arm, options=opts), make_controller(c.name, GAINS[c.name], model, dt=dt), goal,
+                         **args)[0]
+        assert_same(alone, res[i])
+    assert res.failure_kinds == ["mujoco_badqacc", None]

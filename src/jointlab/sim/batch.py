@@ -26,15 +26,18 @@ from jointlab.sim.metrics import RunMetrics, metrics_from_sums, outside_band, ro
 
 # --- the plant side -----------------------------------------------------------------------------
 class BatchDriver:
-    """``nsim`` MuJoCo simulations stepped together by ``mujoco.batch.Batch`` (the interface of
-    :class:`jointlab.sim.loop.SingleDriver`)."""
+    """``nsim`` MuJoCo simulations of ``model`` stepped together by ``mujoco.batch.Batch`` (the
+    interface of :class:`jointlab.sim.loop.SingleDriver`)."""
 
-    def __init__(self, batch: Any, substeps: int = 1):
+    def __init__(self, batch: Any, model: mujoco.MjModel, substeps: int = 1):
         from mujoco.batch import SimulationError
 
         self.batch, self.substeps = batch, substeps
         self.qpos, self.qvel, self.ctrl = batch.bind("qpos"), batch.bind("qvel"), batch.bind("ctrl")
         self.StepError = SimulationError
+        self._data = mujoco.MjData(model)  # one simulation's state, read back for its warning counters
+        self._warnings = [(i, mujoco.mjtWarning(i).name) for i in range(len(self._data.warning))]
+        self._counts = np.zeros((batch.nsim, len(self._warnings)), dtype=np.int64)
 
     def step_all(self) -> None:
         """Advance every simulation one control period (``substeps`` MuJoCo steps)."""
@@ -48,9 +51,24 @@ class BatchDriver:
         """{simulation: MuJoCo's message} for the simulations a step refused."""
         return {int(i): self.batch.error(int(i)) for i in exc.ids}
 
-    def alarms(self) -> list[str]:
-        """The batch reports a refused step by raising (``StepError``), not by warnings: none."""
-        return []
+    def alarms(self, live: np.ndarray) -> dict[int, list[str]]:
+        """{simulation: the MuJoCo warnings (``mjWARN_...``) that fired since the last call} for the
+        ``live`` simulations (B,) bool: as ``mj_step`` does for one MjData, a step of the batch
+        zeroes a bad control and resets the state after a bad acceleration without raising, and
+        counts it in that simulation's warnings (read back with ``Batch.get_data``)."""
+        fired: dict[int, list[str]] = {}
+        data, counts = self._data, self._counts
+        for sim in np.flatnonzero(live):
+            self.batch.get_data(int(sim), data)
+            names = []
+            for j, (i, name) in enumerate(self._warnings):
+                count = data.warning[i].number
+                if count != counts[sim, j]:
+                    counts[sim, j] = count
+                    names.append(name)
+            if names:
+                fired[int(sim)] = names
+        return fired
 
 
 # --- running sums instead of rows ---------------------------------------------------------------
@@ -152,15 +170,3 @@ def make_batch(model: Plant | mujoco.MjModel, nsim: int, nthread: int, plant_fie
         batch.bind("qvel")[:] = dq0
     batch.forward()
     return batch, gear
-
-
-def simulate_batch(model, controllers, reference, **options):  # transitional: callers move to jointlab.sim.simulate
-    from jointlab.sim.entry import simulate
-
-    return simulate(model, list(controllers), reference, **options)
-
-
-def simulate_batch_summary(model, controllers, reference, **options):  # transitional
-    from jointlab.sim.entry import simulate
-
-    return simulate(model, list(controllers), reference, keep="summaries", **options).summaries()

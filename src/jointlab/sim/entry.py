@@ -195,7 +195,8 @@ def _driver(case: _Case) -> tuple[Any, np.ndarray, Chain]:
         gear = np.asarray(model.model.actuator_gear[:, 0], dtype=float)[None].copy()
     else:
         batch, gear = make_batch(model, nsim, case.nthread, case.plant_fields, case.q0, case.dq0)
-        driver = BatchDriver(batch, model.substeps if isinstance(model, Plant) else 1)
+        driver = BatchDriver(batch, model.model if isinstance(model, Plant) else model,
+                             model.substeps if isinstance(model, Plant) else 1)
     if isinstance(model, Plant):
         chain = plant_chain(model, nsim, case.noise_keys)
     else:

@@ -139,8 +139,9 @@ class SingleDriver:
 
     Drivers expose (B, nq), (B, nv), (B, n) views ``qpos``, ``qvel``, ``ctrl``; ``step_all()`` and
     ``step(ids)`` advance every or some simulations one period, raising ``StepError`` for
-    simulations MuJoCo refused (``errors_of`` maps it to {simulation: message}); ``alarms()`` names
-    the MuJoCo warnings that fired since the last call. One period is ``plant.substeps`` MuJoCo steps.
+    simulations MuJoCo refused (``errors_of`` maps it to {simulation: message}); ``alarms(live)``
+    maps each running simulation whose MuJoCo warnings fired since the last call to their names.
+    One period is ``plant.substeps`` MuJoCo steps.
     """
 
     StepError = _NeverRaised
@@ -163,16 +164,17 @@ class SingleDriver:
     def errors_of(self, exc: Exception) -> dict[int, str]:  # pragma: no cover - never raised
         return {}
 
-    def alarms(self) -> list[str]:
-        """The MuJoCo warnings (``mjWARN_...``) that fired since the last call: MuJoCo zeroes a bad
-        control and resets the state after a bad position, velocity or acceleration, silently."""
+    def alarms(self, live: np.ndarray) -> dict[int, list[str]]:
+        """{0: the MuJoCo warnings (``mjWARN_...``) that fired since the last call}, or {} when
+        none did (``live``: the (1,) running flag): MuJoCo zeroes a bad control and resets the
+        state after a bad position, velocity or acceleration, silently."""
         fired = []
         for j, (i, name) in enumerate(self._warnings):
             count = self.data.warning[i].number
             if count != self._counts[j]:
                 self._counts[j] = count
                 fired.append(name)
-        return fired
+        return {0: fired} if fired and live[0] else {}
 
 
 # --- the rows kept ----------------------------------------------------------------------------
@@ -441,10 +443,11 @@ def _check_block(loop: _Loop, logged: np.ndarray, start: int, n: int, max_speed:
     Bad rows: a state not finite or faster than ``max_speed`` ("diverged"), a controller that
     raised ("controller_error"), a torque not finite ("nonfinite_torque") or beyond what MuJoCo
     accepts ("mujoco_badctrl": MuJoCo would have zeroed it), and any other MuJoCo warning the
-    driver reports (at the block's first row: MuJoCo reset the state somewhere in the block).
+    driver reports for a simulation (at the block's first row: MuJoCo reset its state somewhere in
+    the block).
     """
     X, U = logged[:, :, segments[0]], logged[:, :, segments[1]]
-    alarms, pending = loop.driver.alarms(), loop.pending
+    alarms, pending = loop.driver.alarms(loop.live), loop.pending
     if not pending and not alarms:  # the common case, in a few calls: every row fine (NaN fails each test)
         if (np.abs(X[:, :, n:]).max() <= max_speed and np.abs(U).max() <= MUJOCO_MAX_CONTROL
                 and math.isfinite(X.sum()) and math.isfinite(U.sum())):
@@ -474,15 +477,17 @@ def _check_block(loop: _Loop, logged: np.ndarray, start: int, n: int, max_speed:
             why = (f"controller {names[i]} commanded a torque beyond MuJoCo's bound (|u| > {MUJOCO_MAX_CONTROL:g} N·m), "
                    "which MuJoCo zeroes (mjWARN_BADCTRL)")
         loop.stop(i, row, kind, why)
-    if events:  # a located bad control explains mjWARN_BADCTRL
-        alarms = [a for a in alarms if a != "mjWARN_BADCTRL"]
-    if alarms:
-        k = start + X.shape[0] - 1
-        for i in np.flatnonzero(loop.live):
-            loop.stop(int(i), start, warning_kind(alarms[0]),
-                      f"MuJoCo warned {', '.join(alarms)} (between steps {start} and {k}: it zeroes a bad control "
+    warned = False
+    k = start + X.shape[0] - 1
+    for i, fired in sorted(alarms.items()):
+        if i in events:  # a located bad control explains mjWARN_BADCTRL
+            fired = [a for a in fired if a != "mjWARN_BADCTRL"]
+        if fired and loop.live[i]:
+            warned = True
+            loop.stop(i, start, warning_kind(fired[0]),
+                      f"MuJoCo warned {', '.join(fired)} (between steps {start} and {k}: it zeroes a bad control "
                       "and resets the state after a bad position, velocity or acceleration)")
-    return bool(events) or bool(alarms)
+    return bool(events) or warned
 
 
 # --- what the entry point checks and builds ----------------------------------------------------------
@@ -536,9 +541,3 @@ def check_noise_key(key: Any, where: str = "noise_key") -> int | None:
     if key is not None and (isinstance(key, bool) or not isinstance(key, (int, np.integer)) or key < 0):
         raise ConfigError(f"{where}: expected a whole number >= 0 or None, got {key!r}")
     return None if key is None else int(key)
-
-
-def simulate(plant, controller, reference, *, noise_key=None, **options):  # transitional: callers move to jointlab.sim.simulate
-    from jointlab.sim.entry import simulate as entry
-
-    return entry(plant, controller, reference, noise_keys=None if noise_key is None else [noise_key], **options)[0]
