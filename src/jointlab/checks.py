@@ -114,7 +114,7 @@ def instance(where: str, value: Any, kind: type | tuple[type, ...], what: str | 
     """``value`` if it is an instance of ``kind``; else ``expected <what>, got <its type's name>``."""
     if not isinstance(value, kind):
         kinds = kind if isinstance(kind, tuple) else (kind,)
-        what = what or " or ".join(("an " if k.__name__[0] in "AEIOU" else "a ") + k.__name__ for k in kinds)
+        what = what or " or ".join(("an " if k.__name__[0] in "AEIOUaeiou" else "a ") + k.__name__ for k in kinds)
         refuse(where, what, type(value).__name__, show=False)
     return value
 
