@@ -164,7 +164,8 @@ class Run:
     type : str
         Its class's ``name`` (``"fbl"``, or a user class's own).
     trajectory : jointlab.sim.loop.Trajectory
-        Every logged array; the shortcuts below are views of it.
+        Every logged array (the run's member of the :class:`jointlab.sim.Runs` that
+        :func:`jointlab.sim.simulate` returns); the shortcuts below are views of it.
     metrics : dict
         rms_e1..n, max_error, final_error [rad], settling_time [s], effort [N²·m²·s],
         peak_torque [N·m], complete, failure.
