@@ -106,7 +106,45 @@ def test_the_ladders_verdicts_from_a_fresh_sweep(ladder):
     preds = elastic_predictions(sweep)
     agree = sum((p.spectral_radius < 1.0) == p.measured_stable for p in preds)
     assert {p.plant for p in preds} == {"elastic_joints", "elastic_joints_0.5ms"}  # the linear model's plants
-    assert len(preds) == 64 and agree >= 0.9 * len(preds)
+    assert len(preds) == 80 and agree >= 0.9 * len(preds)
+
+
+@pytest.mark.slow
+def test_the_k_r_100_drive_loosens_the_elastic_rung_s_sampled_data_bound(ladder):
+    """On an elastic plant the controller reads the rotor, and a sampled velocity loop on the rotor's
+    inertia J = K_r²J_m is stable only while k_d·dt/J < 2 (k_d joint side). The report's drive (K_r = 4,
+    J_m = 1e-2 kg m²) has J = 0.16 kg m², 320 N m s/rad at 1 ms; the K_r = 100 drive (J_m = 6e-5 kg m²)
+    0.6 kg m², 1200 N m s/rad. pp's velocity gain on joint 1, designed on each drive with the same poles,
+    is ≈ (M̄_11 + J)·24 1/s ≈ 400 N m s/rad: above the first bound, below the second. So pp (and pp_dr,
+    the same gains) must diverge on the K_r = 4 drive's elastic regulation and not on the K_r = 100
+    drive's, and no controller may diverge on the heavier rotor that does not on the lighter one."""
+    from jointlab.control import make_controller
+    from jointlab.model.pinocchio_model import ControllerModel
+    from jointlab.studies.sweep import load_sweep, read_results
+
+    sweep = load_sweep(REPO / "experiments" / "realism_ladder.toml")
+    exps = {e.name: e for e in sweep.experiments}
+    dt = 1e-3
+    bound, kd = {}, {}
+    for name in ("regulation", "regulation_kr100"):
+        arm = exps[name].arm
+        gear = arm.gear_ratios[0]
+        bound[name] = 2 * gear**2 * arm.rotor_inertias[0] / dt
+        pp = next(c for c in exps[name].controllers if c.label == "pp")
+        ctrl = make_controller(pp.type, pp.gains, ControllerModel.from_params(arm), dt=dt)
+        kd[name] = float(ctrl.K[0, arm.n]) * gear**2  # motor-side gain on q̇_m, seen at the joint
+    assert bound["regulation"] == pytest.approx(320.0) and bound["regulation_kr100"] == pytest.approx(1200.0)
+    assert bound["regulation"] < kd["regulation"] and kd["regulation_kr100"] < bound["regulation_kr100"]
+    cols = read_results(ladder / "results.csv")
+    rows = [dict(zip(cols, values)) for values in zip(*cols.values())]
+
+    def stopped(exp, plant):
+        return {r["controller"] for r in rows if r["experiment"] == exp and r["plant"] == plant and not r["complete"]}
+
+    assert not stopped("regulation_kr100", "ideal")
+    light, heavy = stopped("regulation", "elastic_joints"), stopped("regulation_kr100", "elastic_joints")
+    assert {"pp", "pp_dr"} <= light and not {"pp", "pp_dr"} & heavy
+    assert heavy < light
 
 
 def test_a_second_drive_on_the_same_arm_is_its_own_arm_with_its_own_reference():

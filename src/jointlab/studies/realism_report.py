@@ -415,7 +415,7 @@ def drives_markdown(drives: Sequence[Drive], columns: Mapping[str, Sequence[Any]
                       "grows with the reflected inertia. Below, each drive's nominal regulation tasks on each elastic "
                       "plant: the controllers the linear sampled-data loop predicts unstable (ρ ≥ 1), those whose run "
                       "stopped early on MuJoCo, and those that met the tolerance (results.csv).")
-        other = sorted({p for d in group if d is not group[0] for p in d.motor_bound})
+        other = list(dict.fromkeys(p for d in group[1:] for p in d.motor_bound))
         if other:
             lines[-1] += (" The motor keys of the presets (torque and speed limits, encoder) are written for the report's "
                           f"motor: on {', '.join(f'`{p}`' for p in other)} the other drives run with that motor's limits, "
@@ -430,6 +430,7 @@ def drives_markdown(drives: Sequence[Drive], columns: Mapping[str, Sequence[Any]
                 stopped = sorted({str(r["controller"]) for r in mine if not r["complete"]})
                 met = sorted({str(r["controller"]) for r in mine if _meets(r, tolerance)})
                 show = lambda xs: ", ".join(xs) if xs else "none"  # noqa: E731
+                predicted = show(unstable) if preds else "— (the linear model does not hold this plant)"
                 lines.append(f"| `{plant}` | {dt * 1e3:g} | {d.label} | {d.reflected:.3g} | {2 * d.reflected / dt:.3g} | "
-                             f"{show(unstable)} | {show(stopped)} | {show(met)} |")
+                             f"{predicted} | {show(stopped)} | {show(met)} |")
     return lines
