@@ -16,6 +16,7 @@ from jointlab.viz import gl as _gl
 
 import concurrent.futures
 import functools
+import logging
 import math
 import sys
 from pathlib import Path
@@ -328,28 +329,37 @@ def render_grid(
     return out
 
 
-def _halved(frame: np.ndarray) -> np.ndarray:
-    """``frame`` (H, W, 3) uint8 at half its width and height: the rounded mean of each 2x2 block."""
-    a = frame.astype(np.uint16)
-    return ((a[0::2, 0::2] + a[1::2, 0::2] + a[0::2, 1::2] + a[1::2, 1::2] + 2) >> 2).astype(np.uint8)
+class _SizeNote(logging.Filter):
+    """Drops imageio-ffmpeg's warning that the frames read are smaller than the source: asked for."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return "is different from the source frame size" not in record.getMessage()
 
 
-def _decoded(path: Path):
-    """(width, height) and a generator of the frames (H, W, 3) uint8 of the video at ``path``."""
+def _decoded_halves(path: Path):
+    """(width, height) of the video at ``path`` and a generator of its frames at half that width
+    and height, (H/2, W/2, 3) uint8: ffmpeg decodes and halves them (the ``area`` filter: the mean
+    of each 2x2 block), so only a quarter of the pixels cross the pipe."""
     import imageio_ffmpeg  # noqa: PLC0415
 
-    gen = imageio_ffmpeg.read_frames(str(path))
+    gen = imageio_ffmpeg.read_frames(str(path), output_params=["-vf", "scale=iw/2:ih/2:flags=area"])
+    note = _SizeNote()
+    logger = logging.getLogger("imageio_ffmpeg")
+    logger.addFilter(note)
     try:
-        width, height = next(gen)["size"]
+        meta = next(gen)
     except Exception as exc:  # noqa: BLE001
         gen.close()
-        raise RenderError(f"{path}: cannot be read back as a video: {str(exc).strip().splitlines()[:1]}") from None
+        raise RenderError(f"{path}: cannot be read back as a video: {(str(exc).strip().splitlines() or ['?'])[0]}") from None
+    finally:
+        logger.removeFilter(note)
+    width, height = meta["size"]
 
     def frames():
         for raw in gen:
             yield np.frombuffer(raw, np.uint8).reshape(height, width, 3)
 
-    return (int(width), int(height)), gen, frames()
+    return tuple(int(v) for v in meta["source_size"]), gen, frames()
 
 
 def tiled_cell_shape(size: tuple[int, int]) -> tuple[int, int, int]:
@@ -381,8 +391,8 @@ def tile_grid(
     """Write the grid video of ``runs`` from their own videos, rendering nothing again.
 
     ``videos``: name -> the file :func:`render_run` wrote for that run at this ``fps`` (with its
-    caption strip; all of one even size W x H). Each frame of each video is decoded once, halved
-    (the mean of each 2x2 block of pixels), its caption strip replaced by one sized to the cell
+    caption strip; all of one even size W x H). Each frame of each video is decoded once and
+    halved by ffmpeg (the mean of each 2x2 block of pixels), its caption strip replaced by one sized to the cell
     (the run's name, time and |e|, as :func:`render_grid` captions a cell) and tiled. The cells
     are (W/2) x (:func:`tiled_cell_shape`) [px]: the arm at half the scale of the run's own
     video, the caption as legible as a rendered cell's. The time base runs from the earliest
@@ -402,7 +412,7 @@ def tile_grid(
     try:
         size = None
         for name, run in runs.items():
-            shape, gen, frames = _decoded(Path(videos[name]))
+            shape, gen, frames = _decoded_halves(Path(videos[name]))
             gens.append(gen)
             if size is not None and shape != size:
                 raise RenderError(f"{videos[name]}: {shape[0]}x{shape[1]}, expected {size[0]}x{size[1]} as the other videos")
@@ -429,7 +439,7 @@ def tile_grid(
                         if frame is None:
                             want = index
                             break
-                        index, body = index + 1, _halved(frame)[top:]
+                        index, body = index + 1, frame[top:]
                     source[5], source[6] = index, body
                     cell[strip:] = body[:cell_h - strip]
                     r, c = divmod(i, cols)
