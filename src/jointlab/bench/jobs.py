@@ -358,8 +358,9 @@ def _video_target(tmp: str, *, quick: bool, no_video: dict, jobs: list[dict]) ->
                   "frames": base["frames"], "seconds": base["wall_s"], "frames_per_s": base_fps,
                   **({"errors": base["errors"]} if base["errors"] else {})},
         profile=(f"{frames} frames in {files} files in {seconds:.1f} s; jointlab draws a ghost at q_d, the tip trail and "
-                 f"a caption on each frame, and renders each of its {len(grids)} grid videos cell by cell (one render "
-                 "per run and frame, where the baseline renders a grid frame once at its size)") if files else "no video was written",
+                 f"a caption on each frame; its {len(grids)} grid videos render nothing again (each tiles its runs' own "
+                 "frames, decoded at half size, under the cells' captions), where the baseline renders a grid frame once "
+                 "at its size") if files else "no video was written",
         note=f"{note}; {definition}; the grid videos' frames ({', '.join(sizes)}) are counted one each on both sides")
 
 
