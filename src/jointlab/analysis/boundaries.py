@@ -20,6 +20,7 @@ from typing import Any, Callable, Iterator, Sequence
 import mujoco
 import numpy as np
 
+from jointlab import checks
 from jointlab.analysis.linear import linear_loop, rest_point
 from jointlab.analysis.stability import Stability, stability
 from jointlab.control.base import Controller
@@ -228,8 +229,8 @@ def _range(f: Feature, lo: float | None, hi: float | None) -> tuple[float, float
     lo = f.default_range[0] if lo is None else lo
     hi = f.default_range[1] if hi is None else hi
     for key, v in (("lo", lo), ("hi", hi)):
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0 or (v == 0 and not f.integer):
-            raise ConfigError(f"{f.name}.{key}: expected a finite value {'>= 0' if f.integer else '> 0'} {f.unit}, got {v!r}")
+        checks.number(f"{f.name}.{key}", v, ge=0 if f.integer else None, gt=None if f.integer else 0,
+                      expected=f"a finite value {'>= 0' if f.integer else '> 0'} {f.unit}")
     if lo >= hi:
         raise ConfigError(f"{f.name}: expected lo < hi, got lo = {lo!r}, hi = {hi!r}")
     return float(lo), float(hi)

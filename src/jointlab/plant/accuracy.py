@@ -23,6 +23,8 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from jointlab import checks
+
 #: The first periods re-integrated (the largest accelerations are at the start of a step response).
 FIRST_PERIODS = 20
 #: Then every EVERY-th period.
@@ -73,8 +75,7 @@ def integration_error(plant: Any, traj: Any, *, refine: int = REFINE, first: int
     None when the run has fewer than two rows or its logged rows are not finite (a diverged run's
     last rows): there is then no period to re-integrate.
     """
-    if isinstance(refine, bool) or not (isinstance(refine, int) and refine >= 1):
-        raise ValueError(f"refine: expected an integer >= 1, got {refine!r}")
+    refine = checks.whole("refine", refine, lo=1, expected="an integer >= 1")
     rows = traj.t.shape[0]
     ks = sampled_periods(rows, first=first, every=every)
     finite = np.isfinite(traj.q).all(axis=1) & np.isfinite(traj.dq).all(axis=1) & np.isfinite(traj.u).all(axis=1)
