@@ -181,3 +181,12 @@ def test_the_drives_section_sets_each_drive_s_bound_beside_its_runs():
     assert "K_r = 4 is the report's drive, unlike real arms of this size" in text
     assert "`rough`" in text  # the rungs whose motor keys are the report's motor's are named
     assert drives_markdown([], table, preds, tolerance=0.01) == []
+
+
+def test_a_run_stopped_at_its_first_step_stays_with_its_arm():
+    """A run MuJoCo stops at t = 0 has no finite per-joint figure: its arm is its experiment's."""
+    rows = ROWS[:12] + [_row("reg", "spring", "c", NAN, complete=False, rms=NAN, fail_time=0.0, failure="mujoco_badqacc"),
+                        _row("reg", "ideal", "c", 1e-3)]
+    vs = {(v.arm, v.plant, v.controller): v for v in verdicts(_table(rows), tolerance=0.01, plants=["ideal", "rough", "spring"])}
+    assert {v[0] for v in vs} == {"2R"}
+    assert vs[("2R", "spring", "c")].verdict == "diverges"

@@ -79,11 +79,16 @@ def _gear(row: Mapping[str, Any]) -> float | None:
 
 def arm_labels(rows: Sequence[Mapping[str, Any]]) -> list[str]:
     """Each row's arm: ``"<n>R"``, or ``"<n>R, K_r = <gear>"`` when its gear ratio differs from the
-    first row's of the same joint count (a second drive on the same arm)."""
+    first row's of the same joint count (a second drive on the same arm). The joint count is the
+    experiment's: the most finite ``rms_e<i>`` columns over its rows (a run stopped at its first
+    step has none)."""
+    joints: dict[Any, int] = {}
+    for row in rows:
+        joints[row["experiment"]] = max(joints.get(row["experiment"], 0), _joints(row))
     first: dict[int, float | None] = {}
     out = []
     for row in rows:
-        n, gear = _joints(row), _gear(row)
+        n, gear = joints[row["experiment"]], _gear(row)
         first.setdefault(n, gear)
         same = gear is None or first[n] is None or gear == first[n]
         out.append(f"{n}R" if same else f"{n}R, K_r = {gear:g}")
