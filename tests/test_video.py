@@ -308,3 +308,36 @@ def test_render_directory_parallel_matches_serial(tmp_path: Path) -> None:
     assert [f.name for f in parallel] == list(serial)
     for f in parallel:
         np.testing.assert_array_equal(read_video(f)[1], serial[f.name])
+
+
+def _caption_reference(frame: np.ndarray, lines: tuple[str, ...]) -> np.ndarray:
+    """The caption drawn as it was, with Pillow on the whole frame (the fast path draws the strip
+    only, from a cached strip holding the first line)."""
+    from PIL import Image, ImageDraw
+
+    from jointlab.viz.frames import CAPTION_MIN_PX, _caption_px, _font
+
+    h, w = frame.shape[:2]
+    px, strip = _caption_px(h), caption_height(h)
+    image = Image.fromarray(frame)
+    draw = ImageDraw.Draw(image)
+    draw.rectangle((0, 0, w, strip - 1), fill=(20, 20, 24))
+    size = px
+    while size > CAPTION_MIN_PX - 2 and max(draw.textlength(text, font=_font(size)) for text in lines) > w - 10:
+        size -= 1
+    for k, text in enumerate(lines):
+        draw.text((5, 3 + k * (px + 3)), text, fill=(255, 255, 255) if k == 0 else (225, 225, 225), font=_font(size),
+                  stroke_width=1 if k == 0 and size >= 12 else 0, stroke_fill=(20, 20, 24))
+    return np.asarray(image)
+
+
+@pytest.mark.parametrize("size", [(640, 480), (320, 240), (96, 64), (1280, 720)])
+def test_caption_has_the_pixels_of_one_drawn_on_the_whole_frame(size) -> None:
+    from jointlab.viz.frames import draw_caption
+
+    rng = np.random.default_rng(size[0])
+    frame = rng.integers(0, 256, (size[1], size[0], 3), dtype=np.uint8)
+    for k in range(5):  # the same title (cached strip), another second line each frame
+        lines = ("tracking · a rather long controller name", f"t {k / 30:.3f} s  |e| {rng.random() * 1e-3:.3g} rad")
+        np.testing.assert_array_equal(draw_caption(frame, lines), _caption_reference(frame, lines))
+    assert draw_caption(frame, lines) is not frame

@@ -114,21 +114,39 @@ def caption_height(height: int) -> int:
 
 def draw_caption(frame: np.ndarray, lines: tuple[str, ...]) -> np.ndarray:
     """Frame with a dark strip at the top holding ``lines`` in white (returns a new array); the
-    first line (the run's name) a little brighter and heavier than the second."""
+    first line (the run's name) a little brighter and heavier than the second.
+
+    Only the strip is drawn (Pillow on the strip's rows, not the whole frame), from a cached
+    strip that already holds the first line: per frame, only the second line is drawn."""
     h, w = frame.shape[:2]
     px = _caption_px(h)
-    strip = caption_height(h)
-    image = Image.fromarray(frame)
-    draw = ImageDraw.Draw(image)
-    draw.rectangle((0, 0, w, strip - 1), fill=(20, 20, 24))
-    shown = lines[:2]
+    strip = min(caption_height(h), h)
+    shown = tuple(lines[:2])
     size = px
-    while size > CAPTION_MIN_PX - 2 and shown and max(draw.textlength(text, font=_font(size)) for text in shown) > w - 10:
+    measure = _MEASURE
+    while size > CAPTION_MIN_PX - 2 and shown and max(measure.textlength(text, font=_font(size)) for text in shown) > w - 10:
         size -= 1
-    for k, text in enumerate(shown):
-        draw.text((5, 3 + k * (px + 3)), text, fill=(255, 255, 255) if k == 0 else (225, 225, 225), font=_font(size),
-                  stroke_width=1 if k == 0 and size >= 12 else 0, stroke_fill=(20, 20, 24))
-    return np.asarray(image)
+    image = _titled_strip(w, strip, px, size, shown[0] if shown else None).copy()
+    if len(shown) > 1:
+        ImageDraw.Draw(image).text((5, 3 + (px + 3)), shown[1], fill=(225, 225, 225), font=_font(size))
+    out = frame.copy()
+    out[:strip] = np.asarray(image)
+    return out
+
+
+#: Text measured without an image to draw on.
+_MEASURE = ImageDraw.Draw(Image.new("RGB", (1, 1)))
+
+
+@functools.lru_cache(maxsize=64)
+def _titled_strip(width: int, strip: int, px: int, size: int, title: str | None) -> Image.Image:
+    """The caption strip (``width`` x ``strip`` px, dark) with ``title`` drawn as its first line
+    at font ``size`` [px] (line pitch from ``px``): copied and completed by :func:`draw_caption`."""
+    image = Image.new("RGB", (width, strip), (20, 20, 24))
+    if title is not None:
+        ImageDraw.Draw(image).text((5, 3), title, fill=(255, 255, 255), font=_font(size),
+                                   stroke_width=1 if size >= 12 else 0, stroke_fill=(20, 20, 24))
+    return image
 
 
 #: What a frame can draw: a planar arm by its parameters, or any arm by its MJCF file.
