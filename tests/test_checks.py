@@ -129,3 +129,13 @@ def test_importing_the_checks_imports_no_pydantic():
     code = "import sys, jointlab.checks; print('pydantic' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
     assert out == "False"
+
+
+def test_known_keys_name_the_first_unknown_one_and_the_known_ones():
+    checks.known_keys("pp", ["poles"], ("poles", "design"))
+    with pytest.raises(ConfigError) as info:
+        checks.known_keys("controllers[0]", ["poles", "pols"], ("poles", "design"), what="gain")
+    assert str(info.value) == "controllers[0].pols: unknown gain; expected one of: poles, design"
+    with pytest.raises(ConfigError) as info:
+        checks.known_keys("zero", ["kp"], (), what="gain", none="no gains")
+    assert str(info.value) == "zero.kp: unknown gain; expected one of: no gains"

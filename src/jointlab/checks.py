@@ -24,7 +24,7 @@ import numpy as np
 
 from jointlab.errors import ConfigError
 
-__all__ = ["is_number", "is_whole", "shown", "refuse", "under", "number", "whole", "flag", "choice", "instance", "vector", "per_joint", "array"]
+__all__ = ["is_number", "is_whole", "shown", "refuse", "under", "known_keys", "number", "whole", "flag", "choice", "instance", "vector", "per_joint", "array"]
 
 
 def is_number(value: Any) -> bool:
@@ -60,6 +60,15 @@ def under(where: str, *, sep: str = ": ", once: bool = False) -> Iterator[None]:
     except ConfigError as exc:
         message = str(exc)
         raise ConfigError(message if once and message.startswith(where) else f"{where}{sep}{message}") from None
+
+
+def known_keys(where: str, keys: typing.Iterable[Any], names: typing.Sequence[str], *, what: str = "key",
+               sep: str = ": ", none: str = "none") -> None:
+    """Refuse the first of ``keys`` not in ``names``: ``<where>.<key>: unknown <what>; expected one
+    of<sep><names>`` (``none`` when there are no names)."""
+    for key in keys:
+        if key not in names:
+            raise ConfigError(f"{where}.{key}: unknown {what}; expected one of{sep}{', '.join(names) if names else none}")
 
 
 def _bounds_text(gt: float | None, ge: float | None, le: float | None, lt: float | None, unit: str) -> str:

@@ -236,9 +236,7 @@ class ArmParams:
         if not isinstance(data, Mapping):
             checks.refuse(where, "a table of arm parameters", data)
         names = [f.name for f in dataclasses.fields(cls)]
-        unknown = sorted(set(data) - set(names))
-        if unknown:
-            raise ConfigError(f"{where}.{unknown[0]}: unknown key; expected one of {', '.join(names)}")
+        checks.known_keys(where, sorted(set(data) - set(names)), names, sep=" ")
         with checks.under(where, sep="."):
             return cls(**dict(data))
 

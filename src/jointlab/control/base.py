@@ -97,11 +97,7 @@ class Gains:
     @classmethod
     def from_mapping(cls, data: Mapping[str, Any], *, where: str) -> "Gains":
         """Build from a table of an experiment file, refusing unknown keys with their path."""
-        names = [f.name for f in fields(cls)]
-        for key in data:
-            if key not in names:
-                expected = ", ".join(names) if names else "no gains"
-                raise ConfigError(f"{where}.{key}: unknown gain; expected one of: {expected}")
+        checks.known_keys(where, data, [f.name for f in fields(cls)], what="gain", none="no gains")
         try:
             return cls(**dict(data))
         except TypeError as exc:  # pragma: no cover - all fields have defaults
