@@ -33,7 +33,6 @@ import functools
 import hashlib
 import io
 import os
-import zipfile
 from pathlib import Path
 from typing import Callable, Mapping
 
@@ -85,6 +84,8 @@ def digest(kind: str, inputs: Mapping[str, np.ndarray]) -> str:
 
 
 def _load(path: Path, key: str) -> dict[str, np.ndarray] | None:
+    import zipfile  # np.load's own format; imported here, on use
+
     try:
         if path.stat().st_size > MAX_ENTRY_BYTES:
             return None
