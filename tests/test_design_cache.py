@@ -149,3 +149,17 @@ def test_a_second_process_places_the_poles_without_importing_python_control(fold
     assert runs[0]["control"] is True, "the first design must call python-control"
     assert runs[1]["control"] is False, "a cached design imported python-control"
     assert runs[0]["K"] == runs[1]["K"]
+
+
+def test_the_cache_keeps_at_most_max_entries(lin, folder, monkeypatch):
+    monkeypatch.setattr(cache, "MAX_ENTRIES", 4)
+    first = [-1.0, -2.0, -3.0, -4.0]
+    place_poles(lin, first)
+    (oldest,) = _entries(folder)
+    os.utime(oldest, (1.0, 1.0))  # written long ago
+    for k in range(4):
+        place_poles(lin, [-1.0, -2.0, -3.0, -5.0 - k])
+    kept = _entries(folder)
+    assert len(kept) == 3 and oldest not in kept  # 5 > 4: pruned to 3/4 of 4, the oldest first
+    again = place_poles(lin, first)  # a pruned design is a miss, designed again
+    assert_allclose(np.sort(again.poles.real), np.sort(first), rtol=1e-9)

@@ -20,7 +20,8 @@ successful calls are stored: a refused design raises its error from python-contr
 Where: the folder named by the environment variable :data:`CACHE_ENV` (``JOINTLAB_CACHE_DIR``);
 unset, the user's cache folder (``platformdirs.user_cache_dir("jointlab")/designs``, e.g.
 ``~/.cache/jointlab/designs`` on Linux); set to the empty string, no cache (every design calls
-python-control). Entries are ``.npz`` files of a few hundred bytes, written whole through a
+python-control). Entries are ``.npz`` files of a few hundred bytes (at most :data:`MAX_ENTRIES`
+of them, the least recently written removed first), written whole through a
 temporary file and a rename (:func:`jointlab.io.outputs.atomic_write_bytes`), so concurrent
 processes (a sweep's workers) never read half an entry. An entry that cannot be read, is corrupt,
 or does not name its own digest is ignored and rewritten; a folder that cannot be written leaves
@@ -44,6 +45,9 @@ CACHE_ENV = "JOINTLAB_CACHE_DIR"
 FORMAT = 1
 #: Largest entry read back [bytes] (a 100-joint LQR's K and S are about 330 kB).
 MAX_ENTRY_BYTES = 8 << 20
+#: Most entries kept: a store that finds more removes the least recently written until 3/4 remain
+#: (a sweep over perturbed models or a tuning run designs once per model or weight).
+MAX_ENTRIES = 4096
 _KEY = "__digest__"
 
 
@@ -106,8 +110,29 @@ def _store(path: Path, key: str, result: Mapping[str, np.ndarray]) -> None:
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         atomic_write_bytes(path, buffer.getvalue())
+        _prune(path.parent)
     except OSError:  # a read-only or full cache folder: the design stays uncached
         pass
+
+
+def _prune(folder: Path) -> None:
+    """Keep at most :data:`MAX_ENTRIES` entries: past that, remove the least recently written."""
+    entries = [entry for entry in os.scandir(folder) if entry.name.endswith(".npz") and entry.is_file()]
+    if len(entries) <= MAX_ENTRIES:
+        return
+
+    def written(entry: os.DirEntry) -> float:
+        try:
+            return entry.stat().st_mtime
+        except OSError:  # removed by another process meanwhile
+            return 0.0
+
+    entries.sort(key=written)
+    for entry in entries[: len(entries) - (3 * MAX_ENTRIES) // 4]:
+        try:
+            os.unlink(entry.path)
+        except OSError:  # another process removed it first
+            pass
 
 
 def cached(kind: str, inputs: Mapping[str, np.ndarray], compute: Callable[[], Mapping[str, np.ndarray]], *,
