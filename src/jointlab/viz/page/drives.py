@@ -16,6 +16,8 @@ from dataclasses import dataclass
 from pathlib import PurePath
 from typing import Any, Mapping
 
+from jointlab.checks import is_number
+
 _IIWA_GEAR = 160.0
 _IIWA_TORQUE = (320.0, 320.0, 176.0, 176.0, 110.0, 40.0, 40.0)  # N·m, joint side
 _IIWA_SPEED_DEG = (85.0, 85.0, 100.0, 75.0, 130.0, 135.0, 135.0)  # °/s, joint side
@@ -52,7 +54,7 @@ class Limits:
 
 def _per_joint(value: Any, n: int) -> tuple[float, ...] | None:
     try:
-        if isinstance(value, (int, float)) and not isinstance(value, bool):
+        if is_number(value):
             values = (float(value),) * n
         elif isinstance(value, (list, tuple)) and len(value) == n:
             values = tuple(float(v) for v in value)
