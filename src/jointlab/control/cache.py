@@ -11,7 +11,8 @@ under a digest of
 * the kind of call (``"place"``, ``"acker_per_joint"``, ``"lqr"``, ``"dlqr"``, ``"c2d_zoh"``) and
   this module's :data:`FORMAT`,
 * the exact bytes, dtype and shape of every input array (A, B, the poles, Q, R, dt),
-* the versions of python-control, SciPy and NumPy, which compute them,
+* the versions of python-control, SciPy and NumPy, which compute them, and the machine's
+  architecture (a cache folder shared between machines),
 
 so a hit returns the very float64 arrays the call returned when it was made (same file, same bytes
 out), and any change of input or library is a miss that calls python-control again. Only
@@ -34,6 +35,7 @@ import functools
 import hashlib
 import io
 import os
+import platform
 from pathlib import Path
 from typing import Callable, Mapping
 
@@ -79,7 +81,7 @@ def library_versions() -> tuple[str, str, str]:
 def digest(kind: str, inputs: Mapping[str, np.ndarray]) -> str:
     """The hex SHA-256 naming the result of call ``kind`` on ``inputs`` with these libraries."""
     h = hashlib.sha256()
-    h.update(f"jointlab-design/{FORMAT}/{kind}/{'/'.join(library_versions())}".encode())
+    h.update(f"jointlab-design/{FORMAT}/{kind}/{'/'.join(library_versions())}/{platform.machine()}".encode())
     for name in sorted(inputs):
         arr = np.ascontiguousarray(inputs[name])
         h.update(f"\0{name}\0{arr.dtype.str}\0{arr.shape}\0".encode())
