@@ -36,8 +36,9 @@ class BatchDriver:
         self.qpos, self.qvel, self.ctrl = batch.bind("qpos"), batch.bind("qvel"), batch.bind("ctrl")
         self.StepError = SimulationError
         self._data = mujoco.MjData(model)  # one simulation's state, read back for its warning counters
-        self._warnings = [(i, mujoco.mjtWarning(i).name) for i in range(len(self._data.warning))]
-        self._counts = np.zeros((batch.nsim, len(self._warnings)), dtype=np.int64)
+        self._numbers = self._data.warning.number  # a view of them
+        self._names = [mujoco.mjtWarning(i).name for i in range(self._numbers.size)]
+        self._counts = np.zeros((batch.nsim, self._numbers.size), dtype=self._numbers.dtype)
 
     def step_all(self) -> None:
         """Advance every simulation one control period (``substeps`` MuJoCo steps)."""
@@ -57,17 +58,13 @@ class BatchDriver:
         zeroes a bad control and resets the state after a bad acceleration without raising, and
         counts it in that simulation's warnings (read back with ``Batch.get_data``)."""
         fired: dict[int, list[str]] = {}
-        data, counts = self._data, self._counts
-        for sim in np.flatnonzero(live):
-            self.batch.get_data(int(sim), data)
-            names = []
-            for j, (i, name) in enumerate(self._warnings):
-                count = data.warning[i].number
-                if count != counts[sim, j]:
-                    counts[sim, j] = count
-                    names.append(name)
-            if names:
-                fired[int(sim)] = names
+        data, numbers, counts = self._data, self._numbers, self._counts
+        for sim in np.flatnonzero(live).tolist():
+            self.batch.get_data(sim, data)
+            changed = np.flatnonzero(numbers != counts[sim])
+            if changed.size:
+                counts[sim] = numbers
+                fired[sim] = [self._names[i] for i in changed]
         return fired
 
 

@@ -154,8 +154,9 @@ class SingleDriver:
         self.ctrl = self.data.ctrl.reshape(1, plant.n)
         self.substeps = plant.substeps
         self.step_all = functools.partial(mujoco.mj_step, self.model, self.data, self.substeps)
-        self._warnings = [(i, mujoco.mjtWarning(i).name) for i in range(len(self.data.warning))]
-        self._counts = [self.data.warning[i].number for i, _ in self._warnings]
+        self._numbers = self.data.warning.number  # a view of MjData's warning counters
+        self._names = [mujoco.mjtWarning(i).name for i in range(self._numbers.size)]
+        self._counts = self._numbers.copy()
 
     def step(self, ids: np.ndarray) -> None:
         """Advance the one simulation one period (``ids`` is [0] while it runs)."""
@@ -168,13 +169,11 @@ class SingleDriver:
         """{0: the MuJoCo warnings (``mjWARN_...``) that fired since the last call}, or {} when
         none did (``live``: the (1,) running flag): MuJoCo zeroes a bad control and resets the
         state after a bad position, velocity or acceleration, silently."""
-        fired = []
-        for j, (i, name) in enumerate(self._warnings):
-            count = self.data.warning[i].number
-            if count != self._counts[j]:
-                self._counts[j] = count
-                fired.append(name)
-        return {0: fired} if fired and live[0] else {}
+        changed = np.flatnonzero(self._numbers != self._counts)
+        if not changed.size:
+            return {}
+        self._counts[:] = self._numbers
+        return {0: [self._names[i] for i in changed]} if live[0] else {}
 
 
 # --- the rows kept ----------------------------------------------------------------------------
