@@ -6,9 +6,8 @@ A single run is a batch of one. Every run goes through the one loop
 that steps the plants is chosen here: :class:`~jointlab.sim.loop.SingleDriver` (the plant's own
 ``MjData`` and ``mj_step``) for one run on a :class:`~jointlab.plant.mujoco_plant.Plant` without
 per-simulation fields, :class:`~jointlab.sim.batch.BatchDriver` (``mujoco.batch.Batch``) otherwise.
-A batch of one is not used for the single run because ``mujoco.batch`` does not report the
-warnings of the state MuJoCo resets (``mjWARN_BADQACC``), which ``mj_step`` counts in ``MjData``,
-and because its step costs more at nsim = 1 (docs/architecture.md gives the figures).
+A batch of one would give the same bits (both drivers read MuJoCo's warning counters the same
+way), but costs more a period at nsim = 1 than ``mj_step`` (docs/architecture.md gives the figures).
 """
 
 from __future__ import annotations
