@@ -709,3 +709,28 @@ def test_the_table_names_what_moves_each_verdict(written):
         else:
             assert cell.startswith(", ".join(c["ladder"]["moved_by"]) or "none"), (c["id"], cell)
             assert f"<summary>{c['id']}:" in md
+
+
+def test_no_rung_moves_c1_fbl_cancels_what_the_rungs_change(records):
+    """With the exact model fbl cancels gravity, friction and coupling, so its error obeys the same
+    linear difference equation on every rung of the authors' loop (their clamps never bind at these
+    gains): the reach time is the same to the row, and the continuous plant's is within the 5 ms the
+    zero-order hold shifts it (C1's test)."""
+    rungs, lad = _ladder(records, "C1")
+    times = [e["figure"]["reach_time"] for e in lad["rungs"][:-1]]
+    assert max(times) - min(times) < 1e-12
+    assert all(e["figure"]["first_clamped_row"] is None for e in lad["rungs"][:-1])
+    assert abs(rungs["continuous plant"]["figure"]["reach_time"] - times[0]) <= 0.005
+    assert lad["moved_by"] == []
+
+
+def test_a_run_shared_by_several_claims_runs_once():
+    """C15 and C10 both read fbl's nominal and mismatched tracking: after C15's ladder, C10's adds no run."""
+    from jointlab.experiments.claims import authors, ladder
+
+    loop = authors.Loop()
+    ladder.claim_ladder("C15", loop, measured=None)
+    runs = len(loop.runs)
+    assert runs > 0
+    ladder.claim_ladder("C10", loop, measured=None)
+    assert len(loop.runs) == runs
