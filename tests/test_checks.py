@@ -139,3 +139,12 @@ def test_known_keys_name_the_first_unknown_one_and_the_known_ones():
     with pytest.raises(ConfigError) as info:
         checks.known_keys("zero", ["kp"], (), what="gain", none="no gains")
     assert str(info.value) == "zero.kp: unknown gain; expected one of: no gains"
+
+
+def test_a_controller_refuses_a_bool_as_its_control_period(model):
+    from jointlab.control import make_controller
+
+    for bad in (True, 0.0, -1e-3, math.nan, "1ms"):
+        with pytest.raises(ConfigError, match=r"dt: expected a control period > 0 s, got "):
+            make_controller("pd", None, model, dt=bad)
+    assert make_controller("pd", None, model, dt=np.float64(1e-3)).dt == 1e-3
