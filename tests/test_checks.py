@@ -40,7 +40,8 @@ def test_non_finite_numbers_are_refused(value):
     (dict(ge=0), -1e-9, "a value >= 0"),
     (dict(le=1), 1.5, "a value <= 1"),
     (dict(lt=1), 1.0, "a value < 1"),
-    (dict(gt=0, le=1000, unit="1/s"), 2000.0, "a value > 0 and <= 1000 1/s"),
+    (dict(gt=0, le=1000, unit="1/s"), 2000.0, "a value <= 1000 1/s"),
+    (dict(gt=0, le=1000, unit="1/s"), -1.0, "a value > 0 1/s"),
 ])
 def test_bounds_name_themselves(kwargs, value, text):
     with pytest.raises(ConfigError) as info:

@@ -24,7 +24,8 @@ import numpy as np
 
 from jointlab.errors import ConfigError
 
-__all__ = ["is_number", "is_whole", "shown", "refuse", "under", "known_keys", "number", "whole", "flag", "choice", "instance", "vector", "per_joint", "array"]
+__all__ = ["is_number", "is_whole", "shown", "refuse", "under", "known_keys", "judge_number", "number", "whole", "flag",
+           "choice", "instance", "vector", "per_joint", "array"]
 
 
 def is_number(value: Any) -> bool:
@@ -71,29 +72,37 @@ def known_keys(where: str, keys: typing.Iterable[Any], names: typing.Sequence[st
             raise ConfigError(f"{where}.{key}: unknown {what}; expected one of{sep}{', '.join(names) if names else none}")
 
 
-def _bounds_text(gt: float | None, ge: float | None, le: float | None, lt: float | None, unit: str) -> str:
-    parts = [f"{sign} {bound:g}" for sign, bound in ((">", gt), (">=", ge), ("<=", le), ("<", lt)) if bound is not None]
-    return " and ".join(parts) + (f" {unit}" if unit and parts else "")
+def judge_number(value: Any, *, gt: float | None = None, ge: float | None = None, le: float | None = None,
+                 lt: float | None = None, unit: str = "", finite: bool = True, expected: str | None = None,
+                 plural: bool = False) -> tuple[float, str | None]:
+    """The rule of a number, once, for :func:`number` and the schema's number types: ``(value as a
+    float, None)``, or ``(nan, what was expected)`` when ``value`` is not a real number (a bool is
+    not), not finite (unless ``finite=False``), or outside the first bound it breaks (``a value >
+    gt``, ``>= ge``, ``<= le``, ``< lt``; ``plural``: ``numbers``, ``finite numbers``, ``values >
+    gt``, for an element of a list). ``expected`` replaces every one of these texts."""
+    if not is_number(value):
+        return math.nan, expected or ("numbers" if plural else "a number")
+    try:
+        out = float(value)
+    except OverflowError:  # an int beyond a double
+        return math.nan, expected or ("finite numbers" if plural else "a finite number")
+    if finite and not math.isfinite(out):
+        return math.nan, expected or ("finite numbers" if plural else "a finite number")
+    for sign, bound, breaks in ((">", gt, lambda b: out <= b), (">=", ge, lambda b: out < b),
+                                ("<=", le, lambda b: out > b), ("<", lt, lambda b: out >= b)):
+        if bound is not None and breaks(bound):  # NaN breaks none (it is refused as not finite)
+            return math.nan, expected or f"{'values' if plural else 'a value'} {sign} {bound:g}{' ' + unit if unit else ''}"
+    return out, None
 
 
 def number(where: str, value: Any, *, gt: float | None = None, ge: float | None = None, le: float | None = None,
            lt: float | None = None, unit: str = "", finite: bool = True, expected: str | None = None,
            plural: bool = False) -> float:
-    """``value`` as a float: a real number (not a bool), finite unless ``finite=False``, within the
-    bounds. The messages say ``a number``, ``a finite number``, ``a value > gt`` (``plural``:
-    ``numbers``, ``finite numbers``, ``values > gt``, for an element of a list); ``expected``
-    replaces all three."""
-    if not is_number(value):
-        refuse(where, expected or ("numbers" if plural else "a number"), value)
-    try:
-        out = float(value)
-    except OverflowError:  # an int beyond a double
-        refuse(where, expected or ("finite numbers" if plural else "a finite number"), value)
-    if finite and not math.isfinite(out):
-        refuse(where, expected or ("finite numbers" if plural else "a finite number"), value)
-    if ((gt is not None and not out > gt) or (ge is not None and not out >= ge) or (le is not None and not out <= le)
-            or (lt is not None and not out < lt)):
-        refuse(where, expected or f"{'values' if plural else 'a value'} {_bounds_text(gt, ge, le, lt, unit)}", value)
+    """``value`` as a float by :func:`judge_number`'s rule; else ``<where>: expected ..., got <value>``."""
+    out, problem = judge_number(value, gt=gt, ge=ge, le=le, lt=lt, unit=unit, finite=finite, expected=expected,
+                                plural=plural)
+    if problem is not None:
+        refuse(where, problem, value)
     return out
 
 

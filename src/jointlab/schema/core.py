@@ -20,7 +20,6 @@ reads to write ``docs/files.md``.
 
 from __future__ import annotations
 
-import math
 import re
 import typing
 from dataclasses import dataclass
@@ -31,7 +30,7 @@ import numpy as np
 from pydantic import BaseModel, BeforeValidator, ConfigDict, ValidationError, ValidationInfo, model_validator
 from pydantic_core import PydanticCustomError
 
-from jointlab.checks import is_number, is_whole, shown  # noqa: F401 - the one definition, re-exported
+from jointlab.checks import is_number, is_whole, judge_number, shown  # noqa: F401 - the one definition, re-exported
 from jointlab.errors import ConfigError
 
 #: Names that are safe as file and folder names (no separator, no '..', no leading dot).
@@ -69,18 +68,11 @@ def _context(info: ValidationInfo | Mapping[str, Any] | None) -> Mapping[str, An
 def check_number(value: Any, *, gt: float | None = None, ge: float | None = None, le: float | None = None,
                  expected: str | None = None, finite: bool = True) -> float:
     """``value`` as a float, or :func:`fail` with today's message (``expected a number``, ``a finite
-    number``, ``a value > gt``, ``>= ge``, ``<= le``; ``expected`` replaces all of them)."""
-    if not is_number(value):
-        fail(f"expected {expected or 'a number'}, got {shown(value)}")
-    try:
-        out = float(value)
-    except OverflowError:  # an int beyond a double
-        fail(f"expected {expected or 'a finite number'}, got {shown(value)}")
-    if finite and not math.isfinite(out):
-        fail(f"expected {expected or 'a finite number'}, got {shown(value)}")
-    for bound, bad, sign in ((gt, lambda b: out <= b, ">"), (ge, lambda b: out < b, ">="), (le, lambda b: out > b, "<=")):
-        if bound is not None and bad(bound):
-            fail(f"expected {expected or f'a value {sign} {bound:g}'}, got {shown(value)}")
+    number``, ``a value > gt``, ``>= ge``, ``<= le``; ``expected`` replaces all of them): the rule of
+    :func:`jointlab.checks.judge_number`, which the Python API's checks share."""
+    out, problem = judge_number(value, gt=gt, ge=ge, le=le, expected=expected, finite=finite)
+    if problem is not None:
+        fail(f"expected {problem}, got {shown(value)}")
     return out
 
 
