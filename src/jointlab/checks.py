@@ -24,8 +24,8 @@ import numpy as np
 
 from jointlab.errors import ConfigError
 
-__all__ = ["is_number", "is_whole", "shown", "refuse", "under", "known_keys", "judge_number", "number", "whole", "flag",
-           "choice", "instance", "vector", "per_joint", "array"]
+__all__ = ["is_number", "is_whole", "shown", "refuse", "under", "known_keys", "judge_number", "number",
+           "judge_whole", "whole", "FLAG_TYPES", "flag", "choice", "instance", "vector", "per_joint", "array"]
 
 
 def is_number(value: Any) -> bool:
@@ -106,17 +106,29 @@ def number(where: str, value: Any, *, gt: float | None = None, ge: float | None 
     return out
 
 
-def whole(where: str, value: Any, *, lo: int = 0, hi: int | None = None, expected: str | None = None) -> int:
-    """``value`` as an int: a whole number of Python or NumPy (not a bool, not 2.0) from ``lo`` to ``hi``."""
+def judge_whole(value: Any, *, lo: int = 0, hi: int | None = None, expected: str | None = None) -> str | None:
+    """The rule of a whole number, once (here and the schema's): None when ``value`` is a whole
+    number of Python or NumPy (not a bool, not 2.0) from ``lo`` to ``hi``, else what was expected."""
     if not is_whole(value) or value < lo or (hi is not None and value > hi):
-        refuse(where, expected or (f"a whole number >= {lo}" if hi is None else f"a whole number from {lo} to {hi}"),
-               value)
+        return expected or (f"a whole number >= {lo}" if hi is None else f"a whole number from {lo} to {hi}")
+    return None
+
+
+def whole(where: str, value: Any, *, lo: int = 0, hi: int | None = None, expected: str | None = None) -> int:
+    """``value`` as an int by :func:`judge_whole`'s rule; else ``<where>: expected ..., got <value>``."""
+    problem = judge_whole(value, lo=lo, hi=hi, expected=expected)
+    if problem is not None:
+        refuse(where, problem, value)
     return int(value)
+
+
+#: What a flag is: a bool of Python or NumPy (1, 0 and "true" are not).
+FLAG_TYPES = (bool, np.bool_)
 
 
 def flag(where: str, value: Any) -> bool:
     """``value``, a bool (Python's or NumPy's)."""
-    if not isinstance(value, (bool, np.bool_)):
+    if not isinstance(value, FLAG_TYPES):
         refuse(where, "true or false", value)
     return bool(value)
 

@@ -30,7 +30,8 @@ import numpy as np
 from pydantic import BaseModel, BeforeValidator, ConfigDict, ValidationError, ValidationInfo, model_validator
 from pydantic_core import PydanticCustomError
 
-from jointlab.checks import is_number, is_whole, judge_number, shown  # noqa: F401 - the one definition, re-exported
+# the one definition of each rule (re-exported: is_number, is_whole and shown are imported from here too)
+from jointlab.checks import FLAG_TYPES, is_number, is_whole, judge_number, judge_whole, shown  # noqa: F401
 from jointlab.errors import ConfigError
 
 #: Names that are safe as file and folder names (no separator, no '..', no leading dot).
@@ -90,10 +91,9 @@ def Number(*, gt: float | None = None, ge: float | None = None, le: float | None
 
 
 def check_whole(value: Any, lo: int, hi: int | None, expected: str | None = None) -> int:
-    if not is_whole(value) or value < lo or (hi is not None and value > hi):
-        if expected is None:
-            expected = f"a whole number >= {lo}" if hi is None else f"a whole number from {lo} to {hi}"
-        fail(f"expected {expected}, got {shown(value)}")
+    problem = judge_whole(value, lo=lo, hi=hi, expected=expected)
+    if problem is not None:
+        fail(f"expected {problem}, got {shown(value)}")
     return int(value)
 
 
@@ -112,7 +112,7 @@ Seed = Annotated[int, BeforeValidator(check_seed), Doc("whole number", "", "0 to
 
 
 def check_flag(value: Any) -> bool:
-    if not isinstance(value, (bool, np.bool_)):
+    if not isinstance(value, FLAG_TYPES):
         fail(f"expected true or false, got {shown(value)}")
     return bool(value)
 
