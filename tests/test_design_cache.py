@@ -163,3 +163,12 @@ def test_the_cache_keeps_at_most_max_entries(lin, folder, monkeypatch):
     assert len(kept) == 3 and oldest not in kept  # 5 > 4: pruned to 3/4 of 4, the oldest first
     again = place_poles(lin, first)  # a pruned design is a miss, designed again
     assert_allclose(np.sort(again.poles.real), np.sort(first), rtol=1e-9)
+
+
+def test_the_default_folder_is_the_users_cache_folder(monkeypatch, tmp_path):
+    monkeypatch.delenv(cache.CACHE_ENV, raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    folder = cache.cache_dir()
+    if sys.platform.startswith("linux"):
+        assert folder == tmp_path / "xdg" / "jointlab" / "designs"
+    assert folder is not None and folder.name == "designs"

@@ -58,8 +58,10 @@ def cache_dir() -> Path | None:
     value = os.environ.get(CACHE_ENV)
     if value is not None:
         return Path(value).expanduser() if value.strip() else None
-    import platformdirs
-
+    try:
+        import platformdirs
+    except ImportError:  # installed without its dependencies: no cache rather than no design
+        return None
     return Path(platformdirs.user_cache_dir("jointlab", appauthor=False)) / "designs"
 
 
