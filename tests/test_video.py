@@ -341,3 +341,20 @@ def test_caption_has_the_pixels_of_one_drawn_on_the_whole_frame(size) -> None:
         lines = ("tracking · a rather long controller name", f"t {k / 30:.3f} s  |e| {rng.random() * 1e-3:.3g} rad")
         np.testing.assert_array_equal(draw_caption(frame, lines), _caption_reference(frame, lines))
     assert draw_caption(frame, lines) is not frame
+
+
+def test_a_renderer_kept_open_draws_what_a_new_one_draws(tmp_path: Path) -> None:
+    """render_directory's tasks keep one renderer per plant and size open for the next video
+    (opening one costs about 15 frames): a video drawn with it after another run's is the video
+    a new renderer draws."""
+    folder = tmp_path / "exp"
+    first = load_run(write_run(folder, "pd", duration=0.4, offset=0.3))
+    second = load_run(write_run(folder, "pp", duration=0.3, moving=False))
+    with ArmFrames(ARM, (96, 64)) as frames:
+        render_run(first, ARM, tmp_path / "a.mp4", fps=10, size=(96, 64), frames=frames, progress=False)
+        kept = render_run(second, ARM, tmp_path / "b_kept.mp4", fps=10, size=(96, 64), frames=frames, progress=False)
+        with pytest.raises(ConfigError, match=r"frames: an ArmFrames of 96x64, 2 joints and its style; expected 64x48"):
+            render_run(second, ARM, tmp_path / "c.mp4", fps=10, size=(64, 48), frames=frames, progress=False)
+        assert frames.render(np.zeros(2)).shape == (64, 96, 3)  # still open: the caller's to close
+    new = render_run(second, ARM, tmp_path / "b_new.mp4", fps=10, size=(96, 64), progress=False)
+    np.testing.assert_array_equal(read_video(kept)[1], read_video(new)[1])

@@ -15,6 +15,7 @@ from __future__ import annotations
 from jointlab.viz import gl as _gl
 
 import concurrent.futures
+import contextlib
 import functools
 import logging
 import math
@@ -218,6 +219,7 @@ def render_run(
     progress: bool = True,
     style: FrameStyle = FrameStyle(),
     box: tuple[float, float, float, float] | None = None,
+    frames: ArmFrames | None = None,
 ) -> Path:
     """Write a video of ``run`` on the arm ``params`` (the plant's) to ``out_path``; return it.
 
@@ -235,6 +237,9 @@ def render_run(
         box: a planar arm's x-z box to frame (x_min, x_max, z_min, z_max) [m]; default the
             box the run's links and targets sweep. :func:`render_directory` passes the box of
             all the folder's runs on that arm, so its videos (and their grid) share one scale.
+        frames: an open :class:`ArmFrames` of ``params`` at ``size`` and ``style`` to draw with
+            (left open, for the next video: opening a renderer costs about as much as 15
+            frames at 640x480); default a new one, closed at the end.
     Raises:
         ConfigError: bad fps, size or name, or an arm whose joint count differs from the run's.
         RenderError: no GL context, size above the framebuffer, or ffmpeg failure (one line).
@@ -247,7 +252,10 @@ def render_run(
         raise ConfigError(f"params: the arm has {n} joints, run {run.name!r} has {run.n}")
     title = caption if caption is not None else " · ".join(x for x in (run.experiment, run.name) if x)
     times = frame_times(float(run.t[0]), float(run.t[-1]), fps)
-    with ArmFrames(params, size, style) as frames:
+    if frames is not None and (frames.size != size or frames.style != style or frames.n != n):
+        raise ConfigError(f"frames: an ArmFrames of {frames.size[0]}x{frames.size[1]}, {frames.n} joints and its style; "
+                          f"expected {size[0]}x{size[1]}, {n} joints and style {style}")
+    with (contextlib.nullcontext(frames) if frames is not None else ArmFrames(params, size, style)) as frames:
         if frames.planar:  # frame what the arm and its target sweep, not the whole disc of its reach
             frames.frame_box(box if box is not None else frames.motion_box(run.q, run.qd))
         track = _Track(run, frames, times, title=title)
@@ -477,6 +485,24 @@ def _even(v: int) -> int:
     return max(16, v - v % 2)
 
 
+#: The renderers :func:`_render_task` keeps open, one per (plant, size), for the next video of
+#: that plant in this process (a worker's, or the command's until :func:`_close_frames`).
+_OPEN_FRAMES: dict[tuple, ArmFrames] = {}
+
+
+def _open_frames(plant: PlantSource, size: tuple[int, int]) -> ArmFrames:
+    key = (plant, tuple(size))
+    if key not in _OPEN_FRAMES:
+        _OPEN_FRAMES[key] = ArmFrames(plant, size).__enter__()
+    return _OPEN_FRAMES[key]
+
+
+def _close_frames() -> None:
+    """Close the renderers :func:`_open_frames` kept."""
+    while _OPEN_FRAMES:
+        _OPEN_FRAMES.popitem()[1].__exit__(None, None, None)
+
+
 def _render_task(kind: str, csv_paths: list[str], out: str, fps: float, size: tuple[int, int], extra,
                  gif: bool, progress: bool) -> str:
     """One unit of :func:`render_directory`'s work; runs in this or a child process. ``kind``:
@@ -488,8 +514,9 @@ def _render_task(kind: str, csv_paths: list[str], out: str, fps: float, size: tu
     check_renderer()
     if kind == "run":
         (run,) = runs.values()
-        return str(render_run(run, _arm_of(run), out, fps=fps, size=size, gif=gif, progress=progress,
-                              box=None if extra is None else tuple(extra)))
+        arm = _arm_of(run)
+        return str(render_run(run, arm, out, fps=fps, size=size, gif=gif, progress=progress,
+                              box=None if extra is None else tuple(extra), frames=_open_frames(arm, size)))
     arms = {name: _arm_of(run) for name, run in runs.items()}
     return str(render_grid(runs, arms, out, fps=fps, size_per_cell=size, gif=gif, progress=progress))
 
@@ -613,7 +640,10 @@ def _shared_boxes(runs: Mapping[str, RunData]) -> dict[str, tuple[float, float, 
 def _run_tasks(weighted: list[tuple], *, jobs: int, gif: bool, progress: bool) -> list[Path]:
     tasks = [task for task, _ in weighted]
     if jobs == 1 or len(tasks) == 1:
-        return [Path(_render_task(*task, gif, progress)) for task in tasks]
+        try:
+            return [Path(_render_task(*task, gif, progress)) for task in tasks]
+        finally:
+            _close_frames()  # a worker's stay open until it exits: its next videos reuse them
     order = sorted(range(len(tasks)), key=lambda i: -weighted[i][1])  # longest first: better balance
     results: dict[int, Path] = {}
     folders = sorted({str(Path(task[2]).parent) for task in tasks})
