@@ -14,7 +14,7 @@ from jointlab.bench.jobs import job_targets
 from jointlab.bench.targets import TARGET_IDS
 
 JOB_IDS = ("cli.help", "cli.missing_file", "cli.malformed_file", "job.reproduce_no_video", "job.video_fps",
-           "run.period.pp", "run.period.fbl")
+           "page.write", "page.plots_cpu", "run.period.pp", "run.period.fbl")
 
 
 def _positive(value) -> bool:

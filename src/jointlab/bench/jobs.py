@@ -485,8 +485,11 @@ def _period_targets(tmp: str, *, repeats: int, jobs: list[dict], profile: bool) 
 # --- all of it ------------------------------------------------------------------------------------
 def job_targets(*, quick: bool) -> tuple[list[Target], list[dict]]:
     """The target rows cli.help, cli.missing_file, cli.malformed_file, job.reproduce_no_video,
-    job.video_fps, run.period.pp and run.period.fbl, and a table of the jobs timed (one dict per
+    job.video_fps, page.write and page.plots_cpu (:mod:`jointlab.bench.page`, on reproduce's
+    folder), run.period.pp and run.period.fbl, and a table of the jobs timed (one dict per
     job: command, wall_s, cpu_s, peak_rss_mb, exit; the repeat of median wall)."""
+    from jointlab.bench.page import page_targets
+
     rows: list[Target] = []
     jobs: list[dict] = []
     with tempfile.TemporaryDirectory(prefix="jointlab-bench-") as tmp:
@@ -494,6 +497,7 @@ def job_targets(*, quick: bool) -> tuple[list[Target], list[dict]]:
         row, no_video = _reproduce_target(tmp, quick=quick, repeats=1 if quick else 3, jobs=jobs)
         rows.append(row)
         rows.append(_video_target(tmp, quick=quick, no_video=no_video, jobs=jobs))
+        rows += page_targets(no_video, jobs=jobs)
         rows += _period_targets(tmp, repeats=2 if quick else 5, jobs=jobs, profile=not quick)
     return rows, jobs
 

@@ -35,6 +35,8 @@ TARGET_IDS: tuple[str, ...] = (
     "cli.malformed_file",
     "job.reproduce_no_video",
     "job.video_fps",
+    "page.write",
+    "page.plots_cpu",
     *_loop_ids(),
     "run.period.pp",
     "run.period.fbl",

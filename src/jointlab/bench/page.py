@@ -1,0 +1,259 @@
+"""The report page's two target rows (issue 22, item 5): "the report page written in <= 1 s for a
+reproduce folder" and "interactive plots must not cost more CPU than the PNGs they replace".
+
+``page.write``
+    Wall seconds of ``jointlab report DIR`` as a process, from scratch (the page's own output,
+    ``DIR/index.html`` and ``DIR/_page/``, removed before each repeat, so no data file is reused),
+    the median of a few repeats. The bound is absolute (1.0 s) because the issue states it so,
+    and therefore machine-dependent: each repeat is paired with ``python -c "import mujoco"``
+    started just before it, and the row gives that ratio first.
+
+``page.plots_cpu``
+    CPU seconds (``time.process_time``, this process) the page spends making its interactive
+    plots' data from the folder (:func:`page_side`: each experiment's run CSVs read, thinned and
+    packed, the drive flags drawn on the plots, the data files written as ``jointlab report``
+    writes them), against the CPU seconds of drawing the static PNG figures those plots replace
+    (:func:`png_side`: ``positions``, ``errors`` and ``torques`` of every experiment, read from the
+    same CSVs and saved as ``plot_directory`` saves them). Both sides work on the same runs, into a
+    scratch folder, alternately, after one untimed warm-up of each (imports, fonts); the value is
+    the median of the per-repeat ratios page / PNG. The page's extra motor-speed panel is counted
+    on its side; the viewer's browser drawing the plots is on neither side (nor is decoding the
+    PNGs).
+
+Nothing here asserts a time.
+"""
+
+from __future__ import annotations
+
+import base64
+import math
+import shutil
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+from jointlab.bench.jobs import _jointlab_command, _machine, _median_job, _process, _spread, _top_imports
+from jointlab.bench.targets import Target, target
+
+#: The bound of page.write [s] (absolute, as issue 22 states it) and of page.plots_cpu (a ratio).
+WRITE_BOUND_S = 1.0
+PLOTS_BOUND = 1.0
+#: The in-process baseline page.write is paired with.
+BASELINE_ARGV = (sys.executable, "-c", "import mujoco")
+
+
+def clear_page(folder: str | Path) -> None:
+    """Remove what ``jointlab report`` writes into ``folder`` (``index.html`` and ``_page/``), so
+    that the next report is written from scratch. Only those two names are touched."""
+    from jointlab.viz.page.assets import ASSETS
+    from jointlab.viz.report import INDEX
+
+    folder = Path(folder)
+    assets = folder / ASSETS
+    if assets.is_dir() and not assets.is_symlink():
+        shutil.rmtree(assets)
+    (folder / INDEX).unlink(missing_ok=True)
+
+
+# --- the two sides of page.plots_cpu --------------------------------------------------------------
+def page_side(folder: str | Path, scratch: str | Path) -> dict[str, Any]:
+    """The page's interactive-plot data of every experiment of ``folder``, made as ``jointlab
+    report`` makes it (the CSVs read, thinned, packed; the drive flags; the data and meta files
+    written, here under ``scratch/_page``). Returns ``{"cpu_s": CPU seconds, "runs": {experiment:
+    [run names drawn]}, "rows": CSV rows read, "points": rows kept for the screen, "bytes": data
+    files' size}``."""
+    from jointlab.viz.page.assets import ASSETS, write_assets
+    from jointlab.viz.page.experiment import _compute
+    from jointlab.viz.plots import colour_for
+    from jointlab.viz.report import _inside, _run_metadata, experiment_dirs
+
+    root, scratch = Path(folder), Path(scratch)
+    t0 = time.process_time()
+    data: dict[str, tuple[dict, dict]] = {}
+    names: dict[str, list[str]] = {}
+    drawn: list[Path] = []
+    for k, exp_dir in enumerate(experiment_dirs(root)):
+        runs = _run_metadata(exp_dir)
+        payload, meta = _compute(exp_dir, root, [r["_name"] for r in runs], {r["_name"]: r for r in runs},
+                                 colour=colour_for, inside=_inside)
+        if payload is not None:
+            data[f"e{k}"] = (payload, meta)
+            names[exp_dir.name] = [r["name"] for r in payload["runs"]]
+            drawn.append(exp_dir)
+    write_assets(scratch, data)
+    cpu = time.process_time() - t0
+    points = sum(len(base64.b64decode(run["data"]["t"])) // 4 for payload, _ in data.values() for run in payload["runs"])
+    rows = sum(_rows(exp_dir / f"{name}.csv") for exp_dir, run_names in zip(drawn, names.values()) for name in run_names)
+    size = sum(p.stat().st_size for p in (scratch / ASSETS).glob("data-*.js"))
+    return {"cpu_s": cpu, "runs": names, "rows": rows, "points": points, "bytes": size}
+
+
+def _rows(path: Path) -> int:
+    """Data rows of the CSV at ``path`` (its lines less the header)."""
+    with open(path, "rb") as fh:
+        return max(0, sum(1 for _ in fh) - 1)
+
+
+def png_side(folder: str | Path, scratch: str | Path) -> dict[str, Any]:
+    """The static figures the page's plots replace (``viz.page.experiment.REPLACED``: positions,
+    errors, torques) of every experiment of ``folder``, drawn from the same CSVs as
+    ``plot_directory`` draws them (its title and comparison groups from ``plots.json``, each figure
+    saved as PNG before the next is drawn), into ``scratch``. Returns ``{"cpu_s": CPU seconds,
+    "runs": {experiment: [run names drawn]}, "figures": count}``."""
+    from jointlab.io.runs import load_runs
+    from jointlab.viz.page.experiment import REPLACED
+    from jointlab.viz.plots import figure_plan, read_plot_config, save_figure
+    from jointlab.viz.report import experiment_dirs
+
+    root, scratch = Path(folder), Path(scratch)
+    t0 = time.process_time()
+    names: dict[str, list[str]] = {}
+    figures = 0
+    for k, exp_dir in enumerate(experiment_dirs(root)):
+        runs, _ = load_runs(exp_dir)
+        title, comparisons = read_plot_config(exp_dir)
+        plan = figure_plan(runs, title=title, comparisons=comparisons, reuse=True)
+        for stem in REPLACED:
+            if stem in plan:
+                save_figure(plan[stem](), scratch / f"e{k}-{stem}.png", "png")
+                figures += 1
+        names[exp_dir.name] = list(runs)
+    return {"cpu_s": time.process_time() - t0, "runs": names, "figures": figures}
+
+
+def plots_cpu(folder: str | Path, *, repeats: int) -> dict[str, Any]:
+    """:func:`page_side` and :func:`png_side` of ``folder``, ``repeats`` times alternately (the
+    order swapped each repeat) after one untimed warm-up of each, in this process. Returns
+    ``{"page": [side dicts], "png": [side dicts], "ratios": [page / png per repeat]}``."""
+    out: dict[str, list] = {"page": [], "png": [], "ratios": []}
+    with tempfile.TemporaryDirectory(prefix="jointlab-bench-page-") as scratch:
+        page_dir, png_dir = Path(scratch) / "page", Path(scratch) / "png"
+        page_dir.mkdir()
+        png_dir.mkdir()
+        page_side(folder, page_dir)  # warm-up: imports, plotly.js copied once into the scratch page
+        png_side(folder, png_dir)  # warm-up: matplotlib, fonts, the mathtext parser
+        for k in range(repeats):
+            sides = (("page", page_side, page_dir), ("png", png_side, png_dir))
+            for key, side, where in (sides if k % 2 == 0 else sides[::-1]):
+                out[key].append(side(folder, where))
+            page, png = out["page"][-1]["cpu_s"], out["png"][-1]["cpu_s"]
+            out["ratios"].append(page / png if png > 0 else math.nan)
+    return out
+
+
+# --- the rows -------------------------------------------------------------------------------------
+def page_write_target(folder: str | Path, *, repeats: int, jobs: list[dict], scope: str) -> Target:
+    """page.write on ``folder`` (see the module's docstring); the repeat of median wall goes to ``jobs``."""
+    folder = Path(folder)
+    argv = [*_jointlab_command(), "report", str(folder)]
+    tmp = str(folder.parent)
+    note = _machine()
+    runs, bases = [], []
+    for _ in range(repeats):
+        bases.append(_process("python -c 'import mujoco'", list(BASELINE_ARGV), tmp=tmp))
+        clear_page(folder)
+        run = _process("report (from scratch)", argv, tmp=tmp)
+        if run["exit"] == 0 and not (folder / "index.html").is_file():
+            run.update(exit=1, error="no index.html written")
+        runs.append(run)
+    exits = sorted({r["exit"] for r in runs})
+    walls = [r["wall_s"] for r in runs]
+    ratios = [r["wall_s"] / b["wall_s"] for r, b in zip(runs, bases)]
+    value = statistics.median(walls) if exits == [0] else math.nan
+    job = _median_job(runs)
+    jobs.append(job)
+    ratio = statistics.median(ratios)
+    profile = None
+    if not (math.isfinite(value) and value <= WRITE_BOUND_S):
+        clear_page(folder)
+        profile = _write_profile(folder, argv)
+    wrong = "" if exits == [0] else f"; exit codes {exits}, expected [0] (row marked missed)"
+    return target(
+        "page.write",
+        f"jointlab report DIR writes the page from scratch in <= {WRITE_BOUND_S:g} s (wall) for a reproduce folder",
+        value, WRITE_BOUND_S,
+        measured={"ratio_to_import_mujoco": ratio, "ratio_spread": _spread(ratios), "command": job["command"],
+                  "wall_s": value if math.isfinite(value) else statistics.median(walls),
+                  "wall_range_s": [min(walls), max(walls)], "cpu_s": statistics.median(r["cpu_s"] for r in runs),
+                  "exit": exits},
+        baseline={"command": "python -c 'import mujoco'", "wall_s": statistics.median(b["wall_s"] for b in bases)},
+        profile=profile,
+        note=(f"ratio to python -c 'import mujoco' {ratio:.2f} (per-pair spread {_spread(ratios)[0]:.2f}-"
+              f"{_spread(ratios)[1]:.2f}); the bound is absolute seconds because issue 22 states it so, hence "
+              f"machine-dependent: read the ratio; {note}; {scope}; index.html and _page/ removed before each run; "
+              f"median of {repeats} alternated pairs of processes (wall, start to exit){wrong}"))
+
+
+def _write_profile(folder: Path, argv: list[str]) -> str:
+    """Where page.write's time goes: the heaviest imports of the command, and ``write_report`` from
+    scratch in this process (imports already paid) with the share of its plots' data."""
+    from jointlab.viz.report import write_report
+
+    imports = _top_imports(argv, str(folder.parent))
+    try:
+        t0 = time.perf_counter()
+        write_report(folder)
+        whole = time.perf_counter() - t0
+        with tempfile.TemporaryDirectory(prefix="jointlab-bench-page-") as scratch:
+            series = page_side(folder, scratch)
+    except Exception as exc:  # the folder the row could not write a page for: say why
+        return f"{imports}; write_report in the bench's process failed: {str(exc).splitlines()[0] if str(exc) else exc!r}"
+    return (f"{imports}; write_report in the bench's process (imports paid) {whole:.2f} s wall, of which the "
+            f"plots' data (CSV read, thinning, packing, data files) about {series['cpu_s']:.2f} s CPU")
+
+
+def plots_cpu_target(folder: str | Path, *, repeats: int, scope: str) -> Target:
+    """page.plots_cpu on ``folder`` (see the module's docstring)."""
+    note = _machine()
+    try:
+        got = plots_cpu(folder, repeats=repeats)
+    except Exception as exc:  # a folder the bench could not make: the row is missed, with why
+        return target("page.plots_cpu", _PLOTS_GOAL, math.nan, PLOTS_BOUND, profile=f"not measured: {exc}",
+                      note=f"{note}; {scope}")
+    page, png = got["page"], got["png"]
+    same = all(a["runs"] == b["runs"] for a, b in zip(page, png))
+    ratios = got["ratios"]
+    value = statistics.median(ratios) if same else math.nan
+    first = page[0]
+    runs = sum(len(v) for v in first["runs"].values())
+    page_cpu = statistics.median(p["cpu_s"] for p in page)
+    png_cpu = statistics.median(p["cpu_s"] for p in png)
+    return target(
+        "page.plots_cpu", _PLOTS_GOAL, value, PLOTS_BOUND,
+        measured={"what": "the page's plot data: CSVs read, thinned and packed, drive flags, data files written "
+                          "(panels q with q_d, e, tau_m, motor speed)",
+                  "cpu_s": page_cpu, "experiments": len(first["runs"]), "runs": runs,
+                  "csv_rows": first["rows"], "points_kept": first["points"], "data_mb": first["bytes"] / 1e6,
+                  "ratio_spread": _spread(ratios)},
+        baseline={"what": "the PNGs those plots replace: positions, errors, torques of each experiment, from the "
+                          "same CSVs, drawn and saved as plot_directory does", "cpu_s": png_cpu,
+                  "figures": png[0]["figures"]},
+        profile=(f"page {page_cpu:.2f} s CPU against PNGs {png_cpu:.2f} s; it keeps {first['points']} of "
+                 f"{first['rows']} rows" if same else "the two sides did not draw the same runs"),
+        note=(f"{note}; {scope}; CPU seconds (process_time) in the bench's process, the two sides alternated over "
+              f"{repeats} repeats after one warm-up each, median of the per-repeat ratios; the viewer's browser "
+              "drawing the plots is on neither side"
+              + ("" if same else "; the sides measured different runs (row marked missed)")))
+
+
+_PLOTS_GOAL = "the page's interactive plots cost no more CPU than the static PNGs they replace (same runs)"
+
+
+def page_targets(no_video: dict, *, jobs: list[dict]) -> list[Target]:
+    """page.write and page.plots_cpu on the folder of ``jointlab reproduce --no-video`` the bench
+    wrote (``no_video["out"]``, from ``jobs._reproduce_target``); under ``quick`` that folder is the
+    quick bench's ``jointlab run tracking`` of four controllers instead, and the notes say so."""
+    quick = bool(no_video.get("quick"))
+    folder = Path(no_video["out"])
+    if quick:
+        from jointlab.bench.jobs import QUICK_CONTROLLERS
+
+        scope = (f"quick: on the quick bench's `jointlab run tracking --controllers {','.join(QUICK_CONTROLLERS)}` "
+                 "folder, not a reproduce folder; the full bench measures reproduce's")
+    else:
+        scope = "on the bench's `jointlab reproduce --no-video` folder"
+    return [page_write_target(folder, repeats=3 if quick else 7, jobs=jobs, scope=scope),
+            plots_cpu_target(folder, repeats=2 if quick else 5, scope=scope)]
