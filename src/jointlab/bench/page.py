@@ -257,3 +257,22 @@ def page_targets(no_video: dict, *, jobs: list[dict]) -> list[Target]:
         scope = "on the bench's `jointlab reproduce --no-video` folder"
     return [page_write_target(folder, repeats=3 if quick else 7, jobs=jobs, scope=scope),
             plots_cpu_target(folder, repeats=2 if quick else 5, scope=scope)]
+
+
+if __name__ == "__main__":  # pragma: no cover
+    # python -m jointlab.bench.page DIR [--json]: both rows on the run folder DIR (its page is
+    # written again from scratch, several times), as the full bench measures them on reproduce's.
+    import json
+
+    args = [a for a in sys.argv[1:] if not a.startswith("--")]
+    if len(args) != 1 or not Path(args[0]).is_dir():
+        print("usage: python -m jointlab.bench.page DIR [--json]  (DIR: a run folder, e.g. jointlab reproduce --out DIR)",
+              file=sys.stderr)
+        raise SystemExit(2)
+    table: list[dict] = []
+    scope = f"on {args[0]}"
+    found = [page_write_target(args[0], repeats=7, jobs=table, scope=scope), plots_cpu_target(args[0], repeats=5, scope=scope)]
+    for row in found:
+        print(f"| {row.id} | {row.value:.3g} | {row.sense} {row.limit:g} | {row.verdict} | {row.note} |")
+    if "--json" in sys.argv[1:]:
+        print(json.dumps([row.to_dict() for row in found], indent=1, default=float))
