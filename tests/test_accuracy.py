@@ -84,3 +84,20 @@ def test_bad_refine_and_short_runs():
     one_row = type(traj)(**{**traj.__dict__, "t": traj.t[:1], "q": traj.q[:1], "dq": traj.dq[:1],
                             "qd": traj.qd[:1], "dqd": traj.dqd[:1], "u": traj.u[:1], "tau": traj.tau[:1]})
     assert integration_error(plant, one_row) is None
+
+
+def test_sampled_periods_of_a_long_run_are_bounded_and_spread():
+    """A run longer than MAX_SPREAD * EVERY periods is sampled at MAX_SPREAD evenly spaced periods
+    (and its first ones): the check's cost stops growing with the run's length, and the samples
+    still reach its last period."""
+    from jointlab.plant.accuracy import EVERY, FIRST_PERIODS, MAX_SPREAD
+
+    short = sampled_periods(MAX_SPREAD * EVERY + 1)  # exactly MAX_SPREAD strided samples: unchanged rule
+    assert set(range(0, MAX_SPREAD * EVERY, EVERY)) <= set(short)
+    for rows in (MAX_SPREAD * EVERY + 2, 40_501, 1_000_001):
+        ks = sampled_periods(rows)
+        assert list(ks[:FIRST_PERIODS]) == list(range(FIRST_PERIODS))
+        assert len(ks) <= FIRST_PERIODS + MAX_SPREAD and len(ks) == len(set(ks))
+        assert ks.max() == rows - 2  # the last period, from the second-to-last row to the last
+        gaps = np.diff(ks[ks >= FIRST_PERIODS])
+        assert gaps.max() - gaps.min() <= 1  # evenly spread

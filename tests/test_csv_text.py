@@ -115,3 +115,21 @@ def test_writing_and_reading_runs_does_not_import_pandas() -> None:
             "print('pandas' in sys.modules)\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "False"
+
+
+def test_a_long_run_formatted_in_parts_gives_the_bytes_of_one_part(monkeypatch) -> None:
+    """A long run is formatted in blocks of rows, one thread each: the joined text is the text
+    of the whole table formatted at once, row for row (and reads back bit for bit)."""
+    import jointlab.io.outputs as outputs
+
+    cols = _columns(5003, 4)
+    cols["c0"][1667] = np.nan  # non-finite values and signed zeros at and near the blocks' edges
+    cols["c1"][3334] = -0.0
+    monkeypatch.setattr(outputs, "CSV_PART_ROWS", 10**9)
+    whole = csv_bytes(cols)
+    monkeypatch.setattr(outputs, "CSV_PART_ROWS", 1000)
+    monkeypatch.setattr(outputs.os, "cpu_count", lambda: 3)  # 3 parts of 1667-1668 rows
+    parts = csv_bytes(cols)
+    assert parts == whole
+    back = np.loadtxt(io.BytesIO(parts.partition(b"\n")[2]), delimiter=",")
+    assert np.array_equal(back, np.column_stack(list(cols.values())), equal_nan=True)

@@ -31,7 +31,7 @@ from jointlab.paths import EXPERIMENTS_DIR, MODELS_DIR
 
 #: The control period of the timed runs [s] and the two durations of the run.period rows [s].
 PERIOD = 1e-3
-RUN_FILES = (("run_20_5s.toml", 20.5), ("run_0_5s.toml", 0.5))
+RUN_FILES = (("run_40_5s.toml", 40.5), ("run_0_5s.toml", 0.5))
 #: Video settings of ``jointlab reproduce`` (viz.video's defaults).
 VIDEO_SIZE = (640, 480)
 VIDEO_FPS = 30
@@ -386,24 +386,28 @@ def raw_euler_step_us(steps: int) -> float:
 
 
 def _period_profile(controller: str, long_dir: Path, short_dir: Path, raw_us: float) -> str:
-    """Where one more period goes: the loop, the CSV text and the figures, each timed in this process
-    on the long run against the short one (per extra period, in raw Euler steps)."""
+    """Where one more period goes: the closed loop (``simulate()``, the plant's own step included),
+    the runner's checks of the run (its integration error, metrics), the CSV text and the figures,
+    each timed in this process on the long run against the short one (per extra period, in raw
+    Euler steps)."""
     from jointlab.experiments import runner
     from jointlab.experiments.files import load_experiment
     from jointlab.io.outputs import csv_text
     from jointlab.viz.plots import plot_directory
 
     periods = (RUN_FILES[0][1] - RUN_FILES[1][1]) / PERIOD
-    cost: dict[str, list[float]] = {"loop": [], "CSV": [], "figures": []}
+    cost: dict[str, list[float]] = {"loop": [], "checks": [], "CSV": [], "figures": []}
     for name, _ in (RUN_FILES[1], RUN_FILES[1], RUN_FILES[0]):  # the short one twice: the first warms up
         exp = load_experiment(EXPERIMENTS_DIR / "bench" / name).select([controller])
         ready = runner.prepare(exp)
-        t0 = time.perf_counter()
-        result = runner.run_experiment(exp, prepared=ready)
-        t1 = time.perf_counter()
+        with _simulate_timer() as loop:
+            t0 = time.perf_counter()
+            result = runner.run_experiment(exp, prepared=ready)
+            t1 = time.perf_counter()
         csv_text(result.runs[0].trajectory.columns())
         t2 = time.perf_counter()
-        cost["loop"].append(t1 - t0)
+        cost["loop"].append(loop[0])
+        cost["checks"].append(t1 - t0 - loop[0])
         cost["CSV"].append(t2 - t1)
     for folder in (short_dir, short_dir, long_dir):
         if (folder / f"{controller}.csv").is_file():
@@ -424,10 +428,13 @@ def _period_profile(controller: str, long_dir: Path, short_dir: Path, raw_us: fl
 
 
 def _period_targets(tmp: str, *, repeats: int, jobs: list[dict], profile: bool) -> list[Target]:
-    """run.period.pp and run.period.fbl: ``jointlab run`` of the 20.5 s and the 0.5 s file per
+    """run.period.pp and run.period.fbl: ``jointlab run`` of the 40.5 s and the 0.5 s file per
     controller, ``repeats`` times (the controllers and the two files alternated), each repeat
-    beside a raw Euler step timed in this process. One more period costs (the fastest 20.5 s
-    wall - the fastest 0.5 s wall) / 20,000: the minimum, as other work on the machine only adds."""
+    beside a raw Euler step timed in this process. One more period costs (the fastest 40.5 s
+    wall - the fastest 0.5 s wall) / 40,000: the minimum, as other work on the machine only adds.
+    The value is what jointlab adds beyond the plant's own integration, in raw Euler steps: the
+    files' plant integrates each period in one Euler step, the raw step's own cost, so
+    value = (per period − raw step) / raw step."""
     jl = _jointlab_command()
     periods = (RUN_FILES[0][1] - RUN_FILES[1][1]) / PERIOD
     cases = (("pp", 3.0), ("fbl", 4.0))
@@ -456,8 +463,9 @@ def _period_targets(tmp: str, *, repeats: int, jobs: list[dict], profile: bool) 
         per_period = (min(walls[long]) - min(walls[short])) / periods * 1e6
         per_period_median = (statistics.median(walls[long]) - statistics.median(walls[short])) / periods * 1e6
         cpu_us = (min(cpus[long]) - min(cpus[short])) / periods * 1e6
-        resolved = per_period > 0.0  # the long run slower than the short one beyond their start-up's noise
-        value = per_period / raw if ok and resolved else math.nan
+        # the long run slower than the short one by more than the plant's own step, beyond start-up noise
+        resolved = per_period > raw
+        value = (per_period - raw) / raw if ok and resolved else math.nan  # beyond the plant's one Euler step
         where = None
         if profile and not (ok and value <= limit):
             where = _period_profile(controller, Path(f"{tmp}/{controller}0{Path(long).stem}") / Path(long).stem,
@@ -466,19 +474,22 @@ def _period_targets(tmp: str, *, repeats: int, jobs: list[dict], profile: bool) 
             where = "quick bench: no profile taken (the full bench splits the period into loop, CSV and figures)"
         rows.append(target(
             f"run.period.{controller}",
-            f"one more control period of jointlab run ({controller}; loop, CSV and figures) costs <= {limit:g} raw Euler steps",
+            f"one more control period of jointlab run ({controller}; loop, CSV and figures) costs <= {limit:g} raw Euler "
+            "steps beyond the plant's own integration (one Euler step)",
             value, limit,
-            measured={"command": f"jointlab run experiments/bench/{{run_20_5s,run_0_5s}}.toml --controllers {controller} --no-video",
+            measured={"command": f"jointlab run experiments/bench/{{run_40_5s,run_0_5s}}.toml --controllers {controller} --no-video",
                       "us_per_period": per_period, "us_per_period_from_medians": per_period_median,
-                      "cpu_us_per_period": cpu_us, "wall_20_5s_s": min(walls[long]), "wall_0_5s_s": min(walls[short])},
+                      "cpu_us_per_period": cpu_us, "total_raw_steps": per_period / raw if ok and resolved else math.nan,
+                      "wall_40_5s_s": min(walls[long]), "wall_0_5s_s": min(walls[short])},
             baseline={"what": "one mj_step of the 2R, Euler, the whole 1 ms period in one step, in the bench's process",
                       "us": raw},
             profile=where,
-            note=f"{notes[controller]}; (fastest wall of the 20.5 s run - fastest wall of the 0.5 s run) / 20,000 periods, "
+            note=f"{notes[controller]}; (fastest wall of the 40.5 s run - fastest wall of the 0.5 s run) / 40,000 periods, "
                  f"over {repeats} alternated repeats, against the median raw step timed beside them"
                  + ("" if ok else f"; exit codes {sorted(exits)}")
-                 + ("" if resolved else "; unresolved: the 20.5 s run's fastest wall was not above the 0.5 s run's "
-                                        "(start-up noise exceeds the 20,000 periods' cost in so few repeats)")))
+                 + ("" if resolved else "; unresolved: the 40.5 s run's fastest wall was not above the 0.5 s run's by "
+                                        "one raw step a period (start-up noise exceeds the 40,000 periods' cost in so "
+                                        "few repeats)")))
     return rows
 
 

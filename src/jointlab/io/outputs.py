@@ -161,6 +161,10 @@ def _jsonable(value: Any) -> Any:
     raise TypeError(f"not JSON serializable: {type(value).__name__}")
 
 
+#: Rows from which a CSV is formatted in parts, one thread each (pyarrow formats without the GIL).
+CSV_PART_ROWS = 20_000
+
+
 def csv_bytes(columns: Mapping[str, np.ndarray]) -> bytes:
     """CSV of equal-length columns, with a header line: each float in its shortest decimal form
     that reads back as the same double (``nan``, ``inf``, ``-inf``, ``-0`` for those values).
@@ -169,24 +173,41 @@ def csv_bytes(columns: Mapping[str, np.ndarray]) -> bytes:
     formatting ``%.15g`` text from Python, measured on a 20 s run's columns). Every value reads
     back bit for bit (``np.loadtxt``, pandas, pyarrow, ``float()``), where ``%.15g`` text, written
     before, was up to about 1e-15 relative off. The bytes are the same for the same columns.
+    A long run (at least :data:`CSV_PART_ROWS` rows a core) is formatted in consecutive blocks of
+    rows, one thread per core, joined in order: the same bytes in about half the time on 2 cores.
     """
-    import pyarrow as pa  # noqa: PLC0415
-    import pyarrow.csv as pacsv  # noqa: PLC0415
-
     names = list(columns)
     header = (",".join(names) + "\n").encode("utf-8")
     arrays = [np.ascontiguousarray(columns[k], dtype=float) for k in names]
     lengths = {a.shape for a in arrays}
     if len(lengths) > 1 or any(a.ndim != 1 for a in arrays):
         raise ValueError(f"columns: expected 1-D arrays of one length, got shapes {[a.shape for a in arrays]}")
-    if not arrays or arrays[0].size == 0:
+    rows = arrays[0].size if arrays else 0
+    if rows == 0:
         return header
+    parts = max(1, min(os.cpu_count() or 1, rows // CSV_PART_ROWS))
+    if parts == 1:
+        return header + _csv_rows(arrays)
+    from concurrent.futures import ThreadPoolExecutor  # noqa: PLC0415
+
+    edges = np.linspace(0, rows, parts + 1).round().astype(int)
+    with ThreadPoolExecutor(parts) as pool:
+        blocks = list(pool.map(lambda lo_hi: _csv_rows([a[lo_hi[0]:lo_hi[1]] for a in arrays]),
+                               zip(edges[:-1], edges[1:])))
+    return header + b"".join(blocks)
+
+
+def _csv_rows(arrays: list[np.ndarray]) -> bytes:
+    """The CSV text of the rows of equal-length contiguous float64 ``arrays`` (no header)."""
+    import pyarrow as pa  # noqa: PLC0415
+    import pyarrow.csv as pacsv  # noqa: PLC0415
+
     # from the arrays' own buffers: pa.array() would import pandas (0.4 s) to look for its types
     table = pa.Table.from_arrays([pa.Array.from_buffers(pa.float64(), a.size, [None, pa.py_buffer(a)]) for a in arrays],
                                  names=[f"c{i}" for i in range(len(arrays))])
     sink = pa.BufferOutputStream()
     pacsv.write_csv(table, sink, pacsv.WriteOptions(include_header=False, quoting_style="none"))
-    return header + sink.getvalue().to_pybytes()
+    return sink.getvalue().to_pybytes()
 
 
 def csv_text(columns: Mapping[str, np.ndarray]) -> str:

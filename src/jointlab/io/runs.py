@@ -22,7 +22,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from jointlab.errors import ConfigError
-from jointlab.io.validate import MAX_JSON_BYTES, MAX_RUN_BYTES, check_input_file, read_input_text
+from jointlab.io.validate import MAX_JSON_BYTES, MAX_RUN_BYTES, check_input_file, read_input_bytes, read_input_text
 
 #: Per-joint column groups every run file has, in order.
 REQUIRED_GROUPS = ("q", "dq", "qd", "dqd", "e", "u", "tau")
@@ -214,17 +214,19 @@ def load_run(csv_path: str | Path) -> RunData:
     rows at all (a run that stopped at step 0: the error says so when its JSON records the stop).
     """
     path = Path(csv_path)
-    text = read_input_text(path, "run CSV", max_bytes=MAX_RUN_BYTES)
-    if "\x00" in text:
+    raw = read_input_bytes(path, "run CSV", max_bytes=MAX_RUN_BYTES)
+    if not raw.isascii():  # a run CSV is ASCII; anything else is checked as UTF-8 (one-line error if not)
+        raw = read_input_text(path, "run CSV", max_bytes=MAX_RUN_BYTES).encode("utf-8")
+    if b"\x00" in raw:
         raise ConfigError(f"{path}: holds NUL bytes; expected run CSV text")
-    first, _, body = text.partition("\n")
+    first, _, body = raw.partition(b"\n")
     try:
-        header = next(csv.reader([first]), [])
+        header = next(csv.reader([first.decode("utf-8")]), [])
     except csv.Error as exc:
         raise ConfigError(f"{path}: header: {exc}") from None
     n, groups = _parse_header(path, header)
     try:
-        table = parse_rows(body.encode("utf-8"), len(header))
+        table = parse_rows(body, len(header))
     except ValueError as exc:
         raise ConfigError(f"{path}: malformed data: {' '.join(str(exc).split())}") from None
     if table.shape[0] == 0:

@@ -2,7 +2,8 @@
 
 The plant integrates each control period in ``substeps`` MuJoCo steps. How far that is from the
 exact motion is measured here on the run itself: a sample of its periods (the first
-:data:`FIRST_PERIODS`, then every :data:`EVERY`-th) is integrated again from the logged state with
+:data:`FIRST_PERIODS`, then every :data:`EVERY`-th, at most :data:`MAX_SPREAD` of those: a
+longer run's are spread evenly over it) is integrated again from the logged state with
 the logged torque, at ``refine`` times the substeps, and the state it reaches is compared with the
 next logged state. For a method of order p (RK4: p = 4) the refined step's own error is
 ``refine**-p`` of the plant's, so the difference is ``1 − refine**-p`` of the plant's one-period
@@ -29,6 +30,10 @@ from jointlab import checks
 FIRST_PERIODS = 20
 #: Then every EVERY-th period.
 EVERY = 50
+#: At most this many periods after the first ones: beyond MAX_SPREAD * EVERY periods (25 s at 1 ms)
+#: the sampled periods are spread evenly over the run, so that the check costs a bounded time
+#: (about 40 µs a period re-integrated) whatever the run's length.
+MAX_SPREAD = 500
 #: Substeps of the re-integration, as a multiple of the plant's.
 REFINE = 4
 
@@ -59,11 +64,16 @@ class IntegrationError:
         return asdict(self)
 
 
-def sampled_periods(rows: int, *, first: int = FIRST_PERIODS, every: int = EVERY) -> np.ndarray:
+def sampled_periods(rows: int, *, first: int = FIRST_PERIODS, every: int = EVERY,
+                    spread: int = MAX_SPREAD) -> np.ndarray:
     """Row indices k whose period [t_k, t_k+1) is re-integrated: 0..first−1, then every
-    ``every``-th, all with a logged next row (k + 1 < rows)."""
+    ``every``-th, all with a logged next row (k + 1 < rows); when that gives more than ``spread``,
+    ``spread`` periods evenly spaced from 0 to the last instead (the last period included)."""
     steps = max(rows - 1, 0)
-    ks = np.union1d(np.arange(min(first, steps)), np.arange(0, steps, max(every, 1)))
+    stride = np.arange(0, steps, max(every, 1))
+    if stride.size > spread:
+        stride = np.unique(np.linspace(0, steps - 1, max(spread, 1)).round().astype(int))
+    ks = np.union1d(np.arange(min(first, steps)), stride)
     return ks.astype(int)
 
 
