@@ -254,10 +254,16 @@ def place_authors(A: np.ndarray, B: np.ndarray, poles) -> np.ndarray:
 
 
 def _lqr(A, B, q_diag, r_diag) -> np.ndarray:
-    import control  # heavy: imported where used
+    """The continuous LQR gain K = R⁻¹BᵀX, X the stabilizing solution of the Riccati equation: what
+    python-control's ``lqr(A, B, Q, R)`` computes without slycot (its ``care``: SciPy's
+    ``solve_continuous_are``, then ``np.linalg.solve(R, B.T @ X)``), the same calls without importing
+    python-control (seconds on a loaded machine). tests/test_witness.py holds it to ``control.lqr``."""
+    import scipy.linalg
 
-    K, _, _ = control.lqr(A, B, np.diag(q_diag), np.diag(r_diag))
-    return np.asarray(K)
+    A, B = np.array(A, ndmin=2, dtype=float), np.array(B, ndmin=2, dtype=float)
+    Q, R = np.array(np.diag(q_diag), ndmin=2, dtype=float), np.array(np.diag(r_diag), ndmin=2, dtype=float)
+    X = scipy.linalg.solve_continuous_are(A, B, Q, R)
+    return np.linalg.solve(R, B.T @ X)
 
 
 def _sat(s: float, phi: float) -> float:
@@ -435,16 +441,11 @@ def _identified_a_real() -> np.ndarray:
     return mismatch_coefficients().copy()
 
 
-def run(controller: str, *, experiment: str = "regulation", mismatch: bool = False,
-        corrections: Corrections = Corrections(), gains: AuthorsGains = AuthorsGains(),
-        arm: AuthorsArm = AuthorsArm(), real_arm: AuthorsArm | None = None, steps: int = 2000) -> WitnessRun:
-    """Run the authors' loop: ``controller`` (one of :data:`CONTROLLERS`) on ``experiment``
-    ("regulation", "tracking" or "hold"), with their model mismatch when ``mismatch``.
-
-    ``corrections`` changes their map toward correct physics (:class:`Corrections`; all off is
-    their loop). Under mismatch the controller's coefficients are a_r identified from their logs,
-    or those of ``real_arm`` when given. ``steps`` rows of 1 ms (their T = 2000).
-    Returns a :class:`WitnessRun` (SI properties, ``raw`` in their units)."""
+def _prepare(controller: str, *, experiment: str = "regulation", mismatch: bool = False,
+             corrections: Corrections = Corrections(), gains: AuthorsGains = AuthorsGains(),
+             arm: AuthorsArm = AuthorsArm(), real_arm: AuthorsArm | None = None,
+             steps: int = 2000) -> tuple[_Setup, dict]:
+    """:func:`run`'s checks and set-up: (the setup, the checked arguments); what it raises, ``run`` raises."""
     if not isinstance(steps, (int, np.integer)) or isinstance(steps, bool) or steps < 2:
         raise ConfigError(f"steps: expected an integer ≥ 2, got {steps!r}")
     for name, value, kind, expected in (
@@ -457,8 +458,24 @@ def run(controller: str, *, experiment: str = "regulation", mismatch: bool = Fal
     if not isinstance(mismatch, (bool, np.bool_)):
         raise ConfigError(f"mismatch: expected true or false, got {mismatch!r}")
     s = _setup(controller, experiment, bool(mismatch), gains, arm, corrections, _a_real(controller, mismatch, corrections, real_arm))
-    table, clamped, diverged = simulate(s, int(steps))
-    return WitnessRun(controller, experiment, bool(mismatch), corrections, gains, table, clamped, diverged)
+    return s, {"experiment": experiment, "mismatch": bool(mismatch), "steps": int(steps)}
+
+
+def run(controller: str, *, experiment: str = "regulation", mismatch: bool = False,
+        corrections: Corrections = Corrections(), gains: AuthorsGains = AuthorsGains(),
+        arm: AuthorsArm = AuthorsArm(), real_arm: AuthorsArm | None = None, steps: int = 2000) -> WitnessRun:
+    """Run the authors' loop: ``controller`` (one of :data:`CONTROLLERS`) on ``experiment``
+    ("regulation", "tracking" or "hold"), with their model mismatch when ``mismatch``.
+
+    ``corrections`` changes their map toward correct physics (:class:`Corrections`; all off is
+    their loop). Under mismatch the controller's coefficients are a_r identified from their logs,
+    or those of ``real_arm`` when given. ``steps`` rows of 1 ms (their T = 2000).
+    Returns a :class:`WitnessRun` (SI properties, ``raw`` in their units). Many runs at once:
+    :func:`jointlab.witness.batch.run_many` (the same bits, stepped together)."""
+    s, args = _prepare(controller, experiment=experiment, mismatch=mismatch, corrections=corrections, gains=gains,
+                       arm=arm, real_arm=real_arm, steps=steps)
+    table, clamped, diverged = simulate(s, args["steps"])
+    return WitnessRun(controller, experiment, args["mismatch"], corrections, gains, table, clamped, diverged)
 
 
 #: The difference ladder, one change at a time from the authors' map: (rung name, the field of

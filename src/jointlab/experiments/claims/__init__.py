@@ -55,10 +55,18 @@ def _ladder(spec: ClaimSpec, loop: authors.Loop, fields: dict[str, Any]) -> tupl
         return None, f"the ladder could not be built: {type(exc).__name__}: {exc}"
 
 
-def evaluate(results: Results, *, claims: tuple[ClaimSpec, ...] = CLAIMS) -> list[Record]:
+def evaluate(results: Results, *, claims: tuple[ClaimSpec, ...] = CLAIMS, loop: authors.Loop | None = None) -> list[Record]:
     """One :class:`Record` per claim, in order; a claim that raises is a "not decidable" record.
-    The authors' loop runs once per evaluation for all claims' ``authors`` figures and ladders."""
-    ctx, loop = Context(results), authors.Loop()
+    The authors' loop runs once per evaluation for all claims' ``authors`` figures and ladders: the
+    runs they need are computed first in one batch (:meth:`authors.Loop.prefetch`), or taken from
+    ``loop`` when given (a cache of runs computed beforehand, e.g. beside the simulations)."""
+    ctx = Context(results)
+    if loop is None:
+        loop = authors.Loop()
+        try:
+            loop.prefetch([spec.id for spec in claims])
+        except Exception:  # noqa: BLE001  - no batch: each figure runs (or marks) its own runs, as it asks
+            pass
     out = []
     for spec in claims:
         figure, figure_why = authors_figure(spec, loop)

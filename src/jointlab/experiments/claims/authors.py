@@ -26,18 +26,83 @@ class Loop:
     its runs take, and a cache of runs shared by every rung and every claim of one evaluation (a run
     is keyed by what it is and by the corrections that touch its controller, so a rung whose change
     does not touch a controller reuses that controller's previous run). ``used`` collects the
-    controllers the figures computed with this loop ran."""
+    controllers the figures computed with this loop ran.
 
-    def __init__(self, runs: dict | None = None, corrections=None):
+    :meth:`prefetch` computes, in one batch (:func:`jointlab.witness.batch.run_many`, the same bits
+    as run by run), every run a set of claims' figures will ask for; a run it leaves out (one that
+    cannot be set up) is run, or raises, when a figure asks for it, as without the prefetch."""
+
+    def __init__(self, runs: dict | None = None, corrections=None, *, _plan: dict | None = None):
         from jointlab.witness import Corrections
 
         self.runs = {} if runs is None else runs
         self.corrections = Corrections() if corrections is None else corrections
         self.used: set[str] = set()
+        self._plan = _plan  # planning: the runs asked for (key -> run()'s arguments), answered by stand-ins
 
     def at(self, corrections) -> "Loop":
         """The same cache at other corrections."""
-        return Loop(self.runs, corrections)
+        return Loop(self.runs, corrections, _plan=self._plan)
+
+    def plan(self, claim_ids) -> dict:
+        """The runs the figures of ``claim_ids`` ask for on every rung of the ladder and not yet in the
+        cache: key -> :func:`jointlab.witness.run`'s arguments. Found by computing each figure on
+        stand-in runs (rows of ones): a figure reads its runs before it computes with them, so every run
+        it asks for is asked for; a figure that raises on the stand-ins is left where it raised (its
+        later runs, if any, are computed when it asks for them)."""
+        planned: dict = {}
+        planner = Loop(self.runs, _plan=planned)
+        for corrections in rung_corrections():
+            at = planner.at(corrections)
+            for claim_id in claim_ids:
+                figure = FIGURES.get(claim_id)
+                if figure is None:
+                    continue
+                try:
+                    with np.errstate(all="ignore"):
+                        figure(at)
+                except Exception:  # noqa: BLE001  - a stand-in's arithmetic; the real figure says what fails
+                    pass
+        return planned
+
+    def prefetch(self, claim_ids) -> int:
+        """Compute in one batch the runs :meth:`plan` finds for ``claim_ids`` and keep them in the cache;
+        returns how many were computed."""
+        from jointlab.witness import WitnessRun
+        from jointlab.witness.batch import run_many
+
+        planned = self.plan(claim_ids)
+        done = 0
+        for key, run in zip(planned, run_many(list(planned.values()))):
+            if isinstance(run, WitnessRun):
+                self.runs[key] = run
+                done += 1
+        return done
+
+
+def rung_corrections():
+    """The corrections of each rung of :data:`jointlab.witness.LADDER`, in order (each change added to the ones before)."""
+    from dataclasses import replace
+
+    from jointlab.witness import LADDER, Corrections
+
+    corrections = Corrections()
+    out = []
+    for _, flag, _ in LADDER:
+        if flag is not None:
+            corrections = replace(corrections, **{flag: True})
+        out.append(corrections)
+    return tuple(out)
+
+
+def _stand_in(request: dict):
+    """A run of rows of ones, what a figure reads while :meth:`Loop.plan` finds the runs it asks for."""
+    from jointlab import witness
+
+    steps = request["steps"]
+    return witness.WitnessRun(request["controller"], request["experiment"], request["mismatch"],
+                              request["corrections"], request.get("gains", witness.AuthorsGains()),
+                              witness.AuthorsTable.from_matrix(np.ones((steps, 12))), np.zeros((steps, 2), dtype=bool))
 
 
 def effective(controller: str, corrections):
@@ -65,9 +130,14 @@ def _run(c: Loop, controller: str, experiment: str, mismatch: bool = False, step
     c.used.add(controller)
     key = ("witness", controller, experiment, mismatch, steps, log, corrections)
     if key not in c.runs:
-        extra = {"gains": witness.log_spec(log).gains} if log else {}
-        c.runs[key] = witness.run(controller, experiment=experiment, mismatch=mismatch, steps=steps,
-                                  corrections=corrections, **extra)
+        request = dict(controller=controller, experiment=experiment, mismatch=mismatch, steps=steps,
+                       corrections=corrections)
+        if log:
+            request["gains"] = witness.log_spec(log).gains
+        if c._plan is not None:  # planning: note the run, answer with a stand-in
+            c._plan.setdefault(key, request)
+            return _stand_in(request)
+        c.runs[key] = witness.run(**request)
     return c.runs[key]
 
 
