@@ -95,10 +95,10 @@ def test_many_runs_at_once_are_the_runs_one_by_one():
     assert any(isinstance(x, witness.UndeterminedByLogs) for x in out)
 
 
-def test_a_batch_refuses_mixed_laws():
+def test_a_batch_refuses_mixed_references():
     s1, _ = witness.loop._prepare("pd")
-    s2, _ = witness.loop._prepare("fbl")
-    with pytest.raises(ConfigError, match="one controller"):
+    s2, _ = witness.loop._prepare("fbl", experiment="tracking")
+    with pytest.raises(ConfigError, match="one experiment kind"):
         batch.simulate_many([s1, s2], 10)
 
 

@@ -2,7 +2,8 @@
 
 The difference ladders need about a hundred runs of the port (each law on each experiment at each
 rung of corrections); one run is a Python loop of 2000 iterations over 2-vectors, about 0.1–0.2 s.
-Here the runs that share a law, an experiment and a length step together: every quantity of
+Here the runs that share a kind of reference (tracking or a fixed goal) and a length step together,
+whatever their laws: every quantity of
 :mod:`jointlab.witness.loop` gets a leading run axis (q (R, 2), M (R, 2, 2), K (R, 2, 4) ...), so a
 Python iteration advances every run of the group.
 
@@ -25,6 +26,7 @@ row while the others go on (its rows from there on are NaN, as the single run's)
 
 from __future__ import annotations
 
+import itertools
 from collections import defaultdict
 from typing import Any, Mapping, Sequence
 
@@ -64,7 +66,7 @@ def _stack(setups: Sequence[_Setup]) -> dict[str, np.ndarray]:
         "ks_sm": np.array([x.ks_sm for x in g], dtype=float),
         "goal": np.array([s.goal for s in setups], dtype=float),
     }
-    if setups[0].K is not None:
+    if all(s.K is not None for s in setups):
         p["K"] = np.array([s.K for s in setups], dtype=float)
     return p
 
@@ -209,13 +211,21 @@ def _step(p: Mapping[str, np.ndarray], t, q, dq, u):
 
 
 def simulate_many(setups: Sequence[_Setup], steps: int) -> list[tuple[AuthorsTable, np.ndarray, int | None]]:
-    """:func:`jointlab.witness.loop.simulate` for every setup of one law and one experiment, stepped
-    together: one (table, clamp flags, diverged row) per setup, the same bits as one by one."""
+    """:func:`jointlab.witness.loop.simulate` for every setup, stepped together: one (table, clamp
+    flags, diverged row) per setup, in order, the same bits as one by one. The setups may mix laws;
+    they share the reference's kind (tracking or a fixed goal) and ``steps``."""
     if not setups:
         return []
-    controller, tracking = setups[0].controller, setups[0].tracking
-    if any(s.controller != controller or s.tracking != tracking for s in setups):
-        raise ConfigError("simulate_many: expected setups of one controller and one experiment kind")
+    tracking = setups[0].tracking
+    if any(s.tracking != tracking for s in setups):
+        raise ConfigError("simulate_many: expected setups of one experiment kind (tracking, or a fixed goal)")
+    order = sorted(range(len(setups)), key=lambda r: setups[r].controller)  # each law's runs side by side
+    setups = [setups[r] for r in order]
+    laws, lo = [], 0  # (law, first run, end, its runs' parameters)
+    for controller, members in itertools.groupby(setups, key=lambda s: s.controller):
+        members = list(members)
+        laws.append((controller, lo, lo + len(members), _stack(members)))
+        lo += len(members)
     p = _stack(setups)
     R = len(setups)
     q = np.tile(np.array(_loop.Q_START, dtype=float), (R, 1))
@@ -251,7 +261,13 @@ def simulate_many(setups: Sequence[_Setup], steps: int) -> list[tuple[AuthorsTab
                 qd = qd + dqd * model.DT_MS
             err = qd - q
             t = _trig(q)
-            u_law = _law(controller, p, t, q, dq, ddq, qd, dqd, err, err_prec)
+            if len(laws) == 1:
+                u_law = _law(laws[0][0], laws[0][3], t, q, dq, ddq, qd, dqd, err, err_prec)
+            else:
+                u_law = np.empty((R, 2))
+                for controller, lo, hi, pc in laws:
+                    u_law[lo:hi] = _law(controller, pc, tuple(x[lo:hi] for x in t), q[lo:hi], dq[lo:hi], ddq[lo:hi],
+                                        qd[lo:hi], dqd[lo:hi], err[lo:hi], err_prec[lo:hi])
             u = u_law  # the loop's clamp, in its order (min, then max)
             if p["clamps"] is not False:
                 cut = np.maximum(np.minimum(model.U_LIMIT, u_law), -model.U_LIMIT)
@@ -270,17 +286,17 @@ def simulate_many(setups: Sequence[_Setup], steps: int) -> list[tuple[AuthorsTab
         if row is not None:
             X[row:, r] = np.nan
             clamped[row:, r] = False
-    out = []
+    out: list = [None] * R
     for r in range(R):
         flags_r = clamped[:, r].copy()
         flags_r.setflags(write=False)
-        out.append((AuthorsTable.from_matrix(X[:, r]), flags_r, diverged[r]))
+        out[order[r]] = (AuthorsTable.from_matrix(X[:, r]), flags_r, diverged[r])
     return out
 
 
 def run_many(requests: Sequence[Mapping[str, Any]]) -> list[WitnessRun | Exception]:
     """:func:`jointlab.witness.run` for each of ``requests`` (its keyword arguments, ``controller``
-    included), the runs of one law, experiment and length stepped together (:func:`simulate_many`).
+    included), the runs of one kind of reference and one length stepped together (:func:`simulate_many`).
 
     Returns one entry per request, in order: its :class:`~jointlab.witness.WitnessRun` (the same as
     ``run(**request)``, bit for bit), or the :class:`~jointlab.errors.ConfigError` that ``run``
@@ -293,8 +309,8 @@ def run_many(requests: Sequence[Mapping[str, Any]]) -> list[WitnessRun | Excepti
         except ConfigError as exc:
             out[k] = exc
             continue
-        groups[(s.controller, s.tracking, args["steps"])].append((k, s, args))
-    for (_, _, steps), members in groups.items():
+        groups[(s.tracking, args["steps"])].append((k, s, args))
+    for (_, steps), members in groups.items():
         for (k, s, args), (table, clamped, diverged) in zip(members, simulate_many([m[1] for m in members], steps)):
             out[k] = WitnessRun(s.controller, args["experiment"], args["mismatch"], s.corrections, s.gains, table,
                                 clamped, diverged)

@@ -65,19 +65,30 @@ class Loop:
                     pass
         return planned
 
-    def prefetch(self, claim_ids) -> int:
-        """Compute in one batch the runs :meth:`plan` finds for ``claim_ids`` and keep them in the cache;
-        returns how many were computed."""
+    def adopt(self, planned: dict, runs) -> int:
+        """Keep in the cache the runs computed for a :meth:`plan` (``runs``: what
+        :func:`jointlab.witness.batch.run_many` returned for its requests, in order); an entry that is
+        an exception is left out (the figure that asks for that run meets the error itself). Returns
+        how many runs were kept."""
         from jointlab.witness import WitnessRun
-        from jointlab.witness.batch import run_many
 
-        planned = self.plan(claim_ids)
+        runs = list(runs)
+        if len(runs) != len(planned):
+            raise ValueError(f"adopt: {len(planned)} runs planned, {len(runs)} given")
         done = 0
-        for key, run in zip(planned, run_many(list(planned.values()))):
+        for key, run in zip(planned, runs):
             if isinstance(run, WitnessRun):
                 self.runs[key] = run
                 done += 1
         return done
+
+    def prefetch(self, claim_ids) -> int:
+        """Compute in one batch, in this process, the runs :meth:`plan` finds for ``claim_ids`` and keep
+        them in the cache; returns how many were computed."""
+        from jointlab.witness.batch import run_many
+
+        planned = self.plan(claim_ids)
+        return self.adopt(planned, run_many(list(planned.values())))
 
 
 def rung_corrections():
