@@ -10,11 +10,12 @@ import math
 
 import pytest
 
+from jointlab.bench.browser import chromium_path
 from jointlab.bench.jobs import job_targets
 from jointlab.bench.targets import TARGET_IDS
 
 JOB_IDS = ("cli.help", "cli.missing_file", "cli.malformed_file", "job.reproduce_no_video", "job.video_fps",
-           "page.write", "page.plots_cpu", "run.period.pp", "run.period.fbl")
+           "page.write", "page.plots_cpu", "page.browser_cpu", "run.period.pp", "run.period.fbl")
 
 
 def _positive(value) -> bool:
@@ -40,6 +41,9 @@ def test_rows_carry_finite_positive_figures(quick_rows) -> None:
             # a difference of two whole-process walls can drown in start-up noise in the quick
             # bench's two repeats: then the row says so and is missed, never met
             assert math.isnan(row.value) and "unresolved" in row.note and not row.met, (row.id, row.value, row.note)
+            continue
+        if row.id == "page.browser_cpu" and chromium_path() is None:  # no headless Chromium: NaN, missed, said
+            assert math.isnan(row.value) and "Chromium not found" in row.note and not row.met, (row.id, row.note)
             continue
         assert _positive(row.value), (row.id, row.value, row.note, row.measured)
         assert _positive(row.limit)

@@ -15,11 +15,14 @@ from pathlib import Path
 import pytest
 
 from jointlab.bench import page as bench_page
+from jointlab.bench.browser import chromium_path
 from jointlab.bench.suite import _targets_markdown, Report
 from jointlab.bench.targets import TARGET_IDS
 from jointlab.paths import EXPERIMENTS_DIR
 
-PAGE_IDS = ("page.write", "page.plots_cpu")
+PAGE_IDS = ("page.write", "page.plots_cpu", "page.browser_cpu")
+needs_chromium = pytest.mark.skipif(chromium_path() is None, reason="headless Chromium not found on PATH as 'chromium' "
+                                    "(Debian: apt-get install chromium)")
 
 
 def _finite_positive(value) -> bool:
@@ -49,6 +52,9 @@ def test_both_rows_are_registered_and_carry_finite_figures(rows, folder):
     assert [r.id for r in got] == list(PAGE_IDS)
     assert set(PAGE_IDS) <= set(TARGET_IDS)
     for row in got:
+        if row.id == "page.browser_cpu" and chromium_path() is None:
+            assert math.isnan(row.value) and not row.met and "Chromium not found" in row.note
+            continue
         assert _finite_positive(row.value), (row.id, row.value, row.note)
         assert row.limit == 1.0 and row.sense == "<="
         assert row.met == (row.value <= row.limit)
@@ -82,7 +88,10 @@ def test_the_rows_render_in_the_benchmark_markdown(rows):
     report.targets = [r.to_dict() for r in got]
     text = "\n".join(_targets_markdown(report))
     for row in got:
-        assert f"| {row.id} | {row.goal} | {row.value:.2f} | <= 1 |" in text
+        if math.isfinite(row.value):
+            assert f"| {row.id} | {row.goal} | {row.value:.2f} | <= 1 |" in text
+        else:
+            assert f"| {row.id} | {row.goal} |" in text
 
 
 def test_plots_cpu_measures_the_same_runs_on_both_sides(folder):
@@ -124,3 +133,55 @@ def test_clear_page_removes_the_page_only(folder, tmp_path):
     bench_page.clear_page(copy)
     assert not (copy / "index.html").exists() and not (copy / "_page").exists()
     assert sorted(p.relative_to(copy) for p in copy.rglob("*")) == before
+
+
+@needs_chromium
+def test_browser_cpu_measures_both_sides_in_chromium_on_the_same_runs(folder):
+    got = bench_page.browser_cpu(folder, repeats=1)
+    assert len(got["page"]) == len(got["png"]) == len(got["ratios"]) == len(got["cpu_ratios"]) == 1
+    page, png = got["page"][0], got["png"][0]
+    assert page["runs"] == png["runs"] and sorted(page["runs"]["run_0_5s"]) == ["fbl", "pp"]
+    drawn = page["browser"]
+    assert drawn["count"] == drawn["expected"] >= 1 and drawn["errors"] == 0  # every plot of the page drawn
+    shown = png["browser"]
+    assert shown["count"] == shown["expected"] == png["figures"] == 3 and shown["errors"] == 0  # every PNG decoded
+    for side in (drawn, shown):
+        assert 0 < side["load_task_s"] <= side["task_s"], side
+        for key in ("script_s", "layout_s", "style_s", "cpu_s"):
+            assert math.isfinite(side[key]) and side[key] >= 0, (key, side)
+    assert all(_finite_positive(r) for r in got["ratios"] + got["cpu_ratios"])
+
+
+@needs_chromium
+def test_browser_cpu_row_has_its_keys(folder):
+    row = bench_page.browser_cpu_target(folder, repeats=1, scope="test")
+    assert row.id == "page.browser_cpu" and row.limit == 1.0 and row.sense == "<="
+    assert _finite_positive(row.value) and row.met == (row.value <= 1.0), row.note
+    for key in ("total_s", "python_cpu_s", "browser_task_s", "browser_load_task_s", "browser_all_processes_cpu_s"):
+        assert _finite_positive(row.measured[key]) and _finite_positive(row.baseline[key]), key
+    assert row.measured["total_s"] == pytest.approx(row.measured["python_cpu_s"] + row.measured["browser_task_s"])
+    assert row.baseline["figures"] == 3 and row.measured["plots"] >= 1
+    lo, hi = row.measured["ratio_spread"]
+    assert lo <= row.value <= hi and "TaskDuration" in row.note
+
+
+def test_browser_cpu_without_chromium_is_a_nan_row_with_a_note(folder, tmp_path):
+    missing = tmp_path / "no-such-chromium"
+    row = bench_page.browser_cpu_target(folder, repeats=1, scope="test", executable=str(missing))
+    assert math.isnan(row.value) and not row.met
+    assert "Chromium not found" in row.note and str(missing) in row.note and row.profile.startswith("not measured")
+
+
+def test_the_png_page_shows_the_pngs_in_place_of_the_plots(folder, tmp_path):
+    from jointlab.viz.report import write_report
+
+    write_report(folder)
+    page = (folder / "index.html").read_text()
+    pngs = [tmp_path / f"e0-{stem}.png" for stem in ("positions", "errors", "torques")]
+    shown = bench_page.png_page(page, folder, {folder / "run_0_5s": pngs})
+    assert 'class="tsplot"' in page and 'class="tsplot"' not in shown
+    assert "plotly.min.js" not in shown and "data-run_0_5s.js" not in shown and "_page/page.js" in shown
+    assert [p.resolve().as_uri() in shown for p in pngs] == [True] * 3
+    assert f'<base href="{folder.resolve().as_uri()}/">' in shown
+    with pytest.raises(ValueError, match="no interactive figures"):
+        bench_page.png_page(page.replace('class="tsplot"', 'class="other"'), folder, {folder / "run_0_5s": pngs})

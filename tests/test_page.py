@@ -1,5 +1,6 @@
 """The report page's interactive parts, driven in headless Chromium through the DevTools protocol
-(``--remote-debugging-pipe``: JSON messages over two pipes, no WebSocket client needed).
+(``--remote-debugging-pipe``: JSON messages over two pipes, no WebSocket client needed;
+:class:`jointlab.bench.browser.Browser`, which the bench's page.browser_cpu row uses too).
 
 The folder is made by the project's commands (``jointlab run regulation`` of fbl, pd and pp, its
 videos at a small size, ``jointlab report``). Checked: every plot is a plotly figure in the DOM;
@@ -14,7 +15,6 @@ from __future__ import annotations
 
 import json
 import os
-import select
 import shutil
 import subprocess
 import sys
@@ -27,15 +27,14 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from jointlab.bench.browser import Browser, chromium_path
 from jointlab.viz.page import drives
 from jointlab.viz.page.series import BUCKETS, FULL_ROWS, RunSeries, thin_rows
 from jointlab.viz.report import report_html, write_report
 
-CHROMIUM = shutil.which("chromium")
+CHROMIUM = chromium_path()
 needs_chromium = pytest.mark.skipif(CHROMIUM is None, reason="headless Chromium not found on PATH as 'chromium' "
                                     "(Debian: apt-get install chromium; .ci/run installs it)")
-FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
-         "--disable-sync", "--no-first-run", "--disable-quic", "--hide-scrollbars", "--mute-audio")
 
 
 def jointlab(*args: str, cwd: Path) -> None:
@@ -52,102 +51,6 @@ def folder(tmp_path_factory) -> Path:
     jointlab("video", str(out / "regulation"), "--size", "160x120", "--fps", "10", cwd=root)
     jointlab("report", str(out), cwd=root)
     return out
-
-
-# --- a DevTools client over --remote-debugging-pipe ---------------------------------------------------
-class Browser:
-    """Headless Chromium driven through the DevTools protocol on fds 3 (commands) and 4 (replies)."""
-
-    def __init__(self, profile: Path, size: tuple[int, int] = (1280, 900)):
-        to_chrome_r, self._out = os.pipe()
-        self._in, from_chrome_w = os.pipe()
-
-        def fds():  # (copies first: a pipe's own fd may be 3 or 4 already)
-            a, b = os.dup(to_chrome_r), os.dup(from_chrome_w)
-            os.dup2(a, 3)
-            os.dup2(b, 4)
-
-        self.proc = subprocess.Popen([CHROMIUM, *FLAGS, f"--user-data-dir={profile}", "--remote-debugging-pipe",
-                                      f"--window-size={size[0]},{size[1]}", "about:blank"],
-                                     preexec_fn=fds, close_fds=False, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        os.close(to_chrome_r)
-        os.close(from_chrome_w)
-        self._buf, self._id, self.events = b"", 0, []
-        target = next(t for t in self.call("Target.getTargets")["targetInfos"] if t["type"] == "page")
-        self.session = self.call("Target.attachToTarget", targetId=target["targetId"], flatten=True)["sessionId"]
-        for domain in ("Page", "Runtime", "Network"):
-            self.call(f"{domain}.enable", session=True)
-        self.call("Emulation.setDeviceMetricsOverride", session=True, width=size[0], height=size[1],
-                  deviceScaleFactor=1, mobile=False)
-
-    def _read(self, timeout: float) -> dict | None:
-        end = time.monotonic() + timeout
-        while b"\0" not in self._buf:
-            left = end - time.monotonic()
-            if left <= 0 or not select.select([self._in], [], [], left)[0]:
-                return None
-            chunk = os.read(self._in, 1 << 20)
-            if not chunk:
-                raise RuntimeError("Chromium closed the DevTools pipe")
-            self._buf += chunk
-        msg, _, self._buf = self._buf.partition(b"\0")
-        return json.loads(msg)
-
-    def call(self, method: str, *, session: bool = False, timeout: float = 60.0, **params) -> dict:
-        self._id += 1
-        msg = {"id": self._id, "method": method, "params": params}
-        if session:
-            msg["sessionId"] = self.session
-        os.write(self._out, json.dumps(msg).encode() + b"\0")
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            reply = self._read(end - time.monotonic())
-            if reply is None:
-                break
-            if reply.get("id") == self._id:
-                assert "error" not in reply, reply["error"]
-                return reply.get("result", {})
-            self.events.append(reply)
-        raise TimeoutError(method)
-
-    def wait(self, event: str, timeout: float = 60.0) -> dict:
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            for k, e in enumerate(self.events):
-                if e.get("method") == event:
-                    return self.events.pop(k)
-            reply = self._read(end - time.monotonic())
-            if reply is not None:
-                self.events.append(reply)
-        raise TimeoutError(event)
-
-    def open(self, page: Path) -> None:
-        self.call("Page.navigate", session=True, url=page.resolve().as_uri())
-        self.wait("Page.loadEventFired")
-
-    def js(self, expression: str):
-        result = self.call("Runtime.evaluate", session=True, expression=expression, awaitPromise=True, returnByValue=True)
-        assert "exceptionDetails" not in result, result["exceptionDetails"]
-        return result["result"].get("value")
-
-    def requests(self) -> list[str]:
-        return [e["params"]["request"]["url"] for e in self.events if e.get("method") == "Network.requestWillBeSent"]
-
-    def errors(self) -> list[dict]:
-        return [e["params"] for e in self.events if e.get("method") == "Runtime.exceptionThrown"]
-
-    def close(self) -> None:
-        try:
-            self.call("Browser.close", timeout=10)
-        except (TimeoutError, RuntimeError, OSError):
-            pass
-        try:
-            self.proc.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-            self.proc.wait()
-        os.close(self._out)
-        os.close(self._in)
 
 
 @pytest.fixture

@@ -496,7 +496,7 @@ def _period_targets(tmp: str, *, repeats: int, jobs: list[dict], profile: bool) 
 # --- all of it ------------------------------------------------------------------------------------
 def job_targets(*, quick: bool) -> tuple[list[Target], list[dict]]:
     """The target rows cli.help, cli.missing_file, cli.malformed_file, job.reproduce_no_video,
-    job.video_fps, page.write and page.plots_cpu (:mod:`jointlab.bench.page`, on reproduce's
+    job.video_fps, page.write, page.plots_cpu and page.browser_cpu (:mod:`jointlab.bench.page`, on reproduce's
     folder), run.period.pp and run.period.fbl, and a table of the jobs timed (one dict per
     job: command, wall_s, cpu_s, peak_rss_mb, exit; the repeat of median wall)."""
     from jointlab.bench.page import page_targets

@@ -102,7 +102,8 @@ def png_side(folder: str | Path, scratch: str | Path) -> dict[str, Any]:
     errors, torques) of every experiment of ``folder``, drawn from the same CSVs as
     ``plot_directory`` draws them (its title and comparison groups from ``plots.json``, each figure
     saved as PNG before the next is drawn), into ``scratch``. Returns ``{"cpu_s": CPU seconds,
-    "runs": {experiment: [run names drawn]}, "figures": count}``."""
+    "runs": {experiment: [run names drawn]}, "figures": count, "files": {experiment folder: [PNG
+    paths]}}``."""
     from jointlab.io.runs import load_runs
     from jointlab.viz.page.experiment import REPLACED
     from jointlab.viz.plots import figure_plan, read_plot_config, save_figure
@@ -111,6 +112,7 @@ def png_side(folder: str | Path, scratch: str | Path) -> dict[str, Any]:
     root, scratch = Path(folder), Path(scratch)
     t0 = time.process_time()
     names: dict[str, list[str]] = {}
+    files: dict[Path, list[Path]] = {}
     figures = 0
     for k, exp_dir in enumerate(experiment_dirs(root)):
         runs, _ = load_runs(exp_dir)
@@ -120,8 +122,9 @@ def png_side(folder: str | Path, scratch: str | Path) -> dict[str, Any]:
             if stem in plan:
                 save_figure(plan[stem](), scratch / f"e{k}-{stem}.png", "png")
                 figures += 1
+                files.setdefault(exp_dir, []).append(scratch / f"e{k}-{stem}.png")
         names[exp_dir.name] = list(runs)
-    return {"cpu_s": time.process_time() - t0, "runs": names, "figures": figures}
+    return {"cpu_s": time.process_time() - t0, "runs": names, "figures": figures, "files": files}
 
 
 def plots_cpu(folder: str | Path, *, repeats: int) -> dict[str, Any]:
@@ -141,6 +144,122 @@ def plots_cpu(folder: str | Path, *, repeats: int) -> dict[str, Any]:
                 out[key].append(side(folder, where))
             page, png = out["page"][-1]["cpu_s"], out["png"][-1]["cpu_s"]
             out["ratios"].append(page / png if png > 0 else math.nan)
+    return out
+
+
+# --- page.browser_cpu: the same two sides, with the browser's part ---------------------------------------
+#: What the browser is asked on each side, evaluated after the load event: [done, expected] (plots
+#: drawn of the page's plots; PNGs decoded of those shown). Both wait for two frames after the work
+#: so that its layout and paint are in the measurement.
+_FRAMES = "new Promise(done => requestAnimationFrame(() => requestAnimationFrame(() => done(n))))"
+RENDER_ALL = ("jointlab.renderAll().then(() => { const n = [document.querySelectorAll('.tsplot.js-plotly-plot').length, "
+              f"document.querySelectorAll('.tsplot').length]; return {_FRAMES}; }})")
+DECODE_ALL = ("Promise.all(Array.from(document.querySelectorAll('img[data-bench]')).map(i => i.decode().then(() => 1, () => 0)))"
+              f".then(ok => {{ const n = [ok.reduce((a, b) => a + b, 0), ok.length]; return {_FRAMES}; }})")
+_TS_GROUP = r'(?:<figure class="ts">(?:(?!</figure>).)*?<div class="tsplot" data-exp="{anchor}"[^>]*></div></figure>)+'
+_PLOT_SCRIPTS = r'<script src="_page/(?:plotly\.min|data-[^"]*)\.js"></script>'
+
+
+def experiment_anchors(folder: str | Path) -> dict[Path, str]:
+    """Each experiment folder of ``folder`` -> the anchor its section has on the report page (the
+    order and rule of :func:`jointlab.viz.report.report_html`)."""
+    from jointlab.viz.report import _anchor, experiment_dirs
+
+    root = Path(folder)
+    used: set[str] = {"reproduction", "findings", "lightbox"}
+    return {d: _anchor(d.name if d != root else (root.resolve().name or "experiment"), used) for d in experiment_dirs(root)}
+
+
+def png_page(page_html: str, folder: str | Path, files: dict[Path, list[Path]]) -> str:
+    """The report page ``page_html`` of ``folder`` as it would be without interactive plots: each
+    experiment's interactive figures replaced by the PNG figures ``files`` holds for it (shown at the
+    column's width, loaded eagerly), plotly.js and the data files not loaded (the page's own script
+    stays: the tables, the lightbox), the other links resolved against ``folder`` (a ``<base>``),
+    so the page can be written anywhere. ValueError if an experiment of ``files`` has no
+    interactive figures on the page."""
+    import html
+    import re
+
+    anchors = experiment_anchors(folder)
+    base = Path(folder).resolve().as_uri() + "/"
+    out = page_html.replace("<head>", f'<head><base href="{html.escape(base, quote=True)}">', 1)
+    for exp_dir, pngs in files.items():
+        anchor = anchors.get(exp_dir)
+        imgs = "".join(f'<figure class="ts"><img data-bench="1" src="{html.escape(p.resolve().as_uri(), quote=True)}" '
+                       f'alt="{html.escape(p.stem, quote=True)}" style="width:100%;height:auto"></figure>' for p in pngs)
+        out, count = re.subn(_TS_GROUP.format(anchor=re.escape(html.escape(anchor or "", quote=True))),
+                             lambda _m: imgs, out, count=1)
+        if anchor is None or count != 1:
+            raise ValueError(f"{exp_dir}: no interactive figures on the page to put its PNGs in place of")
+    return re.sub(_PLOT_SCRIPTS, "", out)
+
+
+def browser_side(page: str | Path, expression: str, *, executable: str | None = None) -> dict[str, Any]:
+    """Load ``page`` in a new headless Chromium (a new, empty profile) and evaluate ``expression``
+    (a promise of [done, expected] counts) after its load event. Returns ``{"task_s": main-thread task seconds
+    from navigation to the end (Performance.getMetrics TaskDuration), "load_task_s": of those, up
+    to the load event, "script_s", "layout_s", "style_s" (the same metrics' script, layout and
+    style shares), "cpu_s": CPU seconds of every Chromium process over the same span (/proc),
+    "count", "expected": the expression's two counts, "errors": uncaught JavaScript exceptions}``."""
+    from jointlab.bench.browser import Browser
+
+    with tempfile.TemporaryDirectory(prefix="jointlab-bench-chromium-") as profile:
+        with Browser(Path(profile), executable=executable) as b:
+            m0, c0 = b.metrics(), b.cpu_s()
+            b.open(Path(page))
+            m1 = b.metrics()
+            count, expected = b.js(expression)
+            m2, c2 = b.metrics(), b.cpu_s()
+            errors = len(b.errors())
+    d = lambda key, a=m2: a.get(key, 0.0) - m0.get(key, 0.0)  # noqa: E731
+    return {"task_s": d("TaskDuration"), "load_task_s": d("TaskDuration", m1), "script_s": d("ScriptDuration"),
+            "layout_s": d("LayoutDuration"), "style_s": d("RecalcStyleDuration"), "cpu_s": c2 - c0, "count": count,
+            "expected": expected, "errors": errors}
+
+
+def browser_cpu(folder: str | Path, *, repeats: int, executable: str | None = None) -> dict[str, Any]:
+    """page.browser_cpu's measurement on ``folder``: the page written (``write_report``, untimed),
+    then ``repeats`` times, the order of the two sides swapped each repeat, after one untimed
+    warm-up of each: the page side (:func:`page_side`'s CPU, then ``index.html`` loaded and every
+    plot drawn, :data:`RENDER_ALL`) and the PNG side (:func:`png_side`'s CPU, then
+    :func:`png_page` of the PNGs just drawn loaded and every one decoded, :data:`DECODE_ALL`).
+    Returns ``{"page": [...], "png": [...], "ratios": [(Python CPU + main-thread task time),
+    page / PNG, per repeat], "cpu_ratios": [(Python CPU + every Chromium process's CPU), page /
+    PNG]}``, each side's dict its Python side's with ``"browser"``: :func:`browser_side`'s."""
+    from jointlab.viz.report import INDEX, write_report
+
+    folder = Path(folder)
+    write_report(folder)
+    out: dict[str, list] = {"page": [], "png": [], "ratios": [], "cpu_ratios": []}
+    with tempfile.TemporaryDirectory(prefix="jointlab-bench-page-") as scratch:
+        page_dir, png_dir = Path(scratch) / "page", Path(scratch) / "png"
+        page_dir.mkdir()
+        png_dir.mkdir()
+        index = (folder / INDEX).read_text(encoding="utf-8")
+
+        def page() -> dict[str, Any]:
+            side = page_side(folder, page_dir)
+            side["browser"] = browser_side(folder / INDEX, RENDER_ALL, executable=executable)
+            return side
+
+        def png() -> dict[str, Any]:
+            side = png_side(folder, png_dir)
+            shown = Path(scratch) / "png.html"
+            shown.write_text(png_page(index, folder, side.pop("files")), encoding="utf-8")
+            side["browser"] = browser_side(shown, DECODE_ALL, executable=executable)
+            return side
+
+        page()  # warm-up: imports, the file cache of plotly.js and the CSVs
+        png()  # warm-up: matplotlib, fonts, the mathtext parser
+        for k in range(repeats):
+            sides = (("page", page), ("png", png))
+            for key, side in (sides if k % 2 == 0 else sides[::-1]):
+                out[key].append(side())
+            a, b = out["page"][-1], out["png"][-1]
+            task = (b["cpu_s"] + b["browser"]["task_s"])
+            cpu = (b["cpu_s"] + b["browser"]["cpu_s"])
+            out["ratios"].append((a["cpu_s"] + a["browser"]["task_s"]) / task if task > 0 else math.nan)
+            out["cpu_ratios"].append((a["cpu_s"] + a["browser"]["cpu_s"]) / cpu if cpu > 0 else math.nan)
     return out
 
 
@@ -242,8 +361,85 @@ def plots_cpu_target(folder: str | Path, *, repeats: int, scope: str) -> Target:
 _PLOTS_GOAL = "the page's interactive plots cost no more CPU than the static PNGs they replace (same runs)"
 
 
+_BROWSER_GOAL = ("the page's interactive plots, made in Python and drawn in headless Chromium, cost no more than the "
+                 "static PNGs they replace, drawn and shown in Chromium (same runs)")
+
+
+def browser_cpu_target(folder: str | Path, *, repeats: int, scope: str, executable: str | None = None) -> Target:
+    """page.browser_cpu on ``folder`` (see :func:`browser_cpu`): the median over ``repeats`` of
+    (Python CPU of the plots' data + Chromium's main-thread task time loading the page and drawing
+    every plot) / (Python CPU of the PNGs + Chromium's task time loading a page showing them). NaN,
+    missed, with a note, when Chromium (``executable``, default ``chromium`` on PATH) is not there."""
+    from jointlab.bench.browser import EXECUTABLE, chromium_path
+
+    note = _machine()
+    if chromium_path(executable) is None:
+        name = executable if executable is not None else EXECUTABLE
+        return target("page.browser_cpu", _BROWSER_GOAL, math.nan, PLOTS_BOUND,
+                      profile=f"not measured: headless Chromium not found ({name!r})",
+                      note=(f"not measured: headless Chromium not found ({name!r} is not an executable; Debian: apt-get "
+                            f"install chromium); {note}; {scope}"))
+    try:
+        got = browser_cpu(folder, repeats=repeats, executable=executable)
+    except Exception as exc:  # a folder or a browser the bench could not measure: the row is missed, with why
+        why = str(exc).splitlines()[0] if str(exc) else repr(exc)
+        return target("page.browser_cpu", _BROWSER_GOAL, math.nan, PLOTS_BOUND, profile=f"not measured: {why}",
+                      note=f"not measured: {why}; {note}; {scope}")
+    page, png = got["page"], got["png"]
+    same = all(a["runs"] == b["runs"] for a, b in zip(page, png))
+    drawn = all(0 < a["browser"]["count"] == a["browser"]["expected"] for a in page)
+    shown = all(b["browser"]["count"] == b["browser"]["expected"] == b["figures"] for b in png)
+    errors = sum(a["browser"]["errors"] + b["browser"]["errors"] for a, b in zip(page, png))
+    ok = same and drawn and shown and errors == 0
+    ratios, cpu_ratios = got["ratios"], got["cpu_ratios"]
+    value = statistics.median(ratios) if ok else math.nan
+    med = lambda side, *keys: statistics.median(_dig(s, keys) for s in side)  # noqa: E731
+    page_py, png_py = med(page, "cpu_s"), med(png, "cpu_s")
+    page_task, png_task = med(page, "browser", "task_s"), med(png, "browser", "task_s")
+    page_load, png_load = med(page, "browser", "load_task_s"), med(png, "browser", "load_task_s")
+    wrong = []
+    if not same:
+        wrong.append("the sides measured different runs")
+    if not (drawn and shown):
+        wrong.append(f"plots drawn {[a['browser']['count'] for a in page]} of {page[0]['browser']['expected']}, PNGs "
+                     f"decoded {[b['browser']['count'] for b in png]} of {png[0]['figures']}")
+    if errors:
+        wrong.append(f"{errors} JavaScript exceptions")
+    return target(
+        "page.browser_cpu", _BROWSER_GOAL, value, PLOTS_BOUND,
+        measured={"what": "the page's plot data made in Python (CPU), then index.html loaded in headless Chromium and "
+                          "every interactive plot drawn (jointlab.renderAll()), main-thread task time",
+                  "total_s": page_py + page_task, "python_cpu_s": page_py, "browser_task_s": page_task,
+                  "browser_load_task_s": page_load, "browser_script_s": med(page, "browser", "script_s"),
+                  "browser_layout_s": med(page, "browser", "layout_s"),
+                  "browser_all_processes_cpu_s": med(page, "browser", "cpu_s"),
+                  "plots": page[0]["browser"]["count"], "ratio_spread": _spread(ratios),
+                  "all_processes_ratio": statistics.median(cpu_ratios)},
+        baseline={"what": "the PNGs those plots replace drawn in Python (CPU), then the same page with those PNGs in "
+                          "place of the plots (no plotly.js, no data files) loaded in headless Chromium and every PNG "
+                          "decoded, main-thread task time",
+                  "total_s": png_py + png_task, "python_cpu_s": png_py, "browser_task_s": png_task,
+                  "browser_load_task_s": png_load, "browser_all_processes_cpu_s": med(png, "browser", "cpu_s"),
+                  "figures": png[0]["figures"]},
+        profile=(f"page {page_py:.2f} s Python + {page_task:.2f} s Chromium (of which {page_load:.2f} s to the load "
+                 f"event: plotly.js and the data files) against PNGs {png_py:.2f} s Python + {png_task:.2f} s Chromium"
+                 if ok else "; ".join(wrong)),
+        note=(f"{note}; {scope}; Python CPU (process_time) plus Chromium's main-thread task time (DevTools "
+              f"Performance.getMetrics TaskDuration, a new headless Chromium and profile per side), from navigation "
+              f"until every plot is drawn / every PNG decoded and two frames after; the two sides alternated over "
+              f"{repeats} repeats after one warm-up each, median of the per-repeat ratios; all Chromium processes' "
+              f"CPU (raster, GPU process) instead of the main thread gives {statistics.median(cpu_ratios):.2f}"
+              + ("" if ok else "; " + "; ".join(wrong) + " (row marked missed)")))
+
+
+def _dig(side: dict, keys: tuple[str, ...]) -> float:
+    for key in keys:
+        side = side[key]
+    return side
+
+
 def page_targets(no_video: dict, *, jobs: list[dict]) -> list[Target]:
-    """page.write and page.plots_cpu on the folder of ``jointlab reproduce --no-video`` the bench
+    """page.write, page.plots_cpu and page.browser_cpu on the folder of ``jointlab reproduce --no-video`` the bench
     wrote (``no_video["out"]``, from ``jobs._reproduce_target``); under ``quick`` that folder is the
     quick bench's ``jointlab run tracking`` of four controllers instead, and the notes say so."""
     quick = bool(no_video.get("quick"))
@@ -256,11 +452,12 @@ def page_targets(no_video: dict, *, jobs: list[dict]) -> list[Target]:
     else:
         scope = "on the bench's `jointlab reproduce --no-video` folder"
     return [page_write_target(folder, repeats=3 if quick else 7, jobs=jobs, scope=scope),
-            plots_cpu_target(folder, repeats=2 if quick else 5, scope=scope)]
+            plots_cpu_target(folder, repeats=2 if quick else 5, scope=scope),
+            browser_cpu_target(folder, repeats=2 if quick else 5, scope=scope)]
 
 
 if __name__ == "__main__":  # pragma: no cover
-    # python -m jointlab.bench.page DIR [--json]: both rows on the run folder DIR (its page is
+    # python -m jointlab.bench.page DIR [--json]: the three rows on the run folder DIR (its page is
     # written again from scratch, several times), as the full bench measures them on reproduce's.
     import json
 
@@ -271,7 +468,8 @@ if __name__ == "__main__":  # pragma: no cover
         raise SystemExit(2)
     table: list[dict] = []
     scope = f"on {args[0]}"
-    found = [page_write_target(args[0], repeats=7, jobs=table, scope=scope), plots_cpu_target(args[0], repeats=5, scope=scope)]
+    found = [page_write_target(args[0], repeats=7, jobs=table, scope=scope), plots_cpu_target(args[0], repeats=5, scope=scope),
+             browser_cpu_target(args[0], repeats=5, scope=scope)]
     for row in found:
         print(f"| {row.id} | {row.value:.3g} | {row.sense} {row.limit:g} | {row.verdict} | {row.note} |")
     if "--json" in sys.argv[1:]:

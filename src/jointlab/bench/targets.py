@@ -37,6 +37,7 @@ TARGET_IDS: tuple[str, ...] = (
     "job.video_fps",
     "page.write",
     "page.plots_cpu",
+    "page.browser_cpu",
     *_loop_ids(),
     "run.period.pp",
     "run.period.fbl",
