@@ -42,11 +42,12 @@ __all__ = ["run_many", "simulate_many"]
 
 def _flag(values: list[bool]):
     """A per-run switch: True or False when every run agrees, else an (R, 1) bool array."""
-    return values[0] if len(set(values)) == 1 else np.array(values)[:, None]
+    return bool(values[0]) if len(set(values)) == 1 else np.array(values, dtype=bool)[:, None]
 
 
 def _stack(setups: Sequence[_Setup]) -> dict[str, np.ndarray]:
-    """The per-run parameters of ``setups`` (one law, one experiment) as arrays with a leading run axis."""
+    """The per-run parameters of ``setups`` as arrays with a leading run axis (the gain K when every
+    setup has one: the pole-placement family)."""
     g = [s.gains for s in setups]
     c = [s.corrections for s in setups]
     col = lambda values: np.array(values, dtype=float)[:, None]  # noqa: E731  - (R, 1), broadcast over joints

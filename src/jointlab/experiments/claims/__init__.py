@@ -16,7 +16,8 @@ from __future__ import annotations
 from typing import Any
 
 from jointlab.experiments.claims import authors, mismatch, nominal, sliding
-from jointlab.experiments.claims.common import LABELS, MARGIN_FACTOR, ClaimSpec, Context, Record, Results
+from jointlab.experiments.claims.common import (LABELS, MARGIN_FACTOR, ClaimSpec, Context, Record, Results,
+                                                plants_of_one_evaluation)
 
 __all__ = ["CLAIMS", "LABELS", "ClaimSpec", "Context", "Record", "authors_figure", "evaluate"]
 
@@ -67,23 +68,26 @@ def evaluate(results: Results, *, claims: tuple[ClaimSpec, ...] = CLAIMS, loop: 
             loop.prefetch([spec.id for spec in claims])
         except Exception:  # noqa: BLE001  - no batch: each figure runs (or marks) its own runs, as it asks
             pass
-    out = []
-    for spec in claims:
-        figure, figure_why = authors_figure(spec, loop)
-        base = dict(id=spec.id, quote=spec.quote, claim=spec.claim, kind=spec.kind, authors=figure,
-                    authors_why=figure_why)
-        try:
-            fields = spec.judge(ctx)
-            margin = fields.get("margin")
-            error = ctx.integration_error(str(fields.get("figure", "")).split("/")[0] or None)
-            near = margin is not None and error is not None and abs(margin) < MARGIN_FACTOR * error
-            extra = dict(integration_error=error, near_integration_error=bool(near))
-        except Exception as exc:  # noqa: BLE001  - every claim gets its row, with the reason it has no figure
-            fields = dict(measured={}, threshold="", threshold_why="", verdict="not decidable",
-                          why=f"its figure could not be computed: {type(exc).__name__}: {exc}", gains="", figure="")
-            extra = {}
-        steps, steps_why = _ladder(spec, loop, fields)
-        if steps is None and steps_why and figure is not None:
-            base["authors_why"] = f"{figure_why}; {steps_why}"
-        out.append(Record(**base, **fields, **extra, ladder=steps))
-    return out
+    with plants_of_one_evaluation():  # the extra runs on one plant share it
+        return [_record(spec, ctx, loop) for spec in claims]
+
+
+def _record(spec: ClaimSpec, ctx: Context, loop: authors.Loop) -> Record:
+    """The record of one claim (see :func:`evaluate`)."""
+    figure, figure_why = authors_figure(spec, loop)
+    base = dict(id=spec.id, quote=spec.quote, claim=spec.claim, kind=spec.kind, authors=figure,
+                authors_why=figure_why)
+    try:
+        fields = spec.judge(ctx)
+        margin = fields.get("margin")
+        error = ctx.integration_error(str(fields.get("figure", "")).split("/")[0] or None)
+        near = margin is not None and error is not None and abs(margin) < MARGIN_FACTOR * error
+        extra = dict(integration_error=error, near_integration_error=bool(near))
+    except Exception as exc:  # noqa: BLE001  - every claim gets its row, with the reason it has no figure
+        fields = dict(measured={}, threshold="", threshold_why="", verdict="not decidable",
+                      why=f"its figure could not be computed: {type(exc).__name__}: {exc}", gains="", figure="")
+        extra = {}
+    steps, steps_why = _ladder(spec, loop, fields)
+    if steps is None and steps_why and figure is not None:
+        base["authors_why"] = f"{figure_why}; {steps_why}"
+    return Record(**base, **fields, **extra, ladder=steps)

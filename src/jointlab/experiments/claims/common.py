@@ -6,6 +6,8 @@ Units: SI throughout (rad, rad/s, N·m, s); the report's numbers enter only thro
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import dataclasses
 import math
 import warnings
@@ -214,6 +216,39 @@ def spec(exp: Experiment, label: str):
     return next(s for s in exp.controllers if s.label == label)
 
 
+#: The plants of one evaluation's extra runs, by what builds them (:func:`plants_of_one_evaluation`).
+_PLANTS: contextvars.ContextVar[dict | None] = contextvars.ContextVar("jointlab_claims_plants", default=None)
+
+
+@contextlib.contextmanager
+def plants_of_one_evaluation():
+    """Within the block, the extra runs that share a plant (the same robot files, arm and ``[plant]``
+    table: what :func:`jointlab.experiments.models.plant` builds from) share one built plant, which each
+    run resets to its own initial state (``mj_resetData``): most of the claims' extra runs (the
+    mismatch draws, the gain and surface grids) differ only in the controller, and building the MJCF
+    and compiling it cost about as much as a short run. Nothing outlives the block."""
+    token = _PLANTS.set({})
+    try:
+        yield
+    finally:
+        _PLANTS.reset(token)
+
+
+def _plant(exp: Experiment):
+    """The plant of ``exp``: the evaluation's plant for the same robot, arm and options, else a new one."""
+    cache = _PLANTS.get()
+    if cache is None:
+        return models.plant(exp)
+    try:
+        key = (exp.robot, exp.arm, exp.plant)
+        hash(key)
+    except TypeError:  # not hashable: never shared
+        return models.plant(exp)
+    if key not in cache:
+        cache[key] = models.plant(exp)
+    return cache[key]
+
+
 def simulate_extra(exp: Experiment, ctrl_type: str, gains: Any, model: ControllerModel, *, arm=None,
                    duration: float | None = None, substeps: int | None = None) -> tuple[Any, Trajectory]:
     """One extra run of ``exp`` on its own plant (``arm`` replaces the plant's arm, ``substeps`` its
@@ -224,7 +259,7 @@ def simulate_extra(exp: Experiment, ctrl_type: str, gains: Any, model: Controlle
     run_exp = exp if arm is None else dataclasses.replace(exp, arm=arm)
     if substeps is not None:
         run_exp = dataclasses.replace(run_exp, plant=dataclasses.replace(run_exp.plant, substeps=substeps))
-    plant = models.plant(run_exp)
+    plant = _plant(run_exp)
     with warnings.catch_warnings():  # the report's gains by the rule are too fast to sample: that is the finding
         warnings.simplefilter("ignore", SamplingWarning)
         ctrl = make_controller(ctrl_type, gains, model, dt=plant.control_period)
