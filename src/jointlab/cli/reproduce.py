@@ -26,6 +26,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
     exps = [load_experiment(EXPERIMENTS_DIR / f"{name}.toml") for name in REPORT_EXPERIMENTS]
     # One core fewer than the machine has: this process simulates meanwhile (at least one worker).
+    # The authors' runs (side): a few seconds of a core, done long before the claims' own runs are; at the
+    # command's priority, since a niced worker waits for every other process of a loaded machine.
     with plot_pool(args, workers=max(1, (os.cpu_count() or 1) - 1)) as plots, worker_pool(1) as side:
         plots.warm()  # the workers import matplotlib while the plants and controllers are built
         authors_runs = AuthorsRuns(side)  # the claims' runs of the authors' loop, beside the simulations
@@ -40,7 +42,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
             plots.submit(out / exp.name)  # drawn while the next experiment simulates
             print(f"\n{exp.name}: {exp.description}")
             print(format_summary(results[exp.name]))
-        path = write_reproduction(results, out, loop=authors_runs.loop())  # the claims' extra runs, while the last figures draw
+        # the claims' extra runs, while the last figures draw; then the authors' runs the worker computed
+        path = write_reproduction(results, out, loop=authors_runs.loop)
         write_media([out / e.name for e in exps], args)
     print(f"\nreproduction table: {path}")
     if not args.no_report:  # last: the page links what is written above

@@ -182,7 +182,8 @@ class AuthorsRuns:
 def write_reproduction(results: Results, out_dir: Path, *, loop=None) -> Path:
     """Judge every claim and write ``claims.json`` and ``reproduction.md`` into ``out_dir``;
     returns the path of reproduction.md. ``loop``: the authors' runs computed beforehand (an
-    :class:`~jointlab.experiments.claims.authors.Loop`; see :func:`evaluate`)."""
+    :class:`~jointlab.experiments.claims.authors.Loop`, or a callable giving one such as
+    :meth:`AuthorsRuns.loop`; see :func:`evaluate`)."""
     records = evaluate(results, loop=loop)
     plant = _plant_text(results)
     atomic_write_text(Path(out_dir) / "claims.json", claims_json(records, plant=plant))

@@ -13,7 +13,7 @@ Modules: :mod:`.nominal` (Figs. 1, 6-11), :mod:`.mismatch` (Figs. 12-14, the con
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Callable
 
 from jointlab.experiments.claims import authors, mismatch, nominal, sliding
 from jointlab.experiments.claims.common import (LABELS, MARGIN_FACTOR, ClaimSpec, Context, Record, Results,
@@ -56,37 +56,47 @@ def _ladder(spec: ClaimSpec, loop: authors.Loop, fields: dict[str, Any]) -> tupl
         return None, f"the ladder could not be built: {type(exc).__name__}: {exc}"
 
 
-def evaluate(results: Results, *, claims: tuple[ClaimSpec, ...] = CLAIMS, loop: authors.Loop | None = None) -> list[Record]:
+def evaluate(results: Results, *, claims: tuple[ClaimSpec, ...] = CLAIMS,
+             loop: authors.Loop | Callable[[], authors.Loop | None] | None = None) -> list[Record]:
     """One :class:`Record` per claim, in order; a claim that raises is a "not decidable" record.
-    The authors' loop runs once per evaluation for all claims' ``authors`` figures and ladders: the
-    runs they need are computed first in one batch (:meth:`authors.Loop.prefetch`), or taken from
-    ``loop`` when given (a cache of runs computed beforehand, e.g. beside the simulations)."""
+
+    Every claim's own figures (its MuJoCo runs) are computed first, then the ``authors`` figures and
+    the ladders, on the authors' loop: its runs come from ``loop`` (a cache of runs computed
+    beforehand, or a callable giving one, called only then, so that a worker computing them has the
+    whole of the claims' simulations to finish; None from it, or no ``loop``: they are computed here,
+    in one batch, :meth:`authors.Loop.prefetch`)."""
     ctx = Context(results)
+    with plants_of_one_evaluation():  # the extra runs on one plant share it
+        judged = [_judge(spec, ctx) for spec in claims]
+    if callable(loop):
+        loop = loop()
     if loop is None:
         loop = authors.Loop()
         try:
             loop.prefetch([spec.id for spec in claims])
         except Exception:  # noqa: BLE001  - no batch: each figure runs (or marks) its own runs, as it asks
             pass
-    with plants_of_one_evaluation():  # the extra runs on one plant share it
-        return [_record(spec, ctx, loop) for spec in claims]
+    return [_record(spec, fields, extra, loop) for spec, (fields, extra) in zip(claims, judged)]
 
 
-def _record(spec: ClaimSpec, ctx: Context, loop: authors.Loop) -> Record:
-    """The record of one claim (see :func:`evaluate`)."""
-    figure, figure_why = authors_figure(spec, loop)
-    base = dict(id=spec.id, quote=spec.quote, claim=spec.claim, kind=spec.kind, authors=figure,
-                authors_why=figure_why)
+def _judge(spec: ClaimSpec, ctx: Context) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The claim's own fields (measured, threshold, verdict ...) and its integration-error fields."""
     try:
         fields = spec.judge(ctx)
         margin = fields.get("margin")
         error = ctx.integration_error(str(fields.get("figure", "")).split("/")[0] or None)
         near = margin is not None and error is not None and abs(margin) < MARGIN_FACTOR * error
-        extra = dict(integration_error=error, near_integration_error=bool(near))
+        return fields, dict(integration_error=error, near_integration_error=bool(near))
     except Exception as exc:  # noqa: BLE001  - every claim gets its row, with the reason it has no figure
-        fields = dict(measured={}, threshold="", threshold_why="", verdict="not decidable",
-                      why=f"its figure could not be computed: {type(exc).__name__}: {exc}", gains="", figure="")
-        extra = {}
+        return dict(measured={}, threshold="", threshold_why="", verdict="not decidable",
+                    why=f"its figure could not be computed: {type(exc).__name__}: {exc}", gains="", figure=""), {}
+
+
+def _record(spec: ClaimSpec, fields: dict[str, Any], extra: dict[str, Any], loop: authors.Loop) -> Record:
+    """The record of one claim: its judged fields, the authors' figure and the ladder."""
+    figure, figure_why = authors_figure(spec, loop)
+    base = dict(id=spec.id, quote=spec.quote, claim=spec.claim, kind=spec.kind, authors=figure,
+                authors_why=figure_why)
     steps, steps_why = _ladder(spec, loop, fields)
     if steps is None and steps_why and figure is not None:
         base["authors_why"] = f"{figure_why}; {steps_why}"
