@@ -146,10 +146,13 @@ def test_browser_cpu_measures_both_sides_in_chromium_on_the_same_runs(folder):
     shown = png["browser"]
     assert shown["count"] == shown["expected"] == png["figures"] == 3 and shown["errors"] == 0  # every PNG decoded
     for side in (drawn, shown):
-        assert 0 < side["load_task_s"] <= side["task_s"], side
-        for key in ("script_s", "layout_s", "style_s", "cpu_s"):
+        assert 0 < side["load_task_s"] <= side["task_s"] and 0 < side["load_thread_s"] <= side["thread_s"], side
+        for key in ("script_s", "layout_s", "style_s", "renderer_s", "cpu_s"):
             assert math.isfinite(side[key]) and side[key] >= 0, (key, side)
-    assert all(_finite_positive(r) for r in got["ratios"] + got["cpu_ratios"])
+    assert all(_finite_positive(r) for r in got["ratios"] + got["task_ratios"] + got["cpu_ratios"])
+    # each ratio is the two sides' totals, Python CPU plus the browser's figure
+    for key, measure in bench_page.MEASURES.items():
+        assert got[key][0] == pytest.approx((page["cpu_s"] + drawn[measure]) / (png["cpu_s"] + shown[measure]), rel=1e-12)
 
 
 @needs_chromium
@@ -157,12 +160,15 @@ def test_browser_cpu_row_has_its_keys(folder):
     row = bench_page.browser_cpu_target(folder, repeats=1, scope="test")
     assert row.id == "page.browser_cpu" and row.limit == 1.0 and row.sense == "<="
     assert _finite_positive(row.value) and row.met == (row.value <= 1.0), row.note
-    for key in ("total_s", "python_cpu_s", "browser_task_s", "browser_load_task_s", "browser_all_processes_cpu_s"):
+    for key in ("total_s", "python_cpu_s", "browser_thread_cpu_s", "browser_load_thread_cpu_s", "browser_task_s",
+                "browser_renderer_cpu_s", "browser_all_processes_cpu_s"):
         assert _finite_positive(row.measured[key]) and _finite_positive(row.baseline[key]), key
-    assert row.measured["total_s"] == pytest.approx(row.measured["python_cpu_s"] + row.measured["browser_task_s"])
+    for side in (row.measured, row.baseline):
+        assert side["total_s"] == pytest.approx(side["python_cpu_s"] + side["browser_thread_cpu_s"])
+    assert _finite_positive(row.measured["task_time_ratio"]) and _finite_positive(row.measured["all_processes_ratio"])
     assert row.baseline["figures"] == 3 and row.measured["plots"] >= 1
     lo, hi = row.measured["ratio_spread"]
-    assert lo <= row.value <= hi and "TaskDuration" in row.note
+    assert lo <= row.value <= hi and "ThreadTime" in row.note and "TaskDuration" in row.note
 
 
 def test_browser_cpu_without_chromium_is_a_nan_row_with_a_note(folder, tmp_path):

@@ -3,10 +3,11 @@
 :class:`jointlab.bench.browser.Browser`, which the bench's page.browser_cpu row uses too).
 
 The folder is made by the project's commands (``jointlab run regulation`` of fbl, pd and pp, its
-videos at a small size, ``jointlab report``). Checked: every plot is a plotly figure in the DOM;
+videos at a small size, ``jointlab report``). Checked: an experiment's time series are one plotly
+figure in the DOM (a group of subplots per quantity, every time axis linked);
 every request the page makes is a ``file://`` inside the folder; a video's time moves every
 plot's cursor and a click on a plot seeks every video; a legend click hides a controller in
-every figure; the table re-ranks and re-bases; fbl's motor torque, three orders above the 2R's
+every panel; the table re-ranks and re-bases; fbl's motor torque, three orders above the 2R's
 100 N·m drive class, is flagged in the table and on the plot; a folder with a corrupt CSV gets a
 marked gap, not a traceback; the page reads well in a 1280×900 screenshot.
 """
@@ -170,14 +171,21 @@ def test_an_assets_folder_that_is_a_link_is_refused_with_one_line(folder, tmp_pa
 @needs_chromium
 def test_plots_are_interactive_and_nothing_is_fetched_from_the_network(folder, browser):
     browser.open(folder / "index.html")
-    assert browser.js(RENDER) == 4  # positions, errors, torques, motor speeds
-    figures = browser.js("""Array.from(document.querySelectorAll('.tsplot')).map(gd => ({
-        key: gd.dataset.key, names: [...new Set(gd.data.map(t => t.legendgroup))],
-        matched: Object.keys(gd.layout).filter(k => /^xaxis\\d+$/.test(k)).every(k => gd.layout[k].matches === 'x'),
-        hover: gd.data[0].hovertemplate, points: gd.data[0].x.length}))""")
-    assert {f["key"] for f in figures} == {"q", "e", "u", "speed"}
+    assert browser.js(RENDER) == 1  # one figure of the experiment: positions, errors, torques, motor speeds
+    figure = browser.js("""(() => { const gd = document.querySelector('.tsplot');
+        const axes = Object.keys(gd.layout).filter(k => /^xaxis\\d+$/.test(k));
+        return {axes: axes.length, matched: axes.every(k => gd.layout[k].matches === 'x'),
+                titles: gd.layout.annotations.map(a => a.text)}; })()""")
+    assert figure["axes"] == 4 * 2 - 1 and figure["matched"]  # 4 panel groups of 2 joints, every time axis linked
+    assert [t.split("</b>")[0] for t in figure["titles"]] == ["<b>joint positions q and targets q_d [rad]",
+                                                               "<b>tracking errors e = q_d − q [rad]",
+                                                               "<b>motor torques τ_m [N·m]", "<b>motor speeds K_r·q̇ [rad/s]"]
+    figures = browser.js("""['q', 'e', 'u', 'speed'].map(key => {
+        const traces = document.querySelector('.tsplot').data.filter(t => t.meta === key);
+        return {key, names: [...new Set(traces.map(t => t.legendgroup))], hover: traces[0].hovertemplate,
+                points: traces[0].x.length, axes: [...new Set(traces.map(t => t.yaxis))].length}; })""")
     for fig in figures:
-        assert {"fbl", "pd", "pp"} <= set(fig["names"]) and fig["matched"] and fig["points"] == 2001
+        assert {"fbl", "pd", "pp"} <= set(fig["names"]) and fig["points"] == 2001 and fig["axes"] == 2, fig
     units = {f["key"]: f["hover"] for f in figures}
     assert "rad" in units["q"] and "N·m" in units["u"] and "rad/s" in units["speed"] and " s<br>" in units["e"]
     requests = browser.requests()
@@ -191,11 +199,17 @@ def test_plots_are_interactive_and_nothing_is_fetched_from_the_network(folder, b
 def test_the_torque_plot_shows_the_drive_limit_and_flags_fbl(folder, browser):
     browser.open(folder / "index.html")
     browser.js(RENDER)
-    names = browser.js("document.querySelector('.tsplot[data-key=\"u\"]').data.map(t => t.name)")
+    names = browser.js("document.querySelector('.tsplot').data.filter(t => t.meta === 'u').map(t => t.name)")
     assert "fbl ⚠ beyond drive" in names and any(n.startswith("drive limit ±100") for n in names)
-    limit = browser.js("document.querySelector('.tsplot[data-key=\"u\"]').data.filter(t => t.legendgroup === '__limit')"
+    limit = browser.js("document.querySelector('.tsplot').data.filter(t => t.meta === 'u' && t.legendgroup === '__limit')"
                        ".map(t => t.y[0])")
     assert sorted(limit) == [-100.0, -100.0, 100.0, 100.0]
+    # the flag is on the plot itself: the torque panels' title names fbl, the drive lines are in the legend
+    title = browser.js("document.querySelector('.tsplot').layout.annotations.find(a => a.name === 'title-u').text")
+    flagged = sorted({n.split(" ⚠")[0] for n in names if n.endswith("⚠ beyond drive")})
+    assert "fbl" in flagged and sorted(title.split("beyond the drive: ")[1].split("<")[0].split(", ")) == flagged
+    drawn = browser.js("Array.from(document.querySelectorAll('.tsplot .annotation-text')).map(a => a.textContent)")
+    assert any("beyond the drive: fbl" in text for text in drawn)
 
 
 @needs_chromium
@@ -208,9 +222,9 @@ def test_a_video_moves_every_cursor_and_a_click_seeks_every_video(folder, browse
                                                                    jointlab.cursorPixels('regulation')]), 300), {once: true});
         v.currentTime = 0.75; })""")
     cursors, before = cursors
-    assert len(cursors) == 4 and np.allclose(cursors, 0.75, atol=1e-9)
+    assert len(cursors) == 1 and np.allclose(cursors, 0.75, atol=1e-9)
     times = browser.js("""new Promise(done => {
-        const gd = document.querySelector('.tsplot[data-key="e"]');
+        const gd = document.querySelector('.tsplot');
         gd.emit('plotly_click', {points: [{x: 1.25}]});
         setTimeout(() => done({videos: Array.from(document.querySelectorAll('video[data-exp="regulation"]'))
                                   .map(v => v.currentTime), cursors: jointlab.cursors('regulation'),
@@ -224,16 +238,18 @@ def test_a_video_moves_every_cursor_and_a_click_seeks_every_video(folder, browse
 
 
 @needs_chromium
-def test_a_legend_click_hides_a_controller_in_every_figure(folder, browser):
+def test_a_legend_click_hides_a_controller_in_every_panel(folder, browser):
     browser.open(folder / "index.html")
     browser.js(RENDER)
     visible = browser.js("""new Promise(done => {
-        const gd = document.querySelector('.tsplot[data-key="q"]');
+        const gd = document.querySelector('.tsplot');
         const i = gd.data.findIndex(t => t.legendgroup === 'pd');
         gd.emit('plotly_legendclick', {curveNumber: i, data: gd.data});
-        setTimeout(() => done(Array.from(document.querySelectorAll('.tsplot')).map(g =>
-            g.data.filter(t => t.legendgroup === 'pd').map(t => t.visible))), 300); })""")
-    assert len(visible) == 4 and all(v and set(v) == {"legendonly"} for v in visible)
+        setTimeout(() => done(gd.data.map(t => [t.meta, t.legendgroup, t.visible === undefined ? true : t.visible])), 300); })""")
+    hidden = {(key, group) for key, group, v in visible if v == "legendonly"}
+    assert {key for key, group in hidden if group == "pd"} == {"q", "e", "u", "speed"}  # pd in every panel
+    assert all(group == "pd" for _, group in hidden)  # and nothing else
+    assert sum(1 for _, group, _ in visible if group == "pd") == 4 * 2 == len([1 for _, g, v in visible if v == "legendonly"])
 
 
 @needs_chromium

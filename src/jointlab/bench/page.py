@@ -1,5 +1,6 @@
-"""The report page's two target rows (issue 22, item 5): "the report page written in <= 1 s for a
-reproduce folder" and "interactive plots must not cost more CPU than the PNGs they replace".
+"""The report page's target rows (issue 22, item 5): "the report page written in <= 1 s for a
+reproduce folder" and "interactive plots must not cost more CPU than the PNGs they replace" (in
+Python: page.plots_cpu; with the browser's part: page.browser_cpu).
 
 ``page.write``
     Wall seconds of ``jointlab report DIR`` as a process, from scratch (the page's own output,
@@ -19,6 +20,20 @@ reproduce folder" and "interactive plots must not cost more CPU than the PNGs th
     the median of the per-repeat ratios page / PNG. The page's extra motor-speed panel is counted
     on its side; the viewer's browser drawing the plots is on neither side (nor is decoding the
     PNGs).
+
+``page.browser_cpu``
+    The same two sides with the browser's part added, where the interactive plots cost most
+    (:func:`browser_cpu`): the page's plot data (:func:`page_side`'s CPU) plus the CPU of headless
+    Chromium's main thread (DevTools ``Performance.getMetrics`` ThreadTime) loading ``index.html``
+    and drawing every interactive plot (``jointlab.renderAll()``, the worst case: a reader pays
+    for the plots scrolled to), against the PNGs (:func:`png_side`'s CPU) plus Chromium's
+    main-thread CPU loading the same page with those PNGs in place of the plots and no plotly.js
+    (:func:`png_page`) and decoding every one. A new Chromium and an empty profile per side; the
+    sides alternated, median of the per-repeat ratios. The main thread's task time
+    (TaskDuration, wall time of its tasks, which grows with waiting for a core on a loaded
+    machine) and every Chromium process's CPU (raster and image decoding threads, the GPU
+    process) give the row's two other ratios. Without Chromium the row is NaN, missed, and says
+    so (:mod:`jointlab.bench.browser` needs nothing else: DevTools over pipes, no WebSocket).
 
 Nothing here asserts a time.
 """
@@ -196,11 +211,16 @@ def png_page(page_html: str, folder: str | Path, files: dict[Path, list[Path]]) 
 
 def browser_side(page: str | Path, expression: str, *, executable: str | None = None) -> dict[str, Any]:
     """Load ``page`` in a new headless Chromium (a new, empty profile) and evaluate ``expression``
-    (a promise of [done, expected] counts) after its load event. Returns ``{"task_s": main-thread task seconds
-    from navigation to the end (Performance.getMetrics TaskDuration), "load_task_s": of those, up
-    to the load event, "script_s", "layout_s", "style_s" (the same metrics' script, layout and
-    style shares), "cpu_s": CPU seconds of every Chromium process over the same span (/proc),
-    "count", "expected": the expression's two counts, "errors": uncaught JavaScript exceptions}``."""
+    (a promise of [done, expected] counts) after its load event. Returns, from navigation to the
+    end (DevTools ``Performance.getMetrics`` of the page, in seconds): ``"thread_s"``, the CPU time
+    of the renderer's main thread (ThreadTime), and ``"load_thread_s"`` of it up to the load event;
+    ``"task_s"`` / ``"load_task_s"``, the same thread's task time (TaskDuration: wall time of its
+    tasks, which includes waiting for a core on a busy machine); ``"renderer_s"``, the renderer
+    process's CPU (ProcessTime: raster and image decoding threads too); ``"script_s"``,
+    ``"layout_s"``, ``"style_s"``, the main thread's script, layout and style shares; ``"cpu_s"``,
+    the CPU of every Chromium process over the same span (/proc: GPU process, browser process too);
+    ``"count"``, ``"expected"``, the expression's two counts; ``"errors"``, uncaught JavaScript
+    exceptions."""
     from jointlab.bench.browser import Browser
 
     with tempfile.TemporaryDirectory(prefix="jointlab-bench-chromium-") as profile:
@@ -212,9 +232,14 @@ def browser_side(page: str | Path, expression: str, *, executable: str | None = 
             m2, c2 = b.metrics(), b.cpu_s()
             errors = len(b.errors())
     d = lambda key, a=m2: a.get(key, 0.0) - m0.get(key, 0.0)  # noqa: E731
-    return {"task_s": d("TaskDuration"), "load_task_s": d("TaskDuration", m1), "script_s": d("ScriptDuration"),
+    return {"thread_s": d("ThreadTime"), "load_thread_s": d("ThreadTime", m1), "task_s": d("TaskDuration"),
+            "load_task_s": d("TaskDuration", m1), "renderer_s": d("ProcessTime"), "script_s": d("ScriptDuration"),
             "layout_s": d("LayoutDuration"), "style_s": d("RecalcStyleDuration"), "cpu_s": c2 - c0, "count": count,
             "expected": expected, "errors": errors}
+
+
+#: The browser measures of page.browser_cpu: ratio key -> the side's browser figure added to its Python CPU.
+MEASURES = {"ratios": "thread_s", "task_ratios": "task_s", "cpu_ratios": "cpu_s"}
 
 
 def browser_cpu(folder: str | Path, *, repeats: int, executable: str | None = None) -> dict[str, Any]:
@@ -223,14 +248,15 @@ def browser_cpu(folder: str | Path, *, repeats: int, executable: str | None = No
     warm-up of each: the page side (:func:`page_side`'s CPU, then ``index.html`` loaded and every
     plot drawn, :data:`RENDER_ALL`) and the PNG side (:func:`png_side`'s CPU, then
     :func:`png_page` of the PNGs just drawn loaded and every one decoded, :data:`DECODE_ALL`).
-    Returns ``{"page": [...], "png": [...], "ratios": [(Python CPU + main-thread task time),
-    page / PNG, per repeat], "cpu_ratios": [(Python CPU + every Chromium process's CPU), page /
-    PNG]}``, each side's dict its Python side's with ``"browser"``: :func:`browser_side`'s."""
+    Returns ``{"page": [...], "png": [...], "ratios": [...], "task_ratios": [...], "cpu_ratios":
+    [...]}``: each side's dict is its Python side's with ``"browser"`` (:func:`browser_side`'s);
+    each ratio, per repeat, is (Python CPU + the browser figure :data:`MEASURES` names) of the page
+    over the same of the PNGs (main-thread CPU, main-thread task time, every Chromium process's CPU)."""
     from jointlab.viz.report import INDEX, write_report
 
     folder = Path(folder)
     write_report(folder)
-    out: dict[str, list] = {"page": [], "png": [], "ratios": [], "cpu_ratios": []}
+    out: dict[str, list] = {"page": [], "png": [], **{key: [] for key in MEASURES}}
     with tempfile.TemporaryDirectory(prefix="jointlab-bench-page-") as scratch:
         page_dir, png_dir = Path(scratch) / "page", Path(scratch) / "png"
         page_dir.mkdir()
@@ -256,12 +282,10 @@ def browser_cpu(folder: str | Path, *, repeats: int, executable: str | None = No
             for key, side in (sides if k % 2 == 0 else sides[::-1]):
                 out[key].append(side())
             a, b = out["page"][-1], out["png"][-1]
-            task = (b["cpu_s"] + b["browser"]["task_s"])
-            cpu = (b["cpu_s"] + b["browser"]["cpu_s"])
-            out["ratios"].append((a["cpu_s"] + a["browser"]["task_s"]) / task if task > 0 else math.nan)
-            out["cpu_ratios"].append((a["cpu_s"] + a["browser"]["cpu_s"]) / cpu if cpu > 0 else math.nan)
+            for key, measure in MEASURES.items():
+                below = b["cpu_s"] + b["browser"][measure]
+                out[key].append((a["cpu_s"] + a["browser"][measure]) / below if below > 0 else math.nan)
     return out
-
 
 # --- the rows -------------------------------------------------------------------------------------
 def page_write_target(folder: str | Path, *, repeats: int, jobs: list[dict], scope: str) -> Target:
@@ -361,14 +385,14 @@ def plots_cpu_target(folder: str | Path, *, repeats: int, scope: str) -> Target:
 _PLOTS_GOAL = "the page's interactive plots cost no more CPU than the static PNGs they replace (same runs)"
 
 
-_BROWSER_GOAL = ("the page's interactive plots, made in Python and drawn in headless Chromium, cost no more than the "
-                 "static PNGs they replace, drawn and shown in Chromium (same runs)")
+_BROWSER_GOAL = ("the page's interactive plots, made in Python and drawn in headless Chromium, cost no more CPU than "
+                 "the static PNGs they replace, drawn and shown in Chromium (same runs)")
 
 
 def browser_cpu_target(folder: str | Path, *, repeats: int, scope: str, executable: str | None = None) -> Target:
     """page.browser_cpu on ``folder`` (see :func:`browser_cpu`): the median over ``repeats`` of
-    (Python CPU of the plots' data + Chromium's main-thread task time loading the page and drawing
-    every plot) / (Python CPU of the PNGs + Chromium's task time loading a page showing them). NaN,
+    (Python CPU of the plots' data + Chromium's main-thread CPU loading the page and drawing every
+    plot) / (Python CPU of the PNGs + Chromium's main-thread CPU loading a page showing them). NaN,
     missed, with a note, when Chromium (``executable``, default ``chromium`` on PATH) is not there."""
     from jointlab.bench.browser import EXECUTABLE, chromium_path
 
@@ -391,12 +415,13 @@ def browser_cpu_target(folder: str | Path, *, repeats: int, scope: str, executab
     shown = all(b["browser"]["count"] == b["browser"]["expected"] == b["figures"] for b in png)
     errors = sum(a["browser"]["errors"] + b["browser"]["errors"] for a, b in zip(page, png))
     ok = same and drawn and shown and errors == 0
-    ratios, cpu_ratios = got["ratios"], got["cpu_ratios"]
+    ratios = got["ratios"]
     value = statistics.median(ratios) if ok else math.nan
-    med = lambda side, *keys: statistics.median(_dig(s, keys) for s in side)  # noqa: E731
-    page_py, png_py = med(page, "cpu_s"), med(png, "cpu_s")
-    page_task, png_task = med(page, "browser", "task_s"), med(png, "browser", "task_s")
-    page_load, png_load = med(page, "browser", "load_task_s"), med(png, "browser", "load_task_s")
+    med = lambda side, key: statistics.median(s["browser"][key] for s in side)  # noqa: E731
+    page_py, png_py = statistics.median(p["cpu_s"] for p in page), statistics.median(p["cpu_s"] for p in png)
+    page_cpu, png_cpu = med(page, "thread_s"), med(png, "thread_s")
+    page_load, png_load = med(page, "load_thread_s"), med(png, "load_thread_s")
+    task, every = statistics.median(got["task_ratios"]), statistics.median(got["cpu_ratios"])
     wrong = []
     if not same:
         wrong.append("the sides measured different runs")
@@ -405,37 +430,34 @@ def browser_cpu_target(folder: str | Path, *, repeats: int, scope: str, executab
                      f"decoded {[b['browser']['count'] for b in png]} of {png[0]['figures']}")
     if errors:
         wrong.append(f"{errors} JavaScript exceptions")
+
+    def browser(side: list[dict]) -> dict[str, float]:
+        return {"browser_thread_cpu_s": med(side, "thread_s"), "browser_load_thread_cpu_s": med(side, "load_thread_s"),
+                "browser_task_s": med(side, "task_s"), "browser_renderer_cpu_s": med(side, "renderer_s"),
+                "browser_all_processes_cpu_s": med(side, "cpu_s")}
+
     return target(
         "page.browser_cpu", _BROWSER_GOAL, value, PLOTS_BOUND,
         measured={"what": "the page's plot data made in Python (CPU), then index.html loaded in headless Chromium and "
-                          "every interactive plot drawn (jointlab.renderAll()), main-thread task time",
-                  "total_s": page_py + page_task, "python_cpu_s": page_py, "browser_task_s": page_task,
-                  "browser_load_task_s": page_load, "browser_script_s": med(page, "browser", "script_s"),
-                  "browser_layout_s": med(page, "browser", "layout_s"),
-                  "browser_all_processes_cpu_s": med(page, "browser", "cpu_s"),
+                          "every interactive plot drawn (jointlab.renderAll()), main-thread CPU",
+                  "total_s": page_py + page_cpu, "python_cpu_s": page_py, **browser(page),
+                  "browser_script_s": med(page, "script_s"), "browser_layout_s": med(page, "layout_s"),
                   "plots": page[0]["browser"]["count"], "ratio_spread": _spread(ratios),
-                  "all_processes_ratio": statistics.median(cpu_ratios)},
+                  "task_time_ratio": task, "all_processes_ratio": every},
         baseline={"what": "the PNGs those plots replace drawn in Python (CPU), then the same page with those PNGs in "
                           "place of the plots (no plotly.js, no data files) loaded in headless Chromium and every PNG "
-                          "decoded, main-thread task time",
-                  "total_s": png_py + png_task, "python_cpu_s": png_py, "browser_task_s": png_task,
-                  "browser_load_task_s": png_load, "browser_all_processes_cpu_s": med(png, "browser", "cpu_s"),
-                  "figures": png[0]["figures"]},
-        profile=(f"page {page_py:.2f} s Python + {page_task:.2f} s Chromium (of which {page_load:.2f} s to the load "
-                 f"event: plotly.js and the data files) against PNGs {png_py:.2f} s Python + {png_task:.2f} s Chromium"
-                 if ok else "; ".join(wrong)),
-        note=(f"{note}; {scope}; Python CPU (process_time) plus Chromium's main-thread task time (DevTools "
-              f"Performance.getMetrics TaskDuration, a new headless Chromium and profile per side), from navigation "
+                          "decoded, main-thread CPU",
+                  "total_s": png_py + png_cpu, "python_cpu_s": png_py, **browser(png), "figures": png[0]["figures"]},
+        profile=(f"page {page_py:.2f} s Python + {page_cpu:.2f} s Chromium main thread (of which {page_load:.2f} s "
+                 f"to the load event: plotly.js, the data files) against PNGs {png_py:.2f} s Python + {png_cpu:.2f} s "
+                 f"Chromium (load {png_load:.2f} s)" if ok else "; ".join(wrong)),
+        note=(f"{note}; {scope}; Python CPU (process_time) plus the CPU of Chromium's main thread (DevTools "
+              f"Performance.getMetrics ThreadTime; a new headless Chromium and profile per side), from navigation "
               f"until every plot is drawn / every PNG decoded and two frames after; the two sides alternated over "
-              f"{repeats} repeats after one warm-up each, median of the per-repeat ratios; all Chromium processes' "
-              f"CPU (raster, GPU process) instead of the main thread gives {statistics.median(cpu_ratios):.2f}"
+              f"{repeats} repeats after one warm-up each, median of the per-repeat ratios; with the main thread's task "
+              f"time (TaskDuration, wall) instead: {task:.2f}; with every Chromium process's CPU (raster, image "
+              f"decoding, GPU process): {every:.2f}"
               + ("" if ok else "; " + "; ".join(wrong) + " (row marked missed)")))
-
-
-def _dig(side: dict, keys: tuple[str, ...]) -> float:
-    for key in keys:
-        side = side[key]
-    return side
 
 
 def page_targets(no_video: dict, *, jobs: list[dict]) -> list[Target]:

@@ -162,13 +162,15 @@ def interactive(exp_dir: Path, root: Path, anchor: str, runs: list[dict[str, Any
     flags = {name: [Flag(**f) for f in fl] for name, fl in meta["flags"].items()}
     compare = (comparison_table(rows, anchor=anchor, colours={n: colour(n) for n in names}, motor_speed=meta["speeds"],
                                 flags=flags) if rows else "")
-    plots = [f'<figure class="ts"><figcaption>{_e(FIGURES[k])}</figcaption>'
-             f'<div class="tsplot" data-exp="{_e(anchor)}" data-key="{_e(k)}"></div></figure>' for k in meta["keys"]]
+    # one figure of every key's panels (the page's script draws them as subplots on linked time axes)
+    plots = ([f'<figure class="ts"><figcaption>{_e(" · ".join(FIGURES[k] for k in meta["keys"]))}</figcaption>'
+              f'<div class="tsplot" data-exp="{_e(anchor)}" data-keys="{_e(" ".join(meta["keys"]))}"></div></figure>']
+             if meta["keys"] else [])
     if meta["keys"]:
         drives = (f'Red dotted lines: drive limits, motor side ({_e(meta["limits_source"])}). '
                   if meta["limits_source"] else "")
         plots.append(f'<p class="note">{drives}Click a plot to move the cursor and seek the videos; drag to zoom '
-                     "(double-click: all); click a legend entry to hide a controller in every plot.</p>")
+                     "(double-click: all); click a legend entry to hide a controller in every panel.</p>")
     gap_html = "".join(f'<p class="note gap"><strong class="no">Not drawn:</strong> {_e(compact(g))}</p>' for g in meta["gaps"])
     has_data = bool(meta["keys"])
     return Interactive(data=data if has_data else None, meta=meta, cached=cached and has_data, compare_html=compare,

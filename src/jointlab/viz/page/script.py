@@ -24,8 +24,10 @@ SCRIPT = r"""/* jointlab report page: interactive time series (plotly, bundled b
 
   // --- time series -------------------------------------------------------------------------
   var KEYS = {
-    q: {label: "q", unit: "rad"}, e: {label: "e", unit: "rad"},
-    u: {label: "τ_m", unit: "N·m", limit: "torque"}, speed: {label: "K_r·q̇", unit: "rad/s", limit: "speed"}
+    q: {label: "q", unit: "rad", title: "joint positions q and targets q_d [rad]"},
+    e: {label: "e", unit: "rad", title: "tracking errors e = q_d − q [rad]"},
+    u: {label: "τ_m", unit: "N·m", limit: "torque", title: "motor torques τ_m [N·m]"},
+    speed: {label: "K_r·q̇", unit: "rad/s", limit: "speed", title: "motor speeds K_r·q̇ [rad/s]"}
   };
 
   function unpack(b64) {  // base64 of little-endian float32 (jointlab.viz.page.series.packed)
@@ -52,51 +54,69 @@ SCRIPT = r"""/* jointlab report page: interactive time series (plotly, bundled b
     return column(run, key, j);
   }
 
+  // One plotly figure per experiment: a group of n subplots (one a joint) per key of data-keys, every
+  // time axis matched to the first, one legend. Each figure costs plotly a fixed ~30 ms besides its
+  // traces (page.browser_cpu): one figure instead of one per key draws the same traces for less.
   function build(div) {
     if (div.dataset.rendered || !window.Plotly) return Promise.resolve();
-    var exp = div.dataset.exp, key = div.dataset.key, d = DATA[exp];
-    if (!d) { div.dataset.rendered = "0"; div.textContent = "no data for this experiment"; return Promise.resolve(); }
-    var spec = KEYS[key], n = d.n, traces = [], layout = {
-      height: Math.min(140 + 170 * n, 1400), margin: {l: 70, r: 20, t: 28, b: 40}, hovermode: "closest",
+    var exp = div.dataset.exp, d = DATA[exp];
+    var keys = (div.dataset.keys || div.dataset.key || "").split(" ").filter(function (k) { return k in KEYS; });
+    if (!d || !keys.length) { div.dataset.rendered = "0"; div.textContent = "no data for this experiment"; return Promise.resolve(); }
+    var n = d.n, traces = [], annotations = [];
+    var sub = Math.max(110, Math.min(170, 1200 / n)), gap = 14, head = 30, ticks = 34;
+    var plotH = keys.length * (head + n * sub + (n - 1) * gap + ticks) - ticks;
+    var layout = {
+      height: plotH + 28 + 46, margin: {l: 70, r: 20, t: 28, b: 46}, hovermode: "closest",
       legend: {orientation: "h", y: 1.0, yanchor: "bottom", x: 0, font: {size: 11}},
       font: {family: "system-ui, sans-serif", size: 12}, plot_bgcolor: "#fff", paper_bgcolor: "#fff"
     };
-    var gap = n > 1 ? 0.06 : 0;
-    for (var j = 0; j < n; j++) {
-      var ax = j === 0 ? "" : String(j + 1);
-      var top = 1 - j / n, bottom = 1 - (j + 1) / n;
-      layout["yaxis" + ax] = {domain: [bottom + (j === n - 1 ? 0 : gap / 2), top - (j === 0 ? 0 : gap / 2)],
-                              title: {text: spec.label + "<sub>" + (j + 1) + "</sub> [" + spec.unit + "]", font: {size: 12}},
-                              zeroline: false, gridcolor: "#e6e6e6", automargin: true};
-      layout["xaxis" + ax] = {anchor: "y" + ax, showticklabels: j === n - 1, gridcolor: "#e6e6e6",
-                              title: j === n - 1 ? {text: "t [s]"} : undefined};
-      if (j > 0) layout["xaxis" + ax].matches = "x";
-      d.runs.forEach(function (run) {
-        var y = series(run, key, j);
-        if (!y) return;
-        var flagged = spec.limit && run.flags && run.flags[spec.limit];
-        traces.push({type: "scatter",
-                     mode: "lines", x: times(run), y: y, xaxis: "x" + ax, yaxis: "y" + ax,
-                     name: run.name + (flagged ? " ⚠ beyond drive" : ""), legendgroup: run.name, showlegend: j === 0,
-                     line: {color: run.colour, width: 1.4},
-                     hovertemplate: run.name + "<br>t = %{x:.4g} s<br>" + spec.label + (j + 1) + " = %{y:.4g} " + spec.unit + "<extra></extra>"});
-      });
-      if (key === "q" && d.runs.length && d.runs[0].data.qd) {
-        traces.push({type: "scatter", mode: "lines", x: times(d.runs[0]), y: column(d.runs[0], "qd", j), xaxis: "x" + ax, yaxis: "y" + ax,
-                     name: "q_d (target)", legendgroup: "__target", showlegend: j === 0, line: {color: "#000", width: 1, dash: "dash"},
-                     hovertemplate: "q_d<br>t = %{x:.4g} s<br>q_d" + (j + 1) + " = %{y:.4g} rad<extra></extra>"});
-      }
-      var limits = spec.limit ? d.limits[spec.limit] : null;
-      if (limits && d.runs.length) {
-        var t = times(d.runs[0]), lim = limits[j], ends = [t[0], t[t.length - 1]];
-        [lim, -lim].forEach(function (v, k) {
-          traces.push({type: "scatter", mode: "lines", x: ends, y: [v, v], xaxis: "x" + ax, yaxis: "y" + ax,
-                       name: "drive limit ±" + lim.toPrecision(3) + " " + spec.unit, legendgroup: "__limit",
-                       showlegend: j === 0 && k === 0, line: {color: "#c00", width: 1, dash: "dot"},
-                       hovertemplate: "drive limit " + v.toPrecision(3) + " " + spec.unit + "<extra></extra>"});
+    var y = plotH, limitShown = {};  // y: the top of the next group [px from the plot area's bottom]
+    keys.forEach(function (key, g) {
+      var spec = KEYS[key], lastGroup = g === keys.length - 1;
+      var flagged = spec.limit ? d.runs.filter(function (run) { return run.flags && run.flags[spec.limit]; })
+                                       .map(function (run) { return run.name; }) : [];
+      annotations.push({text: "<b>" + spec.title + "</b>" + (flagged.length ? "  <span style=\"color:#c00\">⚠ beyond the drive: "
+                                                                              + flagged.join(", ") + "</span>" : ""),
+                        xref: "paper", yref: "paper", x: 0, y: y / plotH, xanchor: "left", yanchor: "top", showarrow: false,
+                        font: {size: 12}, name: "title-" + key});
+      y -= head;
+      for (var j = 0; j < n; j++) {
+        var idx = g * n + j, ax = idx === 0 ? "" : String(idx + 1), last = j === n - 1;
+        layout["yaxis" + ax] = {domain: [(y - sub) / plotH, y / plotH],
+                                title: {text: spec.label + "<sub>" + (j + 1) + "</sub> [" + spec.unit + "]", font: {size: 12}},
+                                zeroline: false, gridcolor: "#e6e6e6", automargin: true};
+        layout["xaxis" + ax] = {anchor: "y" + ax, showticklabels: last, gridcolor: "#e6e6e6",
+                                title: last && lastGroup ? {text: "t [s]"} : undefined};
+        if (idx > 0) layout["xaxis" + ax].matches = "x";
+        y -= sub + (last ? ticks : gap);
+        d.runs.forEach(function (run) {
+          var values = series(run, key, j);
+          if (!values) return;
+          var beyond = spec.limit && run.flags && run.flags[spec.limit];
+          traces.push({type: "scatter", mode: "lines", x: times(run), y: values, xaxis: "x" + ax, yaxis: "y" + ax, meta: key,
+                       name: run.name + (beyond ? " ⚠ beyond drive" : ""), legendgroup: run.name, showlegend: idx === 0,
+                       line: {color: run.colour, width: 1.4},
+                       hovertemplate: run.name + "<br>t = %{x:.4g} s<br>" + spec.label + (j + 1) + " = %{y:.4g} " + spec.unit + "<extra></extra>"});
         });
+        if (key === "q" && d.runs.length && d.runs[0].data.qd) {
+          traces.push({type: "scatter", mode: "lines", x: times(d.runs[0]), y: column(d.runs[0], "qd", j), xaxis: "x" + ax, yaxis: "y" + ax,
+                       meta: key, name: "q_d (target)", legendgroup: "__target", showlegend: j === 0, line: {color: "#000", width: 1, dash: "dash"},
+                       hovertemplate: "q_d<br>t = %{x:.4g} s<br>q_d" + (j + 1) + " = %{y:.4g} rad<extra></extra>"});
+        }
+        var limits = spec.limit ? d.limits[spec.limit] : null;
+        if (limits && d.runs.length) {
+          var t = times(d.runs[0]), lim = limits[j], ends = [t[0], t[t.length - 1]];
+          [lim, -lim].forEach(function (v, k) {
+            traces.push({type: "scatter", mode: "lines", x: ends, y: [v, v], xaxis: "x" + ax, yaxis: "y" + ax, meta: key,
+                         name: "drive limit ±" + lim.toPrecision(3) + " " + spec.unit, legendgroup: "__limit",
+                         showlegend: j === 0 && k === 0 && !limitShown[spec.unit], line: {color: "#c00", width: 1, dash: "dot"},
+                         hovertemplate: "drive limit " + v.toPrecision(3) + " " + spec.unit + "<extra></extra>"});
+          });
+          limitShown[spec.unit] = true;
+        }
       }
-    }
+    });
+    layout.annotations = annotations;
     return window.Plotly.newPlot(div, traces, layout, {responsive: false, displaylogo: false, scrollZoom: false})
       .then(function () {
         div.dataset.rendered = "1";
