@@ -68,7 +68,7 @@ def _stack(setups: Sequence[_Setup]) -> dict[str, np.ndarray]:
         "goal": np.array([s.goal for s in setups], dtype=float),
     }
     if all(s.K is not None for s in setups):
-        p["K"] = np.array([s.K for s in setups], dtype=float)
+        p["minus_K"] = -np.array([s.K for s in setups], dtype=float)  # the law's (−K) @ x
     return p
 
 
@@ -175,21 +175,52 @@ def _law(controller: str, p: Mapping[str, np.ndarray], t, q, dq, ddq, qd, dqd, e
     if controller == "fbl":
         y = p["kp_fbl"] * err + p["kd_fbl"] * (err - err_prec)
         return _mv(_mass(a, t), y) + _mv(_coriolis(a, t, dq), dq) + _mv(D, dq) + _gravity(a, t)
+    um = _feedback(p, q, dq, qd, dqd)
+    if controller in ("pp_er", "pp_sm"):
+        um = um + _extra(controller, p, t, q, dq, ddq, err, err_prec)
+    return p["n"] * um
+
+
+def _feedback(p: Mapping[str, np.ndarray], q, dq, qd, dqd) -> np.ndarray:
+    """The pole-placement family's −K x [motor side, before × N], x = N^{±1}(q − q_d, q̇ − q̇_d)."""
     n = p["n"]
     x = _pick(p["kr"], lambda: np.concatenate([n * (q - qd), n * (dq - dqd)], axis=1),
               lambda: np.concatenate([(q - qd) / n, (dq - dqd) / n], axis=1))
-    um = _mv(-p["K"], x)
+    return _mv(p["minus_K"], x)
+
+
+def _extra(controller: str, p: Mapping[str, np.ndarray], t, q, dq, ddq, err, err_prec) -> np.ndarray:
+    """What pp_er (the disturbance d) and pp_sm (K_s sat(S, φ)) add to −K x."""
     if controller == "pp_er":
+        n, a = p["n"], p["a_ctrl"]
         ni = 1.0 / n
         dqm = _pick(p["full"], lambda: n * dq, lambda: dq)
         ddqm = _pick(p["full"], lambda: n * ddq, lambda: ddq)
-        d = (_mv((ni[:, :, None] * _delta_mass(a, t)) * ni[:, None, :], ddqm)
-             + _mv((ni[:, :, None] * _coriolis(a, t, dq)) * ni[:, None, :], dqm) + ni * _gravity(a, t))
-        um = um + d
-    elif controller == "pp_sm":
-        S = p["gamma_sm"] * err + (err - err_prec)
-        um = um + p["ks_sm"] * _sat(S, p["phi_sm"])
-    return n * um
+        return (_mv((ni[:, :, None] * _delta_mass(a, t)) * ni[:, None, :], ddqm)
+                + _mv((ni[:, :, None] * _coriolis(a, t, dq)) * ni[:, None, :], dqm) + ni * _gravity(a, t))
+    S = p["gamma_sm"] * err + (err - err_prec)
+    return p["ks_sm"] * _sat(S, p["phi_sm"])
+
+
+def _segments(setups: Sequence[_Setup]) -> list[tuple]:
+    """The laws of ``setups`` (sorted by law, the pole-placement family last) as slices of the runs: ("law", law, lo, hi, parameters) for
+    each law outside the pole-placement family, and one ("family", lo, hi, parameters, extras) for the
+    family's runs (lqr, pp, pp_er, pp_sm sort side by side), whose −K x is one product over all of
+    them; ``extras``: (law, lo, hi, parameters) of pp_er and pp_sm, relative to the family's first run."""
+    out, family, lo = [], [], 0
+    for controller, members in itertools.groupby(setups, key=lambda s: s.controller):
+        members = list(members)
+        hi = lo + len(members)
+        if controller in _loop.PP_FAMILY:
+            family.append((controller, lo, hi, members))
+        else:
+            out.append(("law", controller, lo, hi, _stack(members)))
+        lo = hi
+    if family:
+        start, end = family[0][1], family[-1][2]  # side by side: simulate_many sorts the family last
+        extras = [(c, a - start, b - start, _stack(members)) for c, a, b, members in family if c in ("pp_er", "pp_sm")]
+        out.append(("family", start, end, _stack(setups[start:end]), extras))
+    return out
 
 
 def _clamp(on, x: np.ndarray, limit: float) -> np.ndarray:
@@ -220,13 +251,10 @@ def simulate_many(setups: Sequence[_Setup], steps: int) -> list[tuple[AuthorsTab
     tracking = setups[0].tracking
     if any(s.tracking != tracking for s in setups):
         raise ConfigError("simulate_many: expected setups of one experiment kind (tracking, or a fixed goal)")
-    order = sorted(range(len(setups)), key=lambda r: setups[r].controller)  # each law's runs side by side
+    # each law's runs side by side, the pole-placement family's last (one slice)
+    order = sorted(range(len(setups)), key=lambda r: (setups[r].controller in _loop.PP_FAMILY, setups[r].controller))
     setups = [setups[r] for r in order]
-    laws, lo = [], 0  # (law, first run, end, its runs' parameters)
-    for controller, members in itertools.groupby(setups, key=lambda s: s.controller):
-        members = list(members)
-        laws.append((controller, lo, lo + len(members), _stack(members)))
-        lo += len(members)
+    segments = _segments(setups)
     p = _stack(setups)
     R = len(setups)
     q = np.tile(np.array(_loop.Q_START, dtype=float), (R, 1))
@@ -262,13 +290,20 @@ def simulate_many(setups: Sequence[_Setup], steps: int) -> list[tuple[AuthorsTab
                 qd = qd + dqd * model.DT_MS
             err = qd - q
             t = _trig(q)
-            if len(laws) == 1:
-                u_law = _law(laws[0][0], laws[0][3], t, q, dq, ddq, qd, dqd, err, err_prec)
-            else:
-                u_law = np.empty((R, 2))
-                for controller, lo, hi, pc in laws:
+            u_law = np.empty((R, 2))
+            for seg in segments:
+                if seg[0] == "law":
+                    _, controller, lo, hi, pc = seg
                     u_law[lo:hi] = _law(controller, pc, tuple(x[lo:hi] for x in t), q[lo:hi], dq[lo:hi], ddq[lo:hi],
                                         qd[lo:hi], dqd[lo:hi], err[lo:hi], err_prec[lo:hi])
+                    continue
+                _, lo, hi, pf, extras = seg
+                um = _feedback(pf, q[lo:hi], dq[lo:hi], qd[lo:hi], dqd[lo:hi])
+                for controller, a, b, pc in extras:
+                    A, B = lo + a, lo + b
+                    um[a:b] = um[a:b] + _extra(controller, pc, tuple(x[A:B] for x in t), q[A:B], dq[A:B], ddq[A:B],
+                                               err[A:B], err_prec[A:B])
+                u_law[lo:hi] = pf["n"] * um
             u = u_law  # the loop's clamp, in its order (min, then max)
             if p["clamps"] is not False:
                 cut = np.maximum(np.minimum(model.U_LIMIT, u_law), -model.U_LIMIT)
