@@ -138,7 +138,7 @@ def test_clear_page_removes_the_page_only(folder, tmp_path):
 @needs_chromium
 def test_browser_cpu_measures_both_sides_in_chromium_on_the_same_runs(folder):
     got = bench_page.browser_cpu(folder, repeats=1)
-    assert len(got["page"]) == len(got["png"]) == len(got["ratios"]) == len(got["cpu_ratios"]) == 1
+    assert len(got["page"]) == len(got["png"]) == len(got["ratios"]) == len(got["thread_ratios"]) == 1
     page, png = got["page"][0], got["png"][0]
     assert page["runs"] == png["runs"] and sorted(page["runs"]["run_0_5s"]) == ["fbl", "pp"]
     drawn = page["browser"]
@@ -149,8 +149,9 @@ def test_browser_cpu_measures_both_sides_in_chromium_on_the_same_runs(folder):
         assert 0 < side["load_task_s"] <= side["task_s"] and 0 < side["load_thread_s"] <= side["thread_s"], side
         for key in ("script_s", "layout_s", "style_s", "renderer_s", "cpu_s"):
             assert math.isfinite(side[key]) and side[key] >= 0, (key, side)
-    assert all(_finite_positive(r) for r in got["ratios"] + got["task_ratios"] + got["cpu_ratios"])
-    # each ratio is the two sides' totals, Python CPU plus the browser's figure
+    assert all(_finite_positive(r) for r in got["ratios"] + got["thread_ratios"] + got["task_ratios"])
+    # each ratio is the two sides' totals, Python CPU plus the browser's figure; the value's is every process's CPU
+    assert bench_page.MEASURES["ratios"] == "cpu_s"
     for key, measure in bench_page.MEASURES.items():
         assert got[key][0] == pytest.approx((page["cpu_s"] + drawn[measure]) / (png["cpu_s"] + shown[measure]), rel=1e-12)
 
@@ -164,11 +165,14 @@ def test_browser_cpu_row_has_its_keys(folder):
                 "browser_renderer_cpu_s", "browser_all_processes_cpu_s"):
         assert _finite_positive(row.measured[key]) and _finite_positive(row.baseline[key]), key
     for side in (row.measured, row.baseline):
-        assert side["total_s"] == pytest.approx(side["python_cpu_s"] + side["browser_thread_cpu_s"])
-    assert _finite_positive(row.measured["task_time_ratio"]) and _finite_positive(row.measured["all_processes_ratio"])
+        assert side["total_s"] == pytest.approx(side["python_cpu_s"] + side["browser_all_processes_cpu_s"])
+        # every Chromium process's CPU holds the renderer main thread's (/proc counts in 10 ms ticks, per process)
+        assert side["browser_all_processes_cpu_s"] >= side["browser_thread_cpu_s"] - 0.05, side
+    assert _finite_positive(row.measured["task_time_ratio"]) and _finite_positive(row.measured["main_thread_ratio"])
     assert row.baseline["figures"] == 3 and row.measured["plots"] >= 1
     lo, hi = row.measured["ratio_spread"]
     assert lo <= row.value <= hi and "ThreadTime" in row.note and "TaskDuration" in row.note
+    assert "every Chromium process" in row.goal and "every Chromium process" in row.note
 
 
 def test_browser_cpu_without_chromium_is_a_nan_row_with_a_note(folder, tmp_path):
@@ -186,7 +190,8 @@ def test_the_png_page_shows_the_pngs_in_place_of_the_plots(folder, tmp_path):
     pngs = [tmp_path / f"e0-{stem}.png" for stem in ("positions", "errors", "torques")]
     shown = bench_page.png_page(page, folder, {folder / "run_0_5s": pngs})
     assert 'class="tsplot"' in page and 'class="tsplot"' not in shown
-    assert "plotly.min.js" not in shown and "data-run_0_5s.js" not in shown and "_page/page.js" in shown
+    assert "plotly-basic.min.js" in page and "plotly-basic.min.js" not in shown and "plotly.min.js" not in shown
+    assert "data-run_0_5s.js" not in shown and "_page/page.js" in shown
     assert [p.resolve().as_uri() in shown for p in pngs] == [True] * 3
     assert f'<base href="{folder.resolve().as_uri()}/">' in shown
     with pytest.raises(ValueError, match="no interactive figures"):

@@ -4,8 +4,9 @@
 
 The folder is made by the project's commands (``jointlab run regulation`` of fbl, pd and pp, its
 videos at a small size, ``jointlab report``). Checked: an experiment's time series are one plotly
-figure in the DOM (a group of subplots per quantity, every time axis linked);
-every request the page makes is a ``file://`` inside the folder; a video's time moves every
+figure in the DOM (a group of subplots per quantity, every time axis linked), drawn by the
+vendored plotly.js basic bundle (a version the page was written for; every trace type the page
+draws is one the bundle registers); every request the page makes is a ``file://`` inside the folder; a video's time moves every
 plot's cursor and a click on a plot seeks every video; a legend click hides a controller in
 every panel; the table re-ranks and re-bases; fbl's motor torque, three orders above the 2R's
 100 N·m drive class, is flagged in the table and on the plot; a folder with a corrupt CSV gets a
@@ -14,8 +15,10 @@ marked gap, not a traceback; the page reads well in a 1280×900 screenshot.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -29,10 +32,13 @@ import pytest
 from PIL import Image
 
 from jointlab.bench.browser import Browser, chromium_path
-from jointlab.viz.page import drives
+from jointlab.errors import ConfigError
+from jointlab.viz.page import assets, drives
+from jointlab.viz.page.script import SCRIPT
 from jointlab.viz.page.series import BUCKETS, FULL_ROWS, RunSeries, thin_rows
 from jointlab.viz.report import report_html, write_report
 
+VENDOR = Path(assets.__file__).resolve().parent / "vendor"
 CHROMIUM = chromium_path()
 needs_chromium = pytest.mark.skipif(CHROMIUM is None, reason="headless Chromium not found on PATH as 'chromium' "
                                     "(Debian: apt-get install chromium; .ci/run installs it)")
@@ -79,12 +85,53 @@ def test_every_link_is_relative_inside_the_folder_and_the_scripts_are_bundled(fo
     parser = _Links()
     parser.feed(page)
     files = [link for link in parser.links if not link.startswith("#")]
-    assert "_page/plotly.min.js" in files and "_page/data-regulation.js" in files and "_page/page.js" in files
+    assert "_page/plotly-basic.min.js" in files and "_page/data-regulation.js" in files and "_page/page.js" in files
     for link in files:
         assert "://" not in link and not link.startswith("/") and ".." not in link, link
         assert (folder / unquote(link)).is_file(), link
-    bundled = (folder / "_page" / "plotly.min.js").read_text()
-    assert len(bundled) > 1_000_000 and "plotly.js" in bundled[:200]  # the library itself, not a loader
+    bundled = (folder / "_page" / "plotly-basic.min.js").read_bytes()
+    assert bundled == (VENDOR / "plotly-basic.min.js").read_bytes()  # the vendored basic bundle, as shipped
+    assert 1_000_000 < len(bundled) < 2_000_000 and b"plotly.js (basic - minified)" in bundled[:200]  # not a loader
+    assert not (folder / "_page" / "plotly.min.js").exists()  # the full bundle (4.8 MB) is not written
+
+
+def test_the_vendored_bundle_is_a_version_the_page_was_written_for_with_its_origin_and_licence():
+    version = assets.bundle_version(VENDOR / "plotly-basic.min.js")
+    assert version in assets.PLOTLY_VERSIONS
+    readme = (VENDOR / "README.md").read_text()
+    digest = hashlib.sha256((VENDOR / "plotly-basic.min.js").read_bytes()).hexdigest()
+    assert digest in readme and "npm pack plotly.js-basic-dist-min@" in readme and f"**{version}**" in readme
+    licence = (VENDOR / "LICENSE.plotly.txt").read_text()
+    assert licence.startswith("MIT License") and "Plotly" in licence
+    assert assets.plotly_source().resolve() == VENDOR / "plotly-basic.min.js"  # what the page copies
+
+
+def test_bundle_version_refuses_a_file_that_is_not_the_basic_bundle(tmp_path):
+    full = tmp_path / "plotly.min.js"
+    full.write_text("/**\n* plotly.js v4.1.1\n* Copyright 2012-2026, Plotly, Inc.\n*/\n")  # the full bundle's header
+    with pytest.raises(ConfigError, match=r"plotly\.min\.js: no 'plotly\.js \(basic - minified\) vX\.Y\.Z' comment"):
+        assets.bundle_version(full)
+
+
+def script_trace_types() -> set[str]:
+    """Every ``type: "..."`` the page's script gives a trace (plotly's trace objects are the only
+    objects it gives a ``type``)."""
+    return set(re.findall(r'\btype:\s*"(\w+)"', SCRIPT))
+
+
+def test_every_trace_type_the_page_draws_is_one_the_basic_bundle_registers():
+    used = script_trace_types()
+    assert "scatter" in used  # the regex finds the traces the script draws
+    assert used <= set(assets.BASIC_TRACES), f"{used - set(assets.BASIC_TRACES)} need a bundle beyond plotly.js basic"
+
+
+def test_a_full_bundle_left_by_an_earlier_page_is_removed(folder, tmp_path):
+    again = tmp_path / "again"
+    shutil.copytree(folder, again)
+    (again / "_page" / "plotly.min.js").write_text("/* the full bundle an earlier page loaded */")
+    write_report(again)
+    assert not (again / "_page" / "plotly.min.js").exists() and (again / "_page" / "plotly-basic.min.js").is_file()
+    assert "plotly.min.js" not in (again / "index.html").read_text()
 
 
 def test_fbl_motor_peak_is_flagged_against_the_2r_drive_class(folder):
@@ -191,7 +238,23 @@ def test_plots_are_interactive_and_nothing_is_fetched_from_the_network(folder, b
     requests = browser.requests()
     inside = folder.resolve().as_uri() + "/"
     assert requests and all(url.startswith((inside, "data:")) for url in requests), requests  # data: plotly's icons
-    assert any(url == inside + "_page/plotly.min.js" for url in requests)
+    assert any(url == inside + "_page/plotly-basic.min.js" for url in requests)
+    assert not browser.errors()
+
+
+@needs_chromium
+def test_the_basic_bundle_registers_the_page_s_trace_types_and_draws_them(folder, browser):
+    """What the bundle registers (plotly's public ``Plotly.PlotSchema.get().traces``) is the basic
+    bundle's list, holds every trace type the page's script uses, and every trace of the drawn
+    figure is of one of them."""
+    browser.open(folder / "index.html")
+    assert browser.js(RENDER) == 1
+    registered = set(browser.js("Object.keys(Plotly.PlotSchema.get().traces)"))
+    assert registered == set(assets.BASIC_TRACES)
+    assert script_trace_types() <= registered
+    drawn = set(browser.js("[...new Set(document.querySelector('.tsplot').data.map(t => t.type || 'scatter'))]"))
+    assert drawn and drawn <= registered, drawn
+    assert browser.js("Plotly.version") in assets.PLOTLY_VERSIONS
     assert not browser.errors()
 
 

@@ -98,6 +98,7 @@ def test_the_wheel_carries_models_experiments_and_an_spdx_license(wheel):
     assert "jointlab/_data/experiments/bench/sweep_100.toml" in names
     for name in ("tutorial.ipynb", "user_ct.py", "user_ct.toml", "slotine_li.py", "slotine_li.toml", "slotine_li_sweep.toml"):
         assert f"jointlab/_data/examples/{name}" in names
+    assert {f"jointlab/viz/page/vendor/{n}" for n in ("plotly-basic.min.js", "LICENSE.plotly.txt", "README.md")} <= names
     assert "License-Expression: MIT" in meta
 
 

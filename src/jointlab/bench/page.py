@@ -23,17 +23,19 @@ Python: page.plots_cpu; with the browser's part: page.browser_cpu).
 
 ``page.browser_cpu``
     The same two sides with the browser's part added, where the interactive plots cost most
-    (:func:`browser_cpu`): the page's plot data (:func:`page_side`'s CPU) plus the CPU of headless
-    Chromium's main thread (DevTools ``Performance.getMetrics`` ThreadTime) loading ``index.html``
-    and drawing every interactive plot (``jointlab.renderAll()``, the worst case: a reader pays
-    for the plots scrolled to), against the PNGs (:func:`png_side`'s CPU) plus Chromium's
-    main-thread CPU loading the same page with those PNGs in place of the plots and no plotly.js
-    (:func:`png_page`) and decoding every one. A new Chromium and an empty profile per side; the
-    sides alternated, median of the per-repeat ratios. The main thread's task time
-    (TaskDuration, wall time of its tasks, which grows with waiting for a core on a loaded
-    machine) and every Chromium process's CPU (raster and image decoding threads, the GPU
-    process) give the row's two other ratios. Without Chromium the row is NaN, missed, and says
-    so (:mod:`jointlab.bench.browser` needs nothing else: DevTools over pipes, no WebSocket).
+    (:func:`browser_cpu`): the page's plot data (:func:`page_side`'s CPU) plus the CPU of every
+    process of headless Chromium (``/proc``: the browser process, the renderer's main thread and
+    its raster and image-decoding threads, the GPU process; the most complete CPU a reader's
+    machine spends) loading ``index.html`` and drawing every interactive plot
+    (``jointlab.renderAll()``, the worst case: a reader pays for the plots scrolled to), against
+    the PNGs (:func:`png_side`'s CPU) plus the CPU of every Chromium process loading the same page
+    with those PNGs in place of the plots and no plotly.js (:func:`png_page`) and decoding every
+    one. A new Chromium and an empty profile per side; the sides alternated, median of the
+    per-repeat ratios. The renderer main thread's CPU alone (DevTools ``Performance.getMetrics``
+    ThreadTime) and its task time (TaskDuration, wall time of its tasks, which grows with waiting
+    for a core on a loaded machine) give the row's two secondary ratios. Without Chromium the row
+    is NaN, missed, and says so (:mod:`jointlab.bench.browser` needs nothing else: DevTools over
+    pipes, no WebSocket).
 
 Nothing here asserts a time.
 """
@@ -172,7 +174,8 @@ RENDER_ALL = ("jointlab.renderAll().then(() => { const n = [document.querySelect
 DECODE_ALL = ("Promise.all(Array.from(document.querySelectorAll('img[data-bench]')).map(i => i.decode().then(() => 1, () => 0)))"
               f".then(ok => {{ const n = [ok.reduce((a, b) => a + b, 0), ok.length]; return {_FRAMES}; }})")
 _TS_GROUP = r'(?:<figure class="ts">(?:(?!</figure>).)*?<div class="tsplot" data-exp="{anchor}"[^>]*></div></figure>)+'
-_PLOT_SCRIPTS = r'<script src="_page/(?:plotly\.min|data-[^"]*)\.js"></script>'
+#: The page's plotting scripts (plotly.js, the basic bundle or the full one of earlier pages, and the data files).
+_PLOT_SCRIPTS = r'<script src="_page/(?:plotly-basic\.min|plotly\.min|data-[^"]*)\.js"></script>'
 
 
 def experiment_anchors(folder: str | Path) -> dict[Path, str]:
@@ -238,8 +241,9 @@ def browser_side(page: str | Path, expression: str, *, executable: str | None = 
             "expected": expected, "errors": errors}
 
 
-#: The browser measures of page.browser_cpu: ratio key -> the side's browser figure added to its Python CPU.
-MEASURES = {"ratios": "thread_s", "task_ratios": "task_s", "cpu_ratios": "cpu_s"}
+#: The browser measures of page.browser_cpu: ratio key -> the side's browser figure added to its Python CPU
+#: ("ratios", the row's value: every Chromium process's CPU; then the main thread's CPU and its task time).
+MEASURES = {"ratios": "cpu_s", "thread_ratios": "thread_s", "task_ratios": "task_s"}
 
 
 def browser_cpu(folder: str | Path, *, repeats: int, executable: str | None = None) -> dict[str, Any]:
@@ -248,10 +252,10 @@ def browser_cpu(folder: str | Path, *, repeats: int, executable: str | None = No
     warm-up of each: the page side (:func:`page_side`'s CPU, then ``index.html`` loaded and every
     plot drawn, :data:`RENDER_ALL`) and the PNG side (:func:`png_side`'s CPU, then
     :func:`png_page` of the PNGs just drawn loaded and every one decoded, :data:`DECODE_ALL`).
-    Returns ``{"page": [...], "png": [...], "ratios": [...], "task_ratios": [...], "cpu_ratios":
+    Returns ``{"page": [...], "png": [...], "ratios": [...], "thread_ratios": [...], "task_ratios":
     [...]}``: each side's dict is its Python side's with ``"browser"`` (:func:`browser_side`'s);
     each ratio, per repeat, is (Python CPU + the browser figure :data:`MEASURES` names) of the page
-    over the same of the PNGs (main-thread CPU, main-thread task time, every Chromium process's CPU)."""
+    over the same of the PNGs (every Chromium process's CPU, main-thread CPU, main-thread task time)."""
     from jointlab.viz.report import INDEX, write_report
 
     folder = Path(folder)
@@ -386,14 +390,15 @@ _PLOTS_GOAL = "the page's interactive plots cost no more CPU than the static PNG
 
 
 _BROWSER_GOAL = ("the page's interactive plots, made in Python and drawn in headless Chromium, cost no more CPU than "
-                 "the static PNGs they replace, drawn and shown in Chromium (same runs)")
+                 "the static PNGs they replace, drawn and shown in Chromium (same runs; CPU of every Chromium process)")
 
 
 def browser_cpu_target(folder: str | Path, *, repeats: int, scope: str, executable: str | None = None) -> Target:
     """page.browser_cpu on ``folder`` (see :func:`browser_cpu`): the median over ``repeats`` of
-    (Python CPU of the plots' data + Chromium's main-thread CPU loading the page and drawing every
-    plot) / (Python CPU of the PNGs + Chromium's main-thread CPU loading a page showing them). NaN,
-    missed, with a note, when Chromium (``executable``, default ``chromium`` on PATH) is not there."""
+    (Python CPU of the plots' data + every Chromium process's CPU loading the page and drawing every
+    plot) / (Python CPU of the PNGs + every Chromium process's CPU loading a page showing them); the
+    same ratios with the renderer main thread's CPU and task time in ``measured``. NaN, missed, with
+    a note, when Chromium (``executable``, default ``chromium`` on PATH) is not there."""
     from jointlab.bench.browser import EXECUTABLE, chromium_path
 
     note = _machine()
@@ -419,9 +424,10 @@ def browser_cpu_target(folder: str | Path, *, repeats: int, scope: str, executab
     value = statistics.median(ratios) if ok else math.nan
     med = lambda side, key: statistics.median(s["browser"][key] for s in side)  # noqa: E731
     page_py, png_py = statistics.median(p["cpu_s"] for p in page), statistics.median(p["cpu_s"] for p in png)
-    page_cpu, png_cpu = med(page, "thread_s"), med(png, "thread_s")
+    page_cpu, png_cpu = med(page, "cpu_s"), med(png, "cpu_s")
+    page_thread, png_thread = med(page, "thread_s"), med(png, "thread_s")
     page_load, png_load = med(page, "load_thread_s"), med(png, "load_thread_s")
-    task, every = statistics.median(got["task_ratios"]), statistics.median(got["cpu_ratios"])
+    thread, task = statistics.median(got["thread_ratios"]), statistics.median(got["task_ratios"])
     wrong = []
     if not same:
         wrong.append("the sides measured different runs")
@@ -439,24 +445,25 @@ def browser_cpu_target(folder: str | Path, *, repeats: int, scope: str, executab
     return target(
         "page.browser_cpu", _BROWSER_GOAL, value, PLOTS_BOUND,
         measured={"what": "the page's plot data made in Python (CPU), then index.html loaded in headless Chromium and "
-                          "every interactive plot drawn (jointlab.renderAll()), main-thread CPU",
+                          "every interactive plot drawn (jointlab.renderAll()), CPU of every Chromium process",
                   "total_s": page_py + page_cpu, "python_cpu_s": page_py, **browser(page),
                   "browser_script_s": med(page, "script_s"), "browser_layout_s": med(page, "layout_s"),
                   "plots": page[0]["browser"]["count"], "ratio_spread": _spread(ratios),
-                  "task_time_ratio": task, "all_processes_ratio": every},
+                  "main_thread_ratio": thread, "task_time_ratio": task},
         baseline={"what": "the PNGs those plots replace drawn in Python (CPU), then the same page with those PNGs in "
                           "place of the plots (no plotly.js, no data files) loaded in headless Chromium and every PNG "
-                          "decoded, main-thread CPU",
+                          "decoded, CPU of every Chromium process",
                   "total_s": png_py + png_cpu, "python_cpu_s": png_py, **browser(png), "figures": png[0]["figures"]},
-        profile=(f"page {page_py:.2f} s Python + {page_cpu:.2f} s Chromium main thread (of which {page_load:.2f} s "
-                 f"to the load event: plotly.js, the data files) against PNGs {png_py:.2f} s Python + {png_cpu:.2f} s "
-                 f"Chromium (load {png_load:.2f} s)" if ok else "; ".join(wrong)),
-        note=(f"{note}; {scope}; Python CPU (process_time) plus the CPU of Chromium's main thread (DevTools "
-              f"Performance.getMetrics ThreadTime; a new headless Chromium and profile per side), from navigation "
-              f"until every plot is drawn / every PNG decoded and two frames after; the two sides alternated over "
-              f"{repeats} repeats after one warm-up each, median of the per-repeat ratios; with the main thread's task "
-              f"time (TaskDuration, wall) instead: {task:.2f}; with every Chromium process's CPU (raster, image "
-              f"decoding, GPU process): {every:.2f}"
+        profile=(f"page {page_py:.2f} s Python + {page_cpu:.2f} s Chromium, all processes ({page_thread:.2f} s on the "
+                 f"main thread, of which {page_load:.2f} s to the load event: plotly.js, the data files) against PNGs "
+                 f"{png_py:.2f} s Python + {png_cpu:.2f} s Chromium ({png_thread:.2f} s main thread, load "
+                 f"{png_load:.2f} s)" if ok else "; ".join(wrong)),
+        note=(f"{note}; {scope}; Python CPU (process_time) plus the CPU of every Chromium process (/proc: browser, "
+              f"renderer with its raster and image-decoding threads, GPU process; a new headless Chromium and profile "
+              f"per side), from navigation until every plot is drawn / every PNG decoded and two frames after; the two "
+              f"sides alternated over {repeats} repeats after one warm-up each, median of the per-repeat ratios; with "
+              f"the renderer main thread's CPU instead (DevTools Performance.getMetrics ThreadTime): {thread:.2f}; with "
+              f"its task time (TaskDuration, wall): {task:.2f}"
               + ("" if ok else "; " + "; ".join(wrong) + " (row marked missed)")))
 
 

@@ -1,6 +1,6 @@
 """A browsable report of a run folder: ``DIR/index.html`` and the scripts it loads in
-``DIR/_page/`` (plotly.js copied from the ``plotly`` package, the page's own script, one data file
-per experiment: :mod:`jointlab.viz.page`). It opens from disk: every link is relative to ``DIR``
+``DIR/_page/`` (plotly.js's basic bundle, vendored in this package, the page's own script, one data
+file per experiment: :mod:`jointlab.viz.page`). It opens from disk: every link is relative to ``DIR``
 and nothing is fetched from the network.
 
 The page shows, in order: the findings table (``DIR/claims.json``, the claim records of
