@@ -736,33 +736,6 @@ def test_a_run_shared_by_several_claims_runs_once():
     assert len(loop.runs) == runs
 
 
-def test_the_authors_runs_computed_beside_the_simulations_are_the_evaluation_s_own():
-    """reproduce hands the authors' runs to a worker before its simulations (rp.AuthorsRuns): the loop
-    it gives back holds every run the claims' figures ask for, equal to the in-process prefetch; an
-    executor that fails gives None, and the evaluation then computes them itself."""
-    import concurrent.futures
-    from concurrent.futures.process import BrokenProcessPool
-
-    from jointlab.experiments.claims import CLAIMS, authors
-
-    few = tuple(c for c in CLAIMS if c.id in ("C1", "C7a", "C15"))
-    with concurrent.futures.ThreadPoolExecutor(1) as pool:
-        loop = rp.AuthorsRuns(pool, claims=few).loop()
-    here = authors.Loop()
-    assert here.prefetch([c.id for c in few]) == len(loop.runs) > 0
-    assert set(here.runs) == set(loop.runs)
-    for key, run in here.runs.items():
-        np.testing.assert_array_equal(loop.runs[key].raw.matrix(), run.raw.matrix())
-
-    class Broken(concurrent.futures.Executor):
-        def submit(self, fn, *args, **kwargs):
-            future = concurrent.futures.Future()
-            future.set_exception(BrokenProcessPool("a worker died"))
-            return future
-
-    assert rp.AuthorsRuns(Broken(), claims=few).loop() is None
-
-
 def test_extra_runs_on_one_plant_share_it_and_give_a_fresh_plant_s_bits():
     """Within one evaluation the extra runs on the same robot, arm and [plant] table share one built
     plant; each run resets it, so a run after another (here fbl at the rule's gains, too fast for 1 ms) is the run on

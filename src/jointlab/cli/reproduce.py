@@ -20,17 +20,15 @@ def register(sub) -> None:
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
     from jointlab.experiments.files import load_experiment
-    from jointlab.experiments.reproduction import AuthorsRuns, write_reproduction
+    from jointlab.experiments.reproduction import write_reproduction
     from jointlab.experiments.runner import estimate_output_bytes, format_summary, prepare, run_and_write
-    from jointlab.viz.workers import worker_pool
 
     exps = [load_experiment(EXPERIMENTS_DIR / f"{name}.toml") for name in REPORT_EXPERIMENTS]
     # One core fewer than the machine has: this process simulates meanwhile (at least one worker).
-    # The authors' runs (side): a few seconds of a core, done long before the claims' own runs are; at the
-    # command's priority, since a niced worker waits for every other process of a loaded machine.
-    with plot_pool(args, workers=max(1, (os.cpu_count() or 1) - 1)) as plots, worker_pool(1) as side:
+    # The figures' worker is the busier (its figures cost more CPU than the runs): the claims' work, the
+    # authors' runs of their ladders included (one batch, after the claims' own runs), stays in this process.
+    with plot_pool(args, workers=max(1, (os.cpu_count() or 1) - 1)) as plots:
         plots.warm()  # the workers import matplotlib while the plants and controllers are built
-        authors_runs = AuthorsRuns(side)  # the claims' runs of the authors' loop, beside the simulations
         prepared = [prepare(exp) for exp in exps]  # every check before the first output
         out = output_dir(args, needs_bytes=estimate_output_bytes(exps, video=not args.no_video))
         plots.cleanup += [out / e.name / "plots" for e in exps]
@@ -42,8 +40,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
             plots.submit(out / exp.name)  # drawn while the next experiment simulates
             print(f"\n{exp.name}: {exp.description}")
             print(format_summary(results[exp.name]))
-        # the claims' extra runs, while the last figures draw; then the authors' runs the worker computed
-        path = write_reproduction(results, out, loop=authors_runs.loop)
+        path = write_reproduction(results, out)  # the claims' extra runs, while the last figures draw
         write_media([out / e.name for e in exps], args)
     print(f"\nreproduction table: {path}")
     if not args.no_report:  # last: the page links what is written above

@@ -19,7 +19,7 @@ from jointlab.experiments.claims.common import MARGIN_FACTOR, PP_DR_MEASURED, Re
 from jointlab.io.outputs import atomic_write_text
 from jointlab.sim import simulate  # the seam the benchmarks time (claims.common.simulate_extra calls it)
 
-__all__ = ["CLAIMS", "LABELS", "PP_DR_MEASURED", "AuthorsRuns", "Record", "claims_json", "evaluate", "reproduction_markdown",
+__all__ = ["CLAIMS", "LABELS", "PP_DR_MEASURED", "Record", "claims_json", "evaluate", "reproduction_markdown",
            "simulate", "write_reproduction"]
 
 #: Where the report's text is quoted from (for the reader; the tests check every quote against it).
@@ -155,35 +155,10 @@ def _ladder_sections(records: list[Record]) -> list[str]:
     return lines
 
 
-class AuthorsRuns:
-    """The authors' runs that the claims' figures and ladders will ask for, computed in a worker process
-    (``pool``: a :class:`concurrent.futures.Executor`) while this one simulates: they depend on the
-    authors' loop and logs only, not on the runs. :meth:`loop` waits for them."""
-
-    def __init__(self, pool, *, claims=CLAIMS):
-        from jointlab.experiments.claims import authors
-        from jointlab.witness.batch import run_many
-
-        self._loop = authors.Loop()
-        self._planned = self._loop.plan([spec.id for spec in claims])
-        self._future = pool.submit(run_many, list(self._planned.values()))
-
-    def loop(self):
-        """The :class:`~jointlab.experiments.claims.authors.Loop` holding the runs, for :func:`evaluate`; None
-        when the worker could not give them (a worker that died, say): the evaluation then computes them in
-        this process, where a run that fails is a marked field of its claims."""
-        try:
-            self._loop.adopt(self._planned, self._future.result())
-        except Exception:  # noqa: BLE001  - computed again here; the same runs, the same bits
-            return None
-        return self._loop
-
-
 def write_reproduction(results: Results, out_dir: Path, *, loop=None) -> Path:
     """Judge every claim and write ``claims.json`` and ``reproduction.md`` into ``out_dir``;
     returns the path of reproduction.md. ``loop``: the authors' runs computed beforehand (an
-    :class:`~jointlab.experiments.claims.authors.Loop`, or a callable giving one such as
-    :meth:`AuthorsRuns.loop`; see :func:`evaluate`)."""
+    :class:`~jointlab.experiments.claims.authors.Loop`; see :func:`evaluate`)."""
     records = evaluate(results, loop=loop)
     plant = _plant_text(results)
     atomic_write_text(Path(out_dir) / "claims.json", claims_json(records, plant=plant))

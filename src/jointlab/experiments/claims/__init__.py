@@ -13,7 +13,7 @@ Modules: :mod:`.nominal` (Figs. 1, 6-11), :mod:`.mismatch` (Figs. 12-14, the con
 
 from __future__ import annotations
 
-from typing import Any, Callable
+from typing import Any
 
 from jointlab.experiments.claims import authors, mismatch, nominal, sliding
 from jointlab.experiments.claims.common import (LABELS, MARGIN_FACTOR, ClaimSpec, Context, Record, Results,
@@ -56,20 +56,16 @@ def _ladder(spec: ClaimSpec, loop: authors.Loop, fields: dict[str, Any]) -> tupl
         return None, f"the ladder could not be built: {type(exc).__name__}: {exc}"
 
 
-def evaluate(results: Results, *, claims: tuple[ClaimSpec, ...] = CLAIMS,
-             loop: authors.Loop | Callable[[], authors.Loop | None] | None = None) -> list[Record]:
+def evaluate(results: Results, *, claims: tuple[ClaimSpec, ...] = CLAIMS, loop: authors.Loop | None = None) -> list[Record]:
     """One :class:`Record` per claim, in order; a claim that raises is a "not decidable" record.
 
     Every claim's own figures (its MuJoCo runs) are computed first, then the ``authors`` figures and
-    the ladders, on the authors' loop: its runs come from ``loop`` (a cache of runs computed
-    beforehand, or a callable giving one, called only then, so that a worker computing them has the
-    whole of the claims' simulations to finish; None from it, or no ``loop``: they are computed here,
-    in one batch, :meth:`authors.Loop.prefetch`)."""
+    the ladders on the authors' loop, whose runs are shared by all claims: taken from ``loop`` (a
+    cache of runs computed beforehand) or, without it, computed here in one batch
+    (:meth:`authors.Loop.prefetch`; a run the batch leaves out is run when a figure asks for it)."""
     ctx = Context(results)
     with plants_of_one_evaluation():  # the extra runs on one plant share it
         judged = [_judge(spec, ctx) for spec in claims]
-    if callable(loop):
-        loop = loop()
     if loop is None:
         loop = authors.Loop()
         try:
