@@ -163,8 +163,10 @@ class Browser:
         return [e["params"] for e in self.events if e.get("method") == "Runtime.exceptionThrown"]
 
     def cpu_s(self) -> float:
-        """CPU seconds (user + system) used so far by Chromium and every process below it, read
-        from ``/proc`` (Linux); NaN where ``/proc`` is not there."""
+        """CPU seconds (user + system) used so far by Chromium and every process below it (browser,
+        renderer, GPU and utility processes), read from ``/proc`` (Linux), in clock ticks (10 ms
+        each, per process); NaN where ``/proc`` is not there. Its difference over a page's load and
+        drawing is what page.browser_cpu adds to each side's Python CPU."""
         tick = os.sysconf("SC_CLK_TCK")
         try:
             children: dict[int, list[int]] = {}
