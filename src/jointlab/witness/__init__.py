@@ -7,7 +7,8 @@ semi-implicit Euler at dt = 1 in milliseconds, their g0 = 0.00981, their coeffic
 clamps (q̈ ±5, q̇ ±5.01, u ±5, q ±2π) and MATLAB's ``place`` as it behaved on their system. It
 replays their logged runs row by row (:func:`replay`; a few ship in ``data/``), and it computes
 the same figures the lab computes on MuJoCo, on their map and on that map corrected one step at
-a time (:func:`ladder`), so that a claim's verdict can say which change moves it.
+a time (:func:`ladder`), so that a claim's verdict can say which change moves it. Many runs at once,
+the same bits as one by one: :func:`jointlab.witness.batch.run_many`.
 
     from jointlab import witness
     r = witness.run("pp", experiment="regulation")            # their loop, SI arrays
