@@ -155,11 +155,10 @@ def _ladder_sections(records: list[Record]) -> list[str]:
     return lines
 
 
-def write_reproduction(results: Results, out_dir: Path, *, loop=None) -> Path:
+def write_reproduction(results: Results, out_dir: Path) -> Path:
     """Judge every claim and write ``claims.json`` and ``reproduction.md`` into ``out_dir``;
-    returns the path of reproduction.md. ``loop``: the authors' runs computed beforehand (an
-    :class:`~jointlab.experiments.claims.authors.Loop`; see :func:`evaluate`)."""
-    records = evaluate(results, loop=loop)
+    returns the path of reproduction.md."""
+    records = evaluate(results)
     plant = _plant_text(results)
     atomic_write_text(Path(out_dir) / "claims.json", claims_json(records, plant=plant))
     return atomic_write_text(Path(out_dir) / "reproduction.md", reproduction_markdown(records, plant=plant))

@@ -56,22 +56,20 @@ def _ladder(spec: ClaimSpec, loop: authors.Loop, fields: dict[str, Any]) -> tupl
         return None, f"the ladder could not be built: {type(exc).__name__}: {exc}"
 
 
-def evaluate(results: Results, *, claims: tuple[ClaimSpec, ...] = CLAIMS, loop: authors.Loop | None = None) -> list[Record]:
+def evaluate(results: Results, *, claims: tuple[ClaimSpec, ...] = CLAIMS) -> list[Record]:
     """One :class:`Record` per claim, in order; a claim that raises is a "not decidable" record.
 
     Every claim's own figures (its MuJoCo runs) are computed first, then the ``authors`` figures and
-    the ladders on the authors' loop, whose runs are shared by all claims: taken from ``loop`` (a
-    cache of runs computed beforehand) or, without it, computed here in one batch
+    the ladders on the authors' loop, whose runs are shared by all claims and computed in one batch
     (:meth:`authors.Loop.prefetch`; a run the batch leaves out is run when a figure asks for it)."""
     ctx = Context(results)
     with plants_of_one_evaluation():  # the extra runs on one plant share it
         judged = [_judge(spec, ctx) for spec in claims]
-    if loop is None:
-        loop = authors.Loop()
-        try:
-            loop.prefetch([spec.id for spec in claims])
-        except Exception:  # noqa: BLE001  - no batch: each figure runs (or marks) its own runs, as it asks
-            pass
+    loop = authors.Loop()
+    try:
+        loop.prefetch([spec.id for spec in claims])
+    except Exception:  # noqa: BLE001  - no batch: each figure runs (or marks) its own runs, as it asks
+        pass
     return [_record(spec, fields, extra, loop) for spec, (fields, extra) in zip(claims, judged)]
 
 
