@@ -22,7 +22,8 @@ from typing import Any, Sequence
 import numpy as np
 
 from jointlab.errors import ConfigError
-from jointlab.io.validate import MAX_JSON_BYTES, MAX_RUN_BYTES, check_input_file, read_input_bytes, read_input_text
+from jointlab.io.validate import (MAX_JSON_BYTES, MAX_RUN_BYTES, check_input_file, decode_input_text, read_input_bytes,
+                                 read_input_text)
 
 #: Per-joint column groups every run file has, in order.
 REQUIRED_GROUPS = ("q", "dq", "qd", "dqd", "e", "u", "tau")
@@ -216,7 +217,7 @@ def load_run(csv_path: str | Path) -> RunData:
     path = Path(csv_path)
     raw = read_input_bytes(path, "run CSV", max_bytes=MAX_RUN_BYTES)
     if not raw.isascii():  # a run CSV is ASCII; anything else is checked as UTF-8 (one-line error if not)
-        raw = read_input_text(path, "run CSV", max_bytes=MAX_RUN_BYTES).encode("utf-8")
+        decode_input_text(path, "run CSV", raw)
     if b"\x00" in raw:
         raise ConfigError(f"{path}: holds NUL bytes; expected run CSV text")
     first, _, body = raw.partition(b"\n")

@@ -100,13 +100,18 @@ def read_input_bytes(path: str | Path, kind: str, *, max_bytes: int) -> bytes:
     return raw
 
 
-def read_input_text(path: str | Path, kind: str, *, max_bytes: int) -> str:
-    """:func:`read_input_bytes` decoded as UTF-8 (a ConfigError naming the byte offset if it is not)."""
-    raw = read_input_bytes(path, kind, max_bytes=max_bytes)
+def decode_input_text(path: str | Path, kind: str, raw: bytes) -> str:
+    """``raw``, the bytes of the ``kind`` file at ``path``, decoded as UTF-8 (a ConfigError naming
+    the byte offset if they are not)."""
     try:
         return raw.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise _unreadable(Path(path), kind, exc) from None
+
+
+def read_input_text(path: str | Path, kind: str, *, max_bytes: int) -> str:
+    """:func:`read_input_bytes` decoded as UTF-8 (a ConfigError naming the byte offset if it is not)."""
+    return decode_input_text(path, kind, read_input_bytes(path, kind, max_bytes=max_bytes))
 
 
 def check_xml_text(where: str, text: str | bytes) -> None:
