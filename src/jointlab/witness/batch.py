@@ -8,7 +8,8 @@ whatever their laws: every quantity of
 Python iteration advances every run of the group.
 
 The results are the same bits as :func:`~jointlab.witness.run` gives run by run
-(tests/test_witness_batch.py holds runs of every law, experiment, mismatch and ladder rung to it), because every operation is the
+(tests/test_witness_batch.py holds runs of every law, experiment, mismatch and ladder rung to
+it), because every operation is the
 one the single run performs, in the same order, on the same operands:
 
 - the products with a matrix (``M @ y``, ``C @ q̇``, ``K @ x``) are NumPy's ``matmul`` over the stack,
