@@ -3,8 +3,8 @@
 :func:`job_targets` times the command line's answers (``jointlab --help``, a missing file, a
 malformed file) against ``python -c "import mujoco"``; ``jointlab reproduce --no-video`` against
 its closed-loop simulations alone (the same ``simulate()`` calls in this process, no output, no
-drawing); the frames per second of the videos against ``mujoco.Renderer`` plus the same encoder
-in as many processes; and one more control period of ``jointlab run`` against a raw Euler
+drawing); the frames per second of reproduce's videos (its video part timed alone, on a copy of
+its folder) against ``mujoco.Renderer`` plus the same encoder in as many processes; and one more control period of ``jointlab run`` against a raw Euler
 ``mj_step`` of the 2R model. The two sides of each row are timed alternately, several times,
 and the row's ratio is the median of the per-repeat ratios: a machine shared with other work
 moves both sides, their ratio holds. Nothing here asserts a time.
@@ -314,54 +314,91 @@ def video_files(folder: str | Path) -> list[tuple[int, int, int]]:
     return out
 
 
-def _video_target(tmp: str, *, quick: bool, no_video: dict, jobs: list[dict]) -> Target:
+#: The video part of ``jointlab reproduce`` alone: the call its write_media makes after the runs
+#: and figures, over the experiment folders given, in a fresh process (start-up included).
+_VIDEO_PART_SCRIPT = r"""
+import sys
+from jointlab.viz.video import render_directories
+render_directories(sys.argv[2:], jobs=int(sys.argv[1]))
+"""
+
+
+def _video_target(tmp: str, *, quick: bool, no_video: dict, jobs: list[dict], repeats: int = 2) -> Target:
+    """job.video_fps: jointlab's frames per second against a bare renderer and encoder writing the
+    same files, the two timed alternately ``repeats`` times; the value is the median of the
+    pairs' ratios."""
+    import shutil
+
+    from jointlab.experiments import REPORT_EXPERIMENTS
+
     jl = _jointlab_command()
     processes = os.cpu_count() or 1  # reproduce and video render with os.cpu_count() workers
     note = _machine()
+    source = Path(no_video["out"])
+    pairs: list[tuple[dict, dict, list]] = []
+    for k in range(repeats):
+        folder = Path(tmp) / f"videos{k}"
+        shutil.copytree(source, folder)  # reproduce's folder without videos; outside the timing
+        if quick:
+            argv = [*jl, "video", str(folder / "tracking"), "--controllers", "pp", "--jobs", str(processes)]
+            job = _process("video tracking --controllers pp (quick)", argv, tmp=tmp)
+        else:
+            dirs = [str(folder / name) for name in REPORT_EXPERIMENTS]
+            job = _process("reproduce's videos alone", [sys.executable, "-c", _VIDEO_PART_SCRIPT, str(processes), *dirs],
+                           tmp=tmp)
+            job["command"] = f"python -c <render_directories(reproduce's {len(dirs)} folders, jobs={processes})>"
+        videos = video_files(folder) if job["exit"] == 0 else []
+        base = _render_baseline(videos or [(1, *VIDEO_SIZE)], min(processes, max(len(videos), 1)), tmp)
+        pairs.append((job, base, videos))
+        shutil.rmtree(folder, ignore_errors=True)
     if quick:
-        folder = Path(no_video["out"]) / "tracking"
-        argv = [*jl, "video", str(folder), "--controllers", "pp", "--jobs", str(processes)]
-        job = _process("video tracking --controllers pp (quick)", argv, tmp=tmp)
-        videos = video_files(folder / "videos") if job["exit"] == 0 else []
-        seconds = job["wall_s"]
         definition = ("quick: frames written by `jointlab video` on one run (pp of the tracking folder) / that "
-                      "process's wall time, start-up included; the full bench times `jointlab reproduce`")
+                      "process's wall time, start-up included; the full bench times reproduce's video part")
     else:
-        out = f"{tmp}/videos"
-        job = _process("reproduce (with videos)", [*jl, "reproduce", "--out", out], tmp=tmp)
-        videos = video_files(out) if job["exit"] == 0 else []
-        seconds = job["wall_s"] - statistics.median(no_video["walls"])
-        definition = ("frames written by `jointlab reproduce` (every MP4, grids included) / the video part's wall "
-                      "time = wall(reproduce) - median wall(reproduce --no-video) of the same bench run")
+        definition = ("frames written by reproduce's video part / its wall time: the call `jointlab reproduce` makes "
+                      f"after its runs and figures (viz.video.render_directories over its {len(REPORT_EXPERIMENTS)} experiment "
+                      f"folders, {processes} processes), on a copy of the bench's `reproduce --no-video` folder, in a fresh "
+                      "process, start-up included")
+    ratios, fpss, base_fpss = [], [], []
+    for job, base, videos in pairs:
+        frames = sum(v[0] for v in videos)
+        fps = frames / job["wall_s"] if frames else math.nan
+        base_fps = base["frames"] / base["wall_s"] if not base["errors"] else math.nan
+        fpss.append(fps)
+        base_fpss.append(base_fps)
+        ratios.append(fps / base_fps if math.isfinite(fps) and math.isfinite(base_fps) else math.nan)
+    job, base, videos = pairs[0]
     frames, files = sum(v[0] for v in videos), len(videos)
-    processes = min(processes, max(files, 1))
-    job.update(video_frames=frames, video_files=files)
-    jobs.append(job)
-    base = _render_baseline(videos or [(1, *VIDEO_SIZE)], processes, tmp)
-    fps = frames / seconds if seconds > 0 and frames else math.nan
-    base_fps = base["frames"] / base["wall_s"] if not base["errors"] else math.nan
-    value = fps / base_fps if math.isfinite(fps) and math.isfinite(base_fps) else math.nan
+    exits = sorted({j["exit"] for j, _, _ in pairs})
+    value = statistics.median(ratios) if all(math.isfinite(r) for r in ratios) else math.nan
+    median = _median_job([j for j, _, _ in pairs], video_frames=frames, video_files=files)
+    jobs.append(median)
     jobs.append({"job": "baseline: mujoco.Renderer + encoder", "command": f"{base['processes']} x python -c <render+encode>",
-                 "wall_s": base["wall_s"], "cpu_s": math.nan, "peak_rss_mb": math.nan, "exit": 0 if not base["errors"] else 1,
-                 "video_frames": base["frames"]})
+                 "wall_s": statistics.median(b["wall_s"] for _, b, _ in pairs), "cpu_s": math.nan,
+                 "peak_rss_mb": math.nan, "exit": 0 if not any(b["errors"] for _, b, _ in pairs) else 1,
+                 "video_frames": base["frames"], "repeats": repeats})
+    seconds = statistics.median(j["wall_s"] for j, _, _ in pairs)
     sizes = sorted({f"{w}x{h}" for _, w, h in videos})
     grids = [v for v in videos if (v[1], v[2]) != VIDEO_SIZE]
+    errors = [e for _, b, _ in pairs for e in b["errors"]]
     return target(
         "job.video_fps",
         "frames per second of reproduce's videos >= 0.8x mujoco.Renderer plus the encoder, same sizes and processes",
         value, 0.8, sense=">=",
-        measured={"command": job["command"], "frames": frames, "files": files, "seconds": seconds, "frames_per_s": fps,
-                  "sizes": sizes, "exit": job["exit"]},
+        measured={"command": median["command"], "frames": frames, "files": files, "seconds": seconds,
+                  "frames_per_s": statistics.median(fpss), "sizes": sizes, "exit": exits,
+                  "ratio_spread": _spread(ratios)},
         baseline={"what": f"{base['processes']} processes writing the same {files} videos (frames and sizes) of jointlab's 2R "
                           "scene (its MJCF, camera, scene flags), one bare mujoco.Renderer render per frame, encoded with "
                           f"mediapy's H.264 writer ({VIDEO_FPS} fps), start-up included",
-                  "frames": base["frames"], "seconds": base["wall_s"], "frames_per_s": base_fps,
-                  **({"errors": base["errors"]} if base["errors"] else {})},
+                  "frames": base["frames"], "seconds": statistics.median(b["wall_s"] for _, b, _ in pairs),
+                  "frames_per_s": statistics.median(base_fpss), **({"errors": errors} if errors else {})},
         profile=(f"{frames} frames in {files} files in {seconds:.1f} s; jointlab draws a ghost at q_d, the tip trail and "
                  f"a caption on each frame; its {len(grids)} grid videos render nothing again (each tiles its runs' own "
                  "frames, decoded at half size, under the cells' captions), where the baseline renders a grid frame once "
                  "at its size") if files else "no video was written",
-        note=f"{note}; {definition}; the grid videos' frames ({', '.join(sizes)}) are counted one each on both sides")
+        note=f"{note}; {definition}; median of {repeats} alternated pairs (jointlab, then the baseline); the grid videos' "
+             f"frames ({', '.join(sizes)}) are counted one each on both sides")
 
 
 # --- one more control period of jointlab run ------------------------------------------------------
@@ -429,43 +466,46 @@ def _period_profile(controller: str, long_dir: Path, short_dir: Path, raw_us: fl
 
 def _period_targets(tmp: str, *, repeats: int, jobs: list[dict], profile: bool) -> list[Target]:
     """run.period.pp and run.period.fbl: ``jointlab run`` of the 40.5 s and the 0.5 s file per
-    controller, ``repeats`` times (the controllers and the two files alternated), each repeat
-    beside a raw Euler step timed in this process. One more period costs (the fastest 40.5 s
-    wall - the fastest 0.5 s wall) / 40,000: the minimum, as other work on the machine only adds.
-    The value is what jointlab adds beyond the plant's own integration, in raw Euler steps: the
-    files' plant integrates each period in one Euler step, the raw step's own cost, so
-    value = (per period − raw step) / raw step."""
+    controller, ``repeats`` times (the controllers and the order of the two files alternated),
+    each pair of runs bracketed by a raw Euler step timed in this process just before and just
+    after it. A pair gives one more period's cost, (its 40.5 s wall - its 0.5 s wall) / 40,000,
+    and its ratio to the mean of the two raw steps around it: the machine's speed, which drifts
+    by 2x within minutes on a shared host, moves a pair and its raw steps together. The files'
+    plant integrates each period in one Euler step, the raw step's own cost, so a pair's value is
+    what jointlab adds beyond the plant's own integration: (per period - raw step) / raw step.
+    The row's value is the median of the pairs' values."""
     jl = _jointlab_command()
     periods = (RUN_FILES[0][1] - RUN_FILES[1][1]) / PERIOD
+    long, short = (name for name, _ in RUN_FILES)
     cases = (("pp", 3.0), ("fbl", 4.0))
     runs: dict[str, dict[str, list[dict]]] = {c: {name: [] for name, _ in RUN_FILES} for c, _ in cases}
     raws: dict[str, list[float]] = {c: [] for c, _ in cases}
     notes = {c: _machine() for c, _ in cases}
     for k in range(repeats):
         for controller, _ in cases:
-            raws[controller].append(raw_euler_step_us(20000))
+            before = raw_euler_step_us(20000)
             order = RUN_FILES if k % 2 == 0 else RUN_FILES[::-1]
             for name, _ in order:
                 stem = Path(name).stem
                 argv = [*jl, "run", str(EXPERIMENTS_DIR / "bench" / name), "--controllers", controller, "--no-video",
                         "--out", f"{tmp}/{controller}{k}{stem}"]
                 runs[controller][name].append(_process(f"run {stem} --controllers {controller}", argv, tmp=tmp))
+            raws[controller].append((before + raw_euler_step_us(20000)) / 2)
     rows = []
-    long, short = (name for name, _ in RUN_FILES)
     for controller, limit in cases:
-        walls = {name: [j["wall_s"] for j in runs[controller][name]] for name in (long, short)}
-        cpus = {name: [j["cpu_s"] for j in runs[controller][name]] for name in (long, short)}
+        pairs = list(zip(runs[controller][long], runs[controller][short], raws[controller]))
         exits = {j["exit"] for name in (long, short) for j in runs[controller][name]}
         for name in (long, short):
             jobs.append(_median_job(runs[controller][name]))
         ok = exits == {0}
+        per = [(a["wall_s"] - b["wall_s"]) / periods * 1e6 for a, b, _ in pairs]
+        cpu = [(a["cpu_s"] - b["cpu_s"]) / periods * 1e6 for a, b, _ in pairs]
+        ratios = [(p - raw) / raw for p, (_, _, raw) in zip(per, pairs)]
         raw = statistics.median(raws[controller])
-        per_period = (min(walls[long]) - min(walls[short])) / periods * 1e6
-        per_period_median = (statistics.median(walls[long]) - statistics.median(walls[short])) / periods * 1e6
-        cpu_us = (min(cpus[long]) - min(cpus[short])) / periods * 1e6
+        per_period = statistics.median(per)
         # the long run slower than the short one by more than the plant's own step, beyond start-up noise
         resolved = per_period > raw
-        value = (per_period - raw) / raw if ok and resolved else math.nan  # beyond the plant's one Euler step
+        value = statistics.median(ratios) if ok and resolved else math.nan  # beyond the plant's one Euler step
         where = None
         if profile and not (ok and value <= limit):
             where = _period_profile(controller, Path(f"{tmp}/{controller}0{Path(long).stem}") / Path(long).stem,
@@ -478,18 +518,22 @@ def _period_targets(tmp: str, *, repeats: int, jobs: list[dict], profile: bool) 
             "steps beyond the plant's own integration (one Euler step)",
             value, limit,
             measured={"command": f"jointlab run experiments/bench/{{run_40_5s,run_0_5s}}.toml --controllers {controller} --no-video",
-                      "us_per_period": per_period, "us_per_period_from_medians": per_period_median,
-                      "cpu_us_per_period": cpu_us, "total_raw_steps": per_period / raw if ok and resolved else math.nan,
-                      "wall_40_5s_s": min(walls[long]), "wall_0_5s_s": min(walls[short])},
-            baseline={"what": "one mj_step of the 2R, Euler, the whole 1 ms period in one step, in the bench's process",
-                      "us": raw},
+                      "us_per_period": per_period, "cpu_us_per_period": statistics.median(cpu),
+                      "total_raw_steps": statistics.median(p / r for p, (_, _, r) in zip(per, pairs))
+                      if ok and resolved else math.nan,
+                      "ratio_spread": _spread(ratios),
+                      "wall_40_5s_s": statistics.median(a["wall_s"] for a, _, _ in pairs),
+                      "wall_0_5s_s": statistics.median(b["wall_s"] for _, b, _ in pairs)},
+            baseline={"what": "one mj_step of the 2R, Euler, the whole 1 ms period in one step, in the bench's process, "
+                              "timed just before and just after each pair of runs",
+                      "us": raw, "us_spread": _spread(raws[controller])},
             profile=where,
-            note=f"{notes[controller]}; (fastest wall of the 40.5 s run - fastest wall of the 0.5 s run) / 40,000 periods, "
-                 f"over {repeats} alternated repeats, against the median raw step timed beside them"
+            note=f"{notes[controller]}; median over {repeats} alternated pairs of (40.5 s wall - 0.5 s wall) / 40,000 "
+                 "periods, each against the raw steps timed around it"
                  + ("" if ok else f"; exit codes {sorted(exits)}")
-                 + ("" if resolved else "; unresolved: the 40.5 s run's fastest wall was not above the 0.5 s run's by "
-                                        "one raw step a period (start-up noise exceeds the 40,000 periods' cost in so "
-                                        "few repeats)")))
+                 + ("" if resolved else "; unresolved: the 40.5 s runs were not slower than the 0.5 s runs by one raw "
+                                        "step a period (start-up noise exceeds the 40,000 periods' cost in so few "
+                                        "pairs)")))
     return rows
 
 
@@ -509,7 +553,7 @@ def job_targets(*, quick: bool) -> tuple[list[Target], list[dict]]:
         rows.append(row)
         rows.append(_video_target(tmp, quick=quick, no_video=no_video, jobs=jobs))
         rows += page_targets(no_video, jobs=jobs)
-        rows += _period_targets(tmp, repeats=2 if quick else 5, jobs=jobs, profile=not quick)
+        rows += _period_targets(tmp, repeats=2 if quick else 9, jobs=jobs, profile=not quick)
     return rows, jobs
 
 
