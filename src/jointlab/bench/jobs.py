@@ -464,6 +464,24 @@ def _period_profile(controller: str, long_dir: Path, short_dir: Path, raw_us: fl
             f"step {raw_us:.2f} µs")
 
 
+def period_cost(pairs: list[tuple[float, float, float]], periods: float) -> dict:
+    """One more control period from alternated pairs of runs: ``pairs`` holds, per pair, the wall
+    time of the long run [s], of the short run [s] and the raw Euler step timed around them [µs];
+    ``periods`` is how many more periods the long run has. Each pair gives its per-period cost
+    [µs] and, as its value, what that adds beyond one raw step, in raw steps:
+    (per period - raw) / raw. Returned: ``value`` (the median of the pairs' values),
+    ``us_per_period`` and ``raw_us`` (the medians), ``spread`` (the pairs' values, min and max)
+    and ``resolved`` (the median per-period cost above the median raw step: start-up noise did
+    not drown the periods' cost). A speed of the machine that drifts from pair to pair moves a
+    pair's walls and its raw step together, so the pairs' values hold where the difference of
+    the fastest walls of each kind, taken from different moments, need not."""
+    per = [(long - short) / periods * 1e6 for long, short, _ in pairs]
+    values = [(p - raw) / raw for p, (_, _, raw) in zip(per, pairs)]
+    us, raw = statistics.median(per), statistics.median(r for _, _, r in pairs)
+    return {"value": statistics.median(values), "us_per_period": us, "raw_us": raw, "spread": _spread(values),
+            "total_raw_steps": statistics.median(p / r for p, (_, _, r) in zip(per, pairs)), "resolved": us > raw}
+
+
 def _period_targets(tmp: str, *, repeats: int, jobs: list[dict], profile: bool) -> list[Target]:
     """run.period.pp and run.period.fbl: ``jointlab run`` of the 40.5 s and the 0.5 s file per
     controller, ``repeats`` times (the controllers and the order of the two files alternated),
@@ -498,14 +516,10 @@ def _period_targets(tmp: str, *, repeats: int, jobs: list[dict], profile: bool) 
         for name in (long, short):
             jobs.append(_median_job(runs[controller][name]))
         ok = exits == {0}
-        per = [(a["wall_s"] - b["wall_s"]) / periods * 1e6 for a, b, _ in pairs]
+        cost = period_cost([(a["wall_s"], b["wall_s"], r) for a, b, r in pairs], periods)
         cpu = [(a["cpu_s"] - b["cpu_s"]) / periods * 1e6 for a, b, _ in pairs]
-        ratios = [(p - raw) / raw for p, (_, _, raw) in zip(per, pairs)]
-        raw = statistics.median(raws[controller])
-        per_period = statistics.median(per)
-        # the long run slower than the short one by more than the plant's own step, beyond start-up noise
-        resolved = per_period > raw
-        value = statistics.median(ratios) if ok and resolved else math.nan  # beyond the plant's one Euler step
+        raw, per_period, resolved = cost["raw_us"], cost["us_per_period"], cost["resolved"]
+        value = cost["value"] if ok and resolved else math.nan  # beyond the plant's one Euler step
         where = None
         if profile and not (ok and value <= limit):
             where = _period_profile(controller, Path(f"{tmp}/{controller}0{Path(long).stem}") / Path(long).stem,
@@ -519,9 +533,8 @@ def _period_targets(tmp: str, *, repeats: int, jobs: list[dict], profile: bool) 
             value, limit,
             measured={"command": f"jointlab run experiments/bench/{{run_40_5s,run_0_5s}}.toml --controllers {controller} --no-video",
                       "us_per_period": per_period, "cpu_us_per_period": statistics.median(cpu),
-                      "total_raw_steps": statistics.median(p / r for p, (_, _, r) in zip(per, pairs))
-                      if ok and resolved else math.nan,
-                      "ratio_spread": _spread(ratios),
+                      "total_raw_steps": cost["total_raw_steps"] if ok and resolved else math.nan,
+                      "ratio_spread": cost["spread"],
                       "wall_40_5s_s": statistics.median(a["wall_s"] for a, _, _ in pairs),
                       "wall_0_5s_s": statistics.median(b["wall_s"] for _, b, _ in pairs)},
             baseline={"what": "one mj_step of the 2R, Euler, the whole 1 ms period in one step, in the bench's process, "
