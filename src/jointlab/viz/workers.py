@@ -10,11 +10,13 @@ folders named in ``cleanup`` (and nobody else's).
 
 from __future__ import annotations
 
+import atexit
 import concurrent.futures
 import contextlib
 import multiprocessing
 import os
 import signal
+import sys
 import threading
 from pathlib import Path
 from typing import Iterator, Sequence
@@ -39,11 +41,26 @@ def _exit_with_parent() -> None:
     os._exit(ORPHAN_EXIT)
 
 
+def _exit_now() -> None:
+    """A worker's last act, when the pool has sent it away (its tasks done, its files closed and
+    published, its threads joined): flush its standard streams and end the process without
+    tearing the interpreter down. Tearing down what the figures and videos import (matplotlib,
+    MuJoCo, pyarrow) took about a quarter of a second, and the command waited for it."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (AttributeError, OSError, ValueError):
+            pass
+    os._exit(0)
+
+
 def _ignore_sigint(nice: int = 0) -> None:
     """Worker initializer: Ctrl-C is the command's to handle (it then stops the pool); ``nice``
     lowers the worker's scheduling priority by that much; the worker ends when its command dies
-    (even by SIGKILL), so no file is published into a folder the command no longer holds."""
+    (even by SIGKILL), so no file is published into a folder the command no longer holds; once
+    the pool lets it go, it ends without the interpreter's teardown (:func:`_exit_now`)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    atexit.register(_exit_now)  # run after the worker's threads are joined, before the modules are torn down
     threading.Thread(target=_exit_with_parent, name="jointlab-parent-watch", daemon=True).start()
     if nice:
         try:
