@@ -566,7 +566,7 @@ def job_targets(*, quick: bool) -> tuple[list[Target], list[dict]]:
         rows.append(row)
         rows.append(_video_target(tmp, quick=quick, no_video=no_video, jobs=jobs))
         rows += page_targets(no_video, jobs=jobs)
-        rows += _period_targets(tmp, repeats=2 if quick else 9, jobs=jobs, profile=not quick)
+        rows += _period_targets(tmp, repeats=2 if quick else 15, jobs=jobs, profile=not quick)
     return rows, jobs
 
 
