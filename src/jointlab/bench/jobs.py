@@ -7,7 +7,8 @@ drawing); the frames per second of reproduce's videos (its video part timed alon
 its folder) against ``mujoco.Renderer`` plus the same encoder in as many processes; and one more
 control period of ``jointlab run`` against a raw Euler ``mj_step`` of the 2R model. The two
 sides of each row are timed alternately, several times, and the row's ratio is the median of the
-per-repeat ratios: a machine shared with other work moves both sides, their ratio holds. Nothing here asserts a time.
+per-repeat ratios: a machine shared with other work moves both sides, their ratio holds.
+Nothing here asserts a time.
 
 ``quick=True`` keeps every row but measures smaller jobs (one experiment instead of the report's
 eight, one folder's videos instead of reproduce's), with fewer repeats; each row's note says which.
