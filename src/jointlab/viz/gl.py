@@ -65,16 +65,49 @@ def ensure_gl_backend(default: str = "egl") -> str:
     return backend
 
 
+#: MUJOCO_GL values with which MuJoCo defines no GLContext at all.
+_DISABLED = ("disable", "disabled", "off", "false", "0")
+
+#: For each module MuJoCo's GLContext can come from, the MUJOCO_GL values that lead MuJoCo to it
+#: (mujoco.rendering.classic.gl_context), and what to answer when the environment now says
+#: something else: the class alone cannot tell GLFW chosen by default ("") from ``glfw``,
+#: ``glx``, ``enable``, ... nor, on macOS, CGL by default from ``cgl``.
+_CHOSEN_BY = {
+    "mujoco.egl": (("egl",), "egl"),
+    "mujoco.osmesa": (("osmesa",), "osmesa"),
+    "mujoco.glfw": (("", "glfw", "glx", "wgl", "enable", "enabled", "on", "true", "1"), ""),
+    "mujoco.cgl": (("", "cgl", "enable", "enabled", "on", "true", "1"), ""),
+}
+
+
 def mujoco_import_backend() -> str:
-    """The ``MUJOCO_GL`` value mujoco saw when it was imported ("" for unset, None if not imported)."""
+    """The ``MUJOCO_GL`` value mujoco saw when it was imported ("" for unset, None if not imported).
+
+    Told by public information only: the class MuJoCo chose at import,
+    ``mujoco.rendering.classic.gl_context.GLContext`` (its ``__module__``: ``mujoco.egl``,
+    ``mujoco.osmesa``, ``mujoco.glfw``, ``mujoco.cgl``), read under this module's lock (which
+    :func:`renderer` holds while it swaps that class for a moment), and ``os.environ["MUJOCO_GL"]``
+    where the class alone cannot tell (GLFW is MuJoCo's default for an unset ``MUJOCO_GL`` as well
+    as the explicit ``glfw``). An environment changed since the import, to a value that would not
+    have led MuJoCo to that class, is answered with MuJoCo's default choice ("" for GLFW or CGL,
+    the backend's name for EGL and OSMesa).
+    """
     if "mujoco" not in sys.modules:
         return None  # type: ignore[return-value]
+    now = os.environ.get("MUJOCO_GL", "").strip().lower()
     try:
         from mujoco.rendering.classic import gl_context  # noqa: PLC0415
-
-        return str(getattr(gl_context, "_MUJOCO_GL", ""))
     except ImportError:  # older layouts
-        return os.environ.get("MUJOCO_GL", "").strip().lower()
+        return now
+    with _LOCK:
+        chosen = getattr(gl_context, "GLContext", None)
+    if chosen is None:  # MuJoCo rendering disabled at import
+        return now if now in _DISABLED else "disabled"
+    module = getattr(chosen, "__module__", "") or ""
+    if module not in _CHOSEN_BY:  # a placeholder for a backend that failed to load, or a layout unknown here
+        return now
+    values, default = _CHOSEN_BY[module]
+    return now if now in values else default
 
 
 @functools.lru_cache(maxsize=1)
