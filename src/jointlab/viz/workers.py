@@ -54,13 +54,17 @@ def _exit_now() -> None:
     os._exit(0)
 
 
-def _ignore_sigint(nice: int = 0) -> None:
+def _ignore_sigint(nice: int = 0, roll: "WorkerRoll | None" = None) -> None:
     """Worker initializer: Ctrl-C is the command's to handle (it then stops the pool); ``nice``
     lowers the worker's scheduling priority by that much; the worker ends when its command dies
     (even by SIGKILL), so no file is published into a folder the command no longer holds; once
-    the pool lets it go, it ends without the interpreter's teardown (:func:`_exit_now`)."""
+    the pool lets it go, it ends without the interpreter's teardown (:func:`_exit_now`). With a
+    ``roll`` (:class:`WorkerRoll`), the worker announces its PID to its pool, and ends at once if
+    the pool was stopped while it was starting."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     atexit.register(_exit_now)  # run after the worker's threads are joined, before the modules are torn down
+    if roll is not None:
+        roll.announce()
     threading.Thread(target=_exit_with_parent, name="jointlab-parent-watch", daemon=True).start()
     if nice:
         try:
@@ -69,28 +73,92 @@ def _ignore_sigint(nice: int = 0) -> None:
             pass
 
 
+class WorkerRoll:
+    """The PIDs of one pool's workers, as each worker announces its own (public means only).
+
+    Each worker's initializer writes ``os.getpid()`` into a :class:`multiprocessing.SimpleQueue`
+    of the pool's spawn context (given to it through ``initargs``) and then reads a
+    :class:`multiprocessing.Event`, ``stopped``: a worker still starting up when the pool is
+    stopped either has written its PID before :meth:`stop` drains the queue (then it is found) or
+    sees ``stopped`` set and ends itself. Only PIDs of live children of this process
+    (:func:`multiprocessing.active_children`) are ever signalled, so a PID the system has reused
+    is never touched.
+
+    This route is preferred to a snapshot of :func:`multiprocessing.active_children` taken before
+    the pool is made: a spawned ``ProcessPoolExecutor`` starts its workers one task at a time, so
+    another pool open at the same time (a figure pool while the videos or a sweep run, the
+    boundaries' predictor) would add workers of its own to the difference, and stopping one pool
+    would kill the other's. Here each pool knows only the workers that wrote into its own queue.
+    """
+
+    def __init__(self, context: multiprocessing.context.BaseContext) -> None:
+        self.queue = context.SimpleQueue()
+        self.stopped = context.Event()
+        self._pids: set[int] = set()
+
+    def announce(self) -> None:
+        """In a worker: write this process's PID; end the worker now if the pool was stopped."""
+        self.queue.put(os.getpid())  # a pipe write, done before ``stopped`` is read
+        if self.stopped.is_set():
+            os._exit(0)
+
+    def stop(self) -> list[multiprocessing.process.BaseProcess]:
+        """In the command: tell workers still starting to end, and return the live processes
+        among the workers that announced themselves."""
+        self.stopped.set()
+        while not self.queue.empty():
+            self._pids.add(int(self.queue.get()))
+        return [process for process in multiprocessing.active_children() if process.pid in self._pids]
+
+    def close(self) -> None:
+        """Release the queue's pipe ends (the semaphores go with the objects)."""
+        with contextlib.suppress(OSError, AttributeError):
+            self.queue.close()
+
+
 @contextlib.contextmanager
 def worker_pool(jobs: int, *, cleanup: Sequence[str | Path] = (), nice: int = 0) -> Iterator[concurrent.futures.ProcessPoolExecutor]:
     """A pool of ``jobs`` spawned workers; on an exception in the block it is stopped at once
-    (:func:`stop_pool`) and this command's temporary files under ``cleanup`` are removed.
-    ``nice`` > 0 runs the workers at a lower priority than the command (work that should use
-    the cores the command leaves idle, e.g. figures drawn while it simulates)."""
-    pool = concurrent.futures.ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn"),
-                                                  initializer=_ignore_sigint, initargs=(nice,))
+    (:func:`stop_pool`, which finds exactly this pool's workers through a :class:`WorkerRoll`) and
+    this command's temporary files under ``cleanup`` are removed. ``nice`` > 0 runs the workers
+    at a lower priority than the command (work that should use the cores the command leaves
+    idle, e.g. figures drawn while it simulates)."""
+    context = multiprocessing.get_context("spawn")
+    roll = WorkerRoll(context)
+    pool = concurrent.futures.ProcessPoolExecutor(max_workers=jobs, mp_context=context,
+                                                  initializer=_ignore_sigint, initargs=(nice, roll))
     try:
-        yield pool
-    except BaseException:
-        stop_pool(pool)
-        for folder in cleanup:
-            remove_own_temporaries(folder)
-        raise
-    pool.shutdown(wait=True)
+        try:
+            yield pool
+        except BaseException:
+            stop_pool(pool, roll)
+            for folder in cleanup:
+                remove_own_temporaries(folder)
+            raise
+        pool.shutdown(wait=True)
+    finally:
+        roll.close()
 
 
-def stop_pool(pool: concurrent.futures.ProcessPoolExecutor) -> None:
-    """Cancel ``pool``'s queued tasks and end its workers now (terminate, then kill)."""
-    processes = list((getattr(pool, "_processes", None) or {}).values())
-    pool.shutdown(wait=False, cancel_futures=True)
+def stop_pool(pool: concurrent.futures.ProcessPoolExecutor, roll: WorkerRoll | None = None) -> None:
+    """Cancel ``pool``'s queued tasks and end its workers now (terminate, then kill after
+    :data:`STOP_TIMEOUT` [s]).
+
+    ``roll`` is the :class:`WorkerRoll` the pool's initializer announces its workers to (as
+    :func:`worker_pool` sets it up); without one the workers cannot be found by public means: the
+    queued tasks are then cancelled and the running ones left to finish.
+
+    The workers are ended before the pool is shut down: the pool then sees them gone, fails their
+    futures, ends any worker still starting and closes its queues, and ``shutdown(wait=True)``
+    waits for that (a ``shutdown(wait=False)`` first would drop the pool's handle on its manager
+    thread, and a later ``shutdown(wait=True)`` would wait for nothing). No queued task can start
+    meanwhile: the announced workers are being ended, and a worker still starting ends in its
+    initializer (``roll.stopped``), before it takes a task.
+    """
+    if roll is None:
+        pool.shutdown(wait=False, cancel_futures=True)
+        return
+    processes = roll.stop()
     for process in processes:
         if process.is_alive():
             process.terminate()
@@ -103,5 +171,4 @@ def stop_pool(pool: concurrent.futures.ProcessPoolExecutor) -> None:
     # interpreter's exit neither wakes it through a closed pipe ("Exception ignored in
     # threading._shutdown ... Bad file descriptor") nor leaves its queues' semaphores unreleased
     # (the resource tracker's "leaked semaphore" warning)
-    if not any(process.is_alive() for process in processes):
-        pool.shutdown(wait=True, cancel_futures=True)
+    pool.shutdown(wait=not any(process.is_alive() for process in processes), cancel_futures=True)
