@@ -5,7 +5,8 @@ state inherited) whose workers ignore SIGINT: the command that owns them handles
 SIGTERM. When the block raises (an interrupt, a failed task), the queued tasks are cancelled and
 the running workers terminated at once, instead of waiting for every queued file; the temporary
 files they were writing, which carry this command's owner token, are then removed from the
-folders named in ``cleanup`` (and nobody else's).
+folders named in ``cleanup`` (and nobody else's). The workers are found by public means: each
+announces its PID to its own pool (:class:`WorkerRoll`).
 """
 
 from __future__ import annotations
@@ -86,9 +87,10 @@ class WorkerRoll:
 
     This route is preferred to a snapshot of :func:`multiprocessing.active_children` taken before
     the pool is made: a spawned ``ProcessPoolExecutor`` starts its workers one task at a time, so
-    another pool open at the same time (a figure pool while the videos or a sweep run, the
-    boundaries' predictor) would add workers of its own to the difference, and stopping one pool
-    would kill the other's. Here each pool knows only the workers that wrote into its own queue.
+    any other pool open at the same time (another :func:`worker_pool`, a sweep's or the
+    boundaries' executor, a user's own) would add the workers it starts meanwhile to the
+    difference, and stopping one pool would kill the other's. Here each pool knows only the
+    workers that wrote into its own queue (tests/test_workers.py holds both to this).
     """
 
     def __init__(self, context: multiprocessing.context.BaseContext) -> None:
