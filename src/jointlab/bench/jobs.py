@@ -241,7 +241,7 @@ def _reproduce_target(tmp: str, *, quick: bool, repeats: int, jobs: list[dict]) 
                  profile=profile,
                  note=f"{note}; {scope}; median of {repeats} alternated pairs"
                       + ("" if exits == [0] else f"; exit codes {exits} (row marked missed)"))
-    return row, {"walls": [r["wall_s"] for r in runs], "out": f"{tmp}/job0", "quick": quick}
+    return row, {"out": f"{tmp}/job0", "quick": quick}
 
 
 # --- videos ---------------------------------------------------------------------------------------
