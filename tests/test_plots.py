@@ -356,21 +356,3 @@ def test_plot_pool_draws_in_workers_and_reports_left_out_runs_here(experiment: P
     assert err.count("jointlab: plots: left out empty: ") == 1  # from part 0 only, printed by this process
     with pytest.raises(RuntimeError, match="after close"):
         pool.submit(experiment)
-
-
-def test_figure_shares_put_every_figure_in_one_share_the_positions_apart() -> None:
-    from jointlab.viz.plots import figure_shares
-
-    stems = ["positions", "errors", "torques"]
-    assert figure_shares(stems, 1) == [stems]
-    # the positions draw each run's target too: on two processes they are drawn alone
-    assert figure_shares(stems, 2) == [["positions"], ["errors", "torques"]]
-    many = ["positions", "errors", "torques", "pp_vs_pp_dr", "sliding", "disturbance"]
-    for parts in range(1, 8):
-        shares = figure_shares(many, parts)
-        assert len(shares) == parts
-        assert sorted(s for share in shares for s in share) == sorted(many)  # each exactly once
-        for share in shares:  # the saving order kept within a share
-            assert share == [s for s in many if s in share]
-        weights = [sum(2.0 if s == "positions" else 1.0 for s in share) for share in shares]
-        assert max(weights) - min(weights) <= 2.0  # no share heavier than another by more than the heaviest figure

@@ -418,38 +418,17 @@ def plot_experiment(
     ``fmt`` is one of ``png``, ``svg``, ``pdf``. Each file is written atomically, so a file under
     its final name is always complete. Each figure is drawn into the figure kept for its layout and
     saved before the next is drawn (the same pixels as :func:`build_figures`' new figures, at
-    about two thirds of the time). ``part = (i, k)`` writes only the i-th of k shares of the figures
-    (k processes share one experiment's figures; :func:`figure_shares`).
+    about two thirds of the time). ``part = (i, k)`` writes only every k-th figure from the i-th on (k processes
+    share one experiment's figures).
     """
     if fmt not in FORMATS:
         raise ConfigError(f"fmt: expected one of {', '.join(FORMATS)}, got {fmt!r}")
     plan = list(figure_plan(runs, title=title, comparisons=comparisons, reuse=True).items())
     if part is not None:
         index, parts = part
-        share = set(figure_shares([stem for stem, _ in plan], parts)[index])
-        plan = [(stem, draw) for stem, draw in plan if stem in share]
+        plan = plan[index::parts]
     out_dir = Path(out_dir)
     return [save_figure(draw(), out_dir / f"{stem}.{fmt}", fmt) for stem, draw in plan]
-
-
-#: What a figure costs to draw and save, relative to the others: the positions draw each run's
-#: target beside it, twice the lines (measured: 1.5-2x the errors' time on a 40 s run).
-FIGURE_WEIGHTS = {"positions": 2.0}
-
-
-def figure_shares(stems: Sequence[str], parts: int) -> list[list[str]]:
-    """``stems`` (figures in the order they are saved) shared among ``parts`` processes so that
-    the longest share is as short as can be told beforehand: the heaviest figure first
-    (:data:`FIGURE_WEIGHTS`, 1 for the others) to the share with least so far. Every figure is in
-    exactly one share; each share keeps the saving order."""
-    parts = max(1, int(parts))
-    load = [0.0] * parts
-    owner: dict[str, int] = {}
-    for stem in sorted(stems, key=lambda s: -FIGURE_WEIGHTS.get(s, 1.0)):  # stable: ties keep their order
-        k = load.index(min(load))
-        owner[stem] = k
-        load[k] += FIGURE_WEIGHTS.get(stem, 1.0)
-    return [[s for s in stems if owner[s] == k] for k in range(parts)]
 
 
 def read_plot_config(exp_dir: str | Path) -> tuple[str, list[tuple[str, list[str]]]]:
