@@ -45,8 +45,8 @@ def _exit_with_parent() -> None:
 def _exit_now() -> None:
     """A worker's last act, when the pool has sent it away (its tasks done, its files closed and
     published, its threads joined): flush its standard streams and end the process without
-    tearing the interpreter down. Tearing down what the figures and videos import (matplotlib,
-    MuJoCo, pyarrow) took about a quarter of a second, and the command waited for it."""
+    tearing the interpreter down. A figure worker's teardown (matplotlib and pyarrow loaded) took
+    0.22-0.27 s at the end of every command that drew figures, and the command waited for it."""
     for stream in (sys.stdout, sys.stderr):
         try:
             stream.flush()
