@@ -47,3 +47,15 @@ def test_one_pair_with_a_start_up_hiccup_does_not_move_the_median() -> None:
 def test_walls_that_do_not_grow_with_the_run_are_unresolved() -> None:
     pairs = [(2.5, 2.5, 2.7), (2.6, 2.55, 2.8), (2.4, 2.45, 2.6)]
     assert not period_cost(pairs, PERIODS)["resolved"]
+
+
+def test_the_floor_spreads_the_outputs_over_the_cores_and_keeps_the_loop_in_series() -> None:
+    from jointlab.bench.jobs import period_floor
+
+    # a loop of 3 raw steps and outputs of 4 raw steps of CPU: on 2 cores at best 3 + 2 steps a period
+    assert period_floor(7.5, 10.0, 2.5, 2) == pytest.approx(4.0, rel=1e-12)
+    assert period_floor(7.5, 10.0, 2.5, 1) == pytest.approx(6.0, rel=1e-12)  # one core: all in series
+    # more cores never lower the floor below the serial loop's own cost
+    assert period_floor(7.5, 10.0, 2.5, 10_000) > (7.5 - 2.5) / 2.5
+    with pytest.raises(ValueError, match="cores"):
+        period_floor(7.5, 10.0, 2.5, 0)

@@ -457,12 +457,29 @@ def _period_profile(controller: str, long_dir: Path, short_dir: Path, raw_us: fl
                 t0 = time.perf_counter()
                 plot_directory(copy)
                 cost["figures"].append(time.perf_counter() - t0)
-    parts = []
-    for what, (_, short, long) in ((k, v) for k, v in cost.items() if len(v) == 3):
-        per = (long - short) / periods * 1e6
-        parts.append(f"{what} {per:.2f} µs ({per / raw_us:.1f} raw steps)")
-    return (f"per extra period, timed in the bench's process (in-process, no pool): {'; '.join(parts)}; raw Euler "
+    per = {what: (long - short) / periods * 1e6 for what, (_, short, long) in cost.items() if len(cost[what]) == 3}
+    parts = [f"{what} {us:.2f} µs ({us / raw_us:.1f} raw steps)" for what, us in per.items()]
+    text = (f"per extra period, timed in the bench's process (in-process, no pool): {'; '.join(parts)}; raw Euler "
             f"step {raw_us:.2f} µs")
+    if len(per) == 4:
+        cores = os.cpu_count() or 1
+        floor = period_floor(per["loop"] + per["checks"], per["CSV"] + per["figures"], raw_us, cores)
+        text += (f"; lower bound of the row on this host's {cores} cores: {floor:.2f} raw steps (the loop and its checks "
+                 "in series, then the CSV and the figures spread perfectly over every core)")
+    return text
+
+
+def period_floor(serial_us: float, outputs_us: float, raw_us: float, cores: int) -> float:
+    """The least value a run.period row can read on ``cores`` cores, in raw steps beyond the plant's
+    one, for outputs made once the run has ended (as ``jointlab run`` makes them: the figures need
+    the whole time series, the CSV is written from the whole run): the closed loop and its checks
+    (``serial_us`` a period [µs]) run in series, then the outputs (``outputs_us`` of CPU a period
+    [µs]: the CSV and the figures) are at best spread over every core with none idle,
+    (serial + outputs / cores - raw) / raw. No scheduling of those outputs gives less; a bound
+    below it asks for a faster loop or cheaper outputs, not for more overlap."""
+    if cores < 1 or raw_us <= 0:
+        raise ValueError(f"cores: expected >= 1 and raw_us > 0, got {cores!r} and {raw_us!r}")
+    return (serial_us + outputs_us / cores - raw_us) / raw_us
 
 
 def period_cost(pairs: list[tuple[float, float, float]], periods: float) -> dict:
