@@ -457,7 +457,7 @@ def _period_profile(controller: str, long_dir: Path, short_dir: Path, raw_us: fl
                 t0 = time.perf_counter()
                 plot_directory(copy)
                 cost["figures"].append(time.perf_counter() - t0)
-    per = {what: (long - short) / periods * 1e6 for what, (_, short, long) in cost.items() if len(cost[what]) == 3}
+    per = {what: (times[2] - times[1]) / periods * 1e6 for what, times in cost.items() if len(times) == 3}
     parts = [f"{what} {us:.2f} µs ({us / raw_us:.1f} raw steps)" for what, us in per.items()]
     text = (f"per extra period, timed in the bench's process (in-process, no pool): {'; '.join(parts)}; raw Euler "
             f"step {raw_us:.2f} µs")
